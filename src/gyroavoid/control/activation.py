@@ -1,0 +1,48 @@
+"""When the gyroscopic term acts: the paper's on/off switch, or a C² smooth weight.
+
+The paper (eq. 8 and §VI-B) switches Γ on when an obstacle is detected and the vehicle
+moves towards it (|β| < π/2). Algorithm 2 differentiates f_d twice, so a switch turns into
+a spike (NOTES.md, "A pitfall"). The smooth weight w ∈ [0, 1] multiplies Γ; being a scalar
+factor of a skew map, it keeps ẋᵀ(wΓ)ẋ = 0. It is a product of two quintic smoothsteps
+(C² in their arguments, hence along C² trajectories):
+
+    w = S((R − d) / (R − d_full)) · S(cos β / cos_full),
+
+with R the detection range, d_full = (1 − distance_band) R the distance at which the weight
+reaches 1, and cos_full = heading_band the value of cos β at which it reaches 1.
+"""
+from __future__ import annotations
+
+from .._jit import jit
+
+__all__ = ["ACTIVATION_ON_OFF", "ACTIVATION_SMOOTH", "smoothstep5", "activation_weight"]
+
+ACTIVATION_ON_OFF = 0
+ACTIVATION_SMOOTH = 1
+
+
+@jit
+def smoothstep5(s):
+    """Quintic smoothstep: 0 for s ≤ 0, 1 for s ≥ 1, 6s⁵ − 15s⁴ + 10s³ between (C²)."""
+    if s <= 0.0:
+        return 0.0
+    if s >= 1.0:
+        return 1.0
+    return s * s * s * (s * (6.0 * s - 15.0) + 10.0)
+
+
+@jit
+def activation_weight(kind, distance, cos_beta, detection_range, distance_band, heading_band):
+    """Weight of the gyroscopic term for one obstacle, in [0, 1].
+
+    kind: ACTIVATION_*; distance d (m); cos_beta = nᵀẋ/‖ẋ‖ (cos of the angle β of eq. 8);
+    detection_range R (m); distance_band, heading_band: see the module docstring.
+    """
+    if distance >= detection_range or cos_beta <= 0.0:
+        return 0.0
+    if kind == ACTIVATION_ON_OFF:
+        return 1.0
+    d_full = (1.0 - distance_band) * detection_range
+    wd = smoothstep5((detection_range - distance) / (detection_range - d_full))
+    wh = smoothstep5(cos_beta / heading_band)
+    return wd * wh

@@ -1,0 +1,75 @@
+"""Controller configuration: which law a vehicle runs and its gains, as a frozen dataclass.
+
+Every field has a unit. Vehicle models (:mod:`gyroavoid.vehicles`) supply defaults; a
+scenario overrides any subset. The compiled kernels read the packed form
+(:data:`CONTROL_FIELDS` in :mod:`gyroavoid.simulation.world`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+
+__all__ = ["CONTROLLER_TYPES", "ACTIVATIONS", "DESIRED_VELOCITY_RULES", "DERIVATIVES", "ControllerConfig"]
+
+CONTROLLER_TYPES = ("none", "gyroscopic")
+ACTIVATIONS = ("on-off", "smooth")
+DESIRED_VELOCITY_RULES = ("brake", "project")
+DERIVATIVES = ("finite-difference", "exact")
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Gains and options of the avoidance controller (Algorithms 1 and 2)."""
+
+    type: str = "gyroscopic"                  # "gyroscopic" or "none" (zero input, open loop)
+    k_x: float = 1.0                          # position gain, N/m (eq. 6)
+    k_v: float = 1.0                          # velocity gain, N s/m (eq. 6)
+    K_R: tuple[float, float, float] = (1.0, 1.0, 1.0)      # attitude gain, N m (eq. 14)
+    K_omega: tuple[float, float, float] = (1.0, 1.0, 1.0)  # rate gain, N m s (eq. 14)
+    k_eta: float = 1.0                        # backstepping gain on η, 1/s (eq. 22)
+    k_zeta: float = 1.0                       # backstepping gain on ζ, 1/s (eq. 27)
+    k_g: float = 1.0                          # gyroscopic gain (eq. 7), N s/m when × v_max/d
+    v_max: float = 1.0                        # speed scale of eq. (7), m/s
+    detection_range: float = 2.0              # obstacles farther than this are not seen, m
+    activation: str = "on-off"                # "on-off" (paper) or "smooth" (C², see activation.py)
+    distance_band: float = 0.5                # smooth: fraction of the range over which w rises
+    heading_band: float = 0.5                 # smooth: cos β at which w reaches 1
+    desired_velocity: str = "brake"           # eq. (12) rule: "brake" (paper) or "project"
+    derivatives: str = "finite-difference"    # Algorithm 2: "finite-difference" (paper) or "exact"
+
+    def with_overrides(self, **kwargs) -> "ControllerConfig":
+        return replace(self, **kwargs).validated()
+
+    def validated(self) -> "ControllerConfig":
+        """Check every field; raise ValueError('controller.FIELD: ...') on the first bad one."""
+        if self.type not in CONTROLLER_TYPES:
+            raise ValueError(f"controller.type: must be one of {', '.join(CONTROLLER_TYPES)}, got {self.type!r}")
+        if self.activation not in ACTIVATIONS:
+            raise ValueError(f"controller.activation: must be one of {', '.join(ACTIVATIONS)}, got {self.activation!r}")
+        if self.desired_velocity not in DESIRED_VELOCITY_RULES:
+            raise ValueError("controller.desired_velocity: must be one of "
+                             f"{', '.join(DESIRED_VELOCITY_RULES)}, got {self.desired_velocity!r}")
+        if self.derivatives not in DERIVATIVES:
+            raise ValueError(f"controller.derivatives: must be one of {', '.join(DERIVATIVES)}, got {self.derivatives!r}")
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in ("K_R", "K_omega"):
+                if len(v) != 3:
+                    raise ValueError(f"controller.{f.name}: must have 3 numbers, got {len(v)}")
+                for x in v:
+                    _check_positive(f"controller.{f.name}", x)
+            elif isinstance(v, float) or isinstance(v, int) and not isinstance(v, bool):
+                if f.name in ("k_g",):
+                    if not math.isfinite(v) or v < 0.0:
+                        raise ValueError(f"controller.{f.name}: must be a finite number >= 0, got {v!r}")
+                else:
+                    _check_positive(f"controller.{f.name}", v)
+        for name in ("distance_band", "heading_band"):
+            if getattr(self, name) > 1.0:
+                raise ValueError(f"controller.{name}: must be in (0, 1], got {getattr(self, name)!r}")
+        return self
+
+
+def _check_positive(name, x):
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x <= 0.0:
+        raise ValueError(f"{name}: must be a finite number > 0, got {x!r}")

@@ -1,0 +1,150 @@
+"""The gyroscopic avoidance term Γ(s)ẋ of eqs. (7)–(8) and the desired-velocity rule (12).
+
+    Γ(s) = (k_g v_max / d) ĉ,   c = (n × ẋ) / ‖n × ẋ‖   when moving towards the obstacle.
+
+Γ is skew, so Γẋ ⟂ ẋ and the term does no work: ẋᵀΓẋ = 0 (NOTES.md, item 8). Its closed
+form is −(k_g v_max ‖ẋ‖ / d) n⊥/‖n⊥‖ with n⊥ the part of n normal to ẋ: it turns the
+velocity away from the obstacle without changing the speed.
+
+Where this departs from, or completes, the paper:
+- β (eq. 8) is arccos(nᵀẋ/‖ẋ‖) ∈ [0, π]; the sgn(arcsin‖c'‖) factor is always +1 (NOTES.md 4).
+- Head-on (ẋ ∥ n, c' = 0, c undefined): c is the world vertical e_z made normal to n, so the
+  vehicle turns in the horizontal plane (to its left when looking along ẋ with z up); when n
+  is itself vertical, e_x is used instead. Deterministic, never NaN (NOTES.md 5).
+- ẋ = 0: the term is zero.
+- d ≤ D_MIN (contact or penetration): d is replaced by D_MIN = 1 mm, so the term stays
+  finite (and is then at its largest, k_g v_max ‖ẋ‖ / D_MIN).
+- Several detected obstacles: the terms are summed, each with its own activation weight; a
+  sum of skew maps is skew, so the no-work property holds for the total.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._jit import jit
+from .activation import ACTIVATION_ON_OFF, activation_weight
+
+__all__ = [
+    "D_MIN", "gyroscopic_term", "gyroscopic_force", "total_gyroscopic_force",
+    "VD_BRAKE", "VD_PROJECT", "admissible_desired_velocity",
+]
+
+D_MIN = 1e-3        # m, smallest distance used in eq. (7)
+_SPEED_EPS = 1e-9   # m/s, below this the vehicle is at rest and the term is zero
+_AXIS_EPS = 1e-9    # ‖c'‖ below this is treated as head-on
+
+VD_BRAKE = 0    # ẋ_d = 0 (and ẍ_d = 0) while avoidance is active: the paper's choice
+VD_PROJECT = 1  # remove from ẋ_d only the part that would violate (12)
+
+
+@jit
+def gyroscopic_term(v, n, d, k_g, v_max, weight):
+    """Γ(s)ẋ of eqs. (7)–(8) scaled by an activation weight, N. Shape (3,).
+
+    v: (3,) velocity ẋ (m/s); n: (3,) unit vector towards the obstacle; d: distance (m);
+    k_g (N s/m per m/s... i.e. kg/s when multiplied by v_max/d); v_max (m/s); weight in [0, 1].
+    The caller decides the weight (activation); this function only builds the term.
+    """
+    out = np.zeros(3)
+    speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    if speed < _SPEED_EPS or weight <= 0.0:
+        return out
+    # c' = n × ẋ / ‖ẋ‖ (eq. 8)
+    cx = (n[1] * v[2] - n[2] * v[1]) / speed
+    cy = (n[2] * v[0] - n[0] * v[2]) / speed
+    cz = (n[0] * v[1] - n[1] * v[0]) / speed
+    s = math.sqrt(cx * cx + cy * cy + cz * cz)
+    if s > _AXIS_EPS:
+        cx /= s
+        cy /= s
+        cz /= s
+    else:
+        # head-on: world z made normal to n, or world x if n is vertical
+        if abs(n[2]) < 0.9:
+            cx, cy, cz = -n[2] * n[0], -n[2] * n[1], 1.0 - n[2] * n[2]
+        else:
+            cx, cy, cz = 1.0 - n[0] * n[0], -n[0] * n[1], -n[0] * n[2]
+        m = math.sqrt(cx * cx + cy * cy + cz * cz)
+        cx /= m
+        cy /= m
+        cz /= m
+    gain = weight * k_g * v_max / max(d, D_MIN)  # eq. (7)
+    # Γẋ = gain · c × ẋ
+    out[0] = gain * (cy * v[2] - cz * v[1])
+    out[1] = gain * (cz * v[0] - cx * v[2])
+    out[2] = gain * (cx * v[1] - cy * v[0])
+    return out
+
+
+@jit
+def total_gyroscopic_force(v, normals, distances, visible, count, k_g, v_max, detection_range,
+                           activation, distance_band, heading_band):
+    """Sum of weighted gyroscopic terms over the visible obstacles, and the largest weight.
+
+    normals (K, 3), distances (K,), visible (K,) bool for the first ``count`` entries.
+    Returns (force (3,) N, max weight in [0, 1]).
+    """
+    f = np.zeros(3)
+    wmax = 0.0
+    speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    if speed < _SPEED_EPS:
+        return f, wmax
+    for k in range(count):
+        if not visible[k]:
+            continue
+        n = normals[k]
+        cosb = (n[0] * v[0] + n[1] * v[1] + n[2] * v[2]) / speed
+        wk = activation_weight(activation, distances[k], cosb, detection_range, distance_band, heading_band)
+        if wk > 0.0:
+            f += gyroscopic_term(v, n, distances[k], k_g, v_max, wk)
+            if wk > wmax:
+                wmax = wk
+    return f, wmax
+
+
+@jit
+def admissible_desired_velocity(vd, f_gyro, weight, rule):
+    """ẋ_d that satisfies condition (12), ẋ_dᵀ Γ ẋ ≥ 0, given the gyroscopic force Γẋ. (3,)."""
+    out = vd.copy()
+    if weight <= 0.0:
+        return out
+    if rule == VD_BRAKE:
+        out[:] = 0.0
+        return out
+    dot = vd[0] * f_gyro[0] + vd[1] * f_gyro[1] + vd[2] * f_gyro[2]
+    g2 = f_gyro[0] ** 2 + f_gyro[1] ** 2 + f_gyro[2] ** 2
+    if dot < 0.0 and g2 > 0.0:
+        out -= (dot / g2) * f_gyro
+    return out
+
+
+def gyroscopic_force(velocity, normal, distance, k_g, v_max) -> np.ndarray:
+    """Γ(s)ẋ of eqs. (7)–(8) with the paper's activation: on when moving towards the obstacle.
+
+    Parameters
+    ----------
+    velocity : array (3,), m/s — the vehicle's velocity ẋ.
+    normal : array (3,) — direction from the vehicle towards the obstacle (normalised here).
+    distance : float, m — distance d to the obstacle (≤ 1 mm is treated as 1 mm).
+    k_g : float — avoidance gain (> 0). v_max : float, m/s — speed scale (> 0).
+
+    Returns
+    -------
+    array (3,), N — zero when ẋ = 0 or nᵀẋ ≤ 0 (|β| ≥ π/2); otherwise perpendicular to ẋ
+    with magnitude k_g v_max ‖ẋ‖ / max(d, 1 mm). Head-on: see the module docstring.
+    Detection range is not applied here; the simulator applies it before calling.
+    """
+    v = np.asarray(velocity, dtype=float).reshape(3)
+    n = np.asarray(normal, dtype=float).reshape(3)
+    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(n)) and np.isfinite(distance)):
+        raise ValueError("gyroscopic_force: velocity, normal and distance must be finite")
+    nn = float(np.linalg.norm(n))
+    if nn < 1e-12:
+        raise ValueError("gyroscopic_force: normal must be non-zero")
+    n = n / nn
+    speed = float(np.linalg.norm(v))
+    cosb = float(n @ v) / speed if speed > 0.0 else 0.0
+    weight = activation_weight(ACTIVATION_ON_OFF, float(distance), cosb, math.inf, 0.0, 1.0)
+    return gyroscopic_term(v, n, float(distance), float(k_g), float(v_max), weight)

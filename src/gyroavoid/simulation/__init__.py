@@ -1,0 +1,6 @@
+"""Simulation: scenario data, the compiled closed loop, metrics and results."""
+from .spec import Environment, Goal, ObstacleSpec, Scenario, VehicleSpec
+from .result import SimulationResult
+from .simulator import simulate
+
+__all__ = ["Environment", "Goal", "ObstacleSpec", "Scenario", "VehicleSpec", "SimulationResult", "simulate"]

@@ -1,0 +1,88 @@
+"""The outcome of a run: time series (numpy arrays with documented shapes) and metrics."""
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..geometry.so3 import matrix_to_quat
+
+__all__ = ["SimulationResult"]
+
+
+@dataclass(eq=False)
+class SimulationResult:
+    """Recorded time series of T samples for N vehicles, and the run's metrics.
+
+    Units: s, m, m/s, rad/s; forces N (world frame), torques N m (body frame); controls in
+    the model's input units (thrusts N for thrusters). ``metrics`` is the same dictionary
+    as ``metrics.json``.
+    """
+
+    scenario: Any                     # the Scenario that was run
+    t: np.ndarray                     # (T,)
+    position: np.ndarray              # (T, N, 3)
+    velocity: np.ndarray              # (T, N, 3)
+    rotation: np.ndarray              # (T, N, 3, 3)
+    angular_velocity: np.ndarray      # (T, N, 3), body frame
+    clearance: np.ndarray             # (T, N), true clearance to every obstacle and vehicle
+    controls: np.ndarray              # (T, N, C) actuator commands (padded with zeros)
+    force: np.ndarray                 # (T, N, 3) applied control force, world frame
+    torque: np.ndarray                # (T, N, 3) applied control torque, body frame
+    avoidance_weight: np.ndarray      # (T, N) activation weight of the gyroscopic term, 0…1
+    lyapunov: np.ndarray              # (T, N) V of eq. (9) (Algorithm 1) or V₂ of eq. (26)
+    metrics: dict = field(default_factory=dict)
+
+    @property
+    def quaternion(self) -> np.ndarray:
+        """(T, N, 4) unit quaternions, scalar first (w, x, y, z)."""
+        return matrix_to_quat(self.rotation)
+
+    @property
+    def vehicle_names(self) -> list[str]:
+        return [v.name for v in self.scenario.vehicles]
+
+    def save(self, out_dir: str | os.PathLike) -> Path:
+        """Write ``metrics.json`` and ``trajectory.npz`` (no pickles) into ``out_dir``."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        n_act = np.array([_n_controls(v) for v in self.scenario.vehicles], dtype=np.int64)
+        C = int(n_act.max()) if n_act.size else 0
+        tmp = out / "trajectory.npz.tmp"
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(
+                fh, t=self.t, position=self.position, velocity=self.velocity,
+                quaternion=self.quaternion, angular_velocity=self.angular_velocity,
+                clearance=self.clearance, controls=self.controls[:, :, :C], controls_count=n_act,
+                force=self.force, torque=self.torque, avoidance_weight=self.avoidance_weight,
+                lyapunov=self.lyapunov, vehicle_names=np.array(self.vehicle_names, dtype=str))
+        os.replace(tmp, out / "trajectory.npz")
+        tmp = out / "metrics.json.tmp"
+        tmp.write_text(json.dumps(_jsonable(self.metrics), indent=2) + "\n")
+        os.replace(tmp, out / "metrics.json")
+        return out
+
+
+def _n_controls(spec) -> int:
+    p = spec.params
+    return p.allocation_matrix().shape[1] if p.fully_actuated else 4
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        x = float(x)
+        return x if math.isfinite(x) else None
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x

@@ -1,0 +1,84 @@
+"""The ten-thruster nanosatellite of §VI-A (Fig. 1, Fig. 2).
+
+The paper gives the allocation matrix B but no numbers. The values below are this
+project's choice for a conceptual 0.3 m cube nanosatellite (6U-class mass), kept here and
+nowhere else:
+
+- mass 5 kg; uniform-cube inertia m s²/6 = 0.075 kg m² about each axis;
+- thruster offsets a = h = 0.1 m (lateral and vertical, see B);
+- body shape: a 0.3 m cube;
+- gains: k_x = 0.5 N/m, k_v = 1.5 N s/m (about 0.3 rad/s, damping 0.47 for 5 kg), attitude
+  K_R = 0.2 N m, K_ω = 0.3 N m s (about 2.3 rad/s, damping 0.87 for 0.075 kg m²);
+  k_g = 25 with v_max = 0.5 m/s, i.e. k_g v_max = 12.5 kg/s, several times m ‖ẋ‖ at the
+  speeds reached (NOTES.md, "The scale of k_g": the turn radius m‖ẋ‖d/(k_g v_max) must stay
+  below d); detection range 2 m.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..control.config import ControllerConfig
+from ..geometry.shapes import Box, Shape
+
+__all__ = ["SatelliteParams", "satellite_allocation_matrix"]
+
+
+def satellite_allocation_matrix(a: float, h: float) -> np.ndarray:
+    """B of §VI-A, shape (6, 10): rows τ_x, τ_y, τ_z, f_x, f_y, f_z (body frame)."""
+    return np.array([
+        [0, -h, 0, h, h, 0, -h, 0, 0, 0],
+        [h, 0, -h, 0, 0, h, 0, -h, 0, 0],
+        [a, a, a, a, -a, -a, -a, -a, 0, 0],
+        [-1, 0, 1, 0, 0, 1, 0, -1, 0, 0],
+        [0, -1, 0, 1, -1, 0, 1, 0, 0, 0],
+        [0, 0, 0, 0, 0, 0, 0, 0, 1, -1],
+    ], dtype=float)
+
+
+@dataclass(frozen=True)
+class SatelliteParams:
+    """Physical parameters of the satellite (SI units)."""
+
+    mass: float = 5.0                                  # kg
+    inertia: tuple[float, float, float] = (0.075, 0.075, 0.075)  # principal J_x, J_y, J_z, kg m²
+    a: float = 0.1                                     # lateral thruster offset, m
+    h: float = 0.1                                     # vertical thruster offset, m
+    size: tuple[float, float, float] = (0.3, 0.3, 0.3)  # body box side lengths, m
+    allocation: tuple[tuple[float, ...], ...] | None = None  # custom B (6 x c); None: §VI-A's B(a, h)
+
+    model_name = "satellite"
+    fully_actuated = True
+
+    def validated(self) -> "SatelliteParams":
+        _pos("params.mass", self.mass)
+        if len(self.inertia) != 3:
+            raise ValueError(f"params.inertia: must have 3 numbers, got {len(self.inertia)}")
+        for i, j in enumerate(self.inertia):
+            _pos(f"params.inertia[{i}]", j)
+        _pos("params.a", self.a)
+        _pos("params.h", self.h)
+        for i, s in enumerate(self.size):
+            _pos(f"params.size[{i}]", s)
+        return self
+
+    def allocation_matrix(self) -> np.ndarray:
+        if self.allocation is not None:
+            return np.asarray(self.allocation, dtype=float)
+        return satellite_allocation_matrix(self.a, self.h)
+
+    def default_shape(self) -> Shape:
+        return Box(self.size)
+
+    @staticmethod
+    def default_controller() -> ControllerConfig:
+        return ControllerConfig(
+            type="gyroscopic", k_x=0.5, k_v=1.5, K_R=(0.2, 0.2, 0.2), K_omega=(0.3, 0.3, 0.3),
+            k_g=25.0, v_max=0.5, detection_range=2.0, activation="on-off")
+
+
+def _pos(name, x):
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x <= 0.0:
+        raise ValueError(f"{name}: must be a finite number > 0, got {x!r}")
