@@ -12,7 +12,7 @@ import numpy as np
 
 from .._jit import jit
 
-__all__ = ["MAX_ACTUATORS", "AllocationError", "allocation_pseudo_inverse", "allocate_pinv"]
+__all__ = ["MAX_ACTUATORS", "AllocationError", "allocation_pseudo_inverse", "allocate_pinv", "quadrotor_mix"]
 
 MAX_ACTUATORS = 12  # largest c the compiled kernels hold
 
@@ -47,3 +47,40 @@ def allocate_pinv(B_pinv, n_act, tau_body, f_body, u):
         for j in range(3):
             s += B_pinv[i, j] * tau_body[j] + B_pinv[i, 3 + j] * f_body[j]
         u[i] = s
+
+
+@jit
+def quadrotor_mix(k_t, k_m, arm, thrust, tau, speed_min, speed_max, speeds):
+    """Rotor speeds from (u, τ) through eqs. (15)–(16), clipped to [speed_min, speed_max].
+
+    Rotors 1 and 3 sit on the body ±x axis, 2 and 4 on ±y ("+" layout of eq. 15):
+    τ_x = l k_t (u₄² − u₂²), τ_y = l k_t (u₃² − u₁²), τ_z = k_m (u₁² − u₂² + u₃² − u₄²),
+    u = k_t Σ uᵢ². Writes rotor speeds (rad/s) into ``speeds`` (4,) and returns
+    (saturated, thrust applied (N), torque applied (3,) N m): when a squared speed would
+    leave its range it is clipped and the wrench actually produced is returned.
+    """
+    A = thrust / k_t
+    X = tau[0] / (arm * k_t)
+    Y = tau[1] / (arm * k_t)
+    Z = tau[2] / k_m
+    s = np.empty(4)
+    s[0] = 0.5 * (0.5 * (A + Z) - Y)
+    s[2] = 0.5 * (0.5 * (A + Z) + Y)
+    s[1] = 0.5 * (0.5 * (A - Z) - X)
+    s[3] = 0.5 * (0.5 * (A - Z) + X)
+    lo = speed_min * speed_min
+    hi = speed_max * speed_max
+    saturated = False
+    for i in range(4):
+        if not (s[i] >= lo):     # also catches NaN
+            s[i] = lo
+            saturated = True
+        elif s[i] > hi:
+            s[i] = hi
+            saturated = True
+        speeds[i] = np.sqrt(s[i])
+    out_tau = np.empty(3)
+    out_tau[0] = arm * k_t * (s[3] - s[1])
+    out_tau[1] = arm * k_t * (s[2] - s[0])
+    out_tau[2] = k_m * (s[0] - s[1] + s[2] - s[3])
+    return saturated, k_t * (s[0] + s[1] + s[2] + s[3]), out_tau

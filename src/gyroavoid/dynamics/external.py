@@ -15,7 +15,7 @@ import numpy as np
 
 from .._jit import jit
 
-__all__ = ["ENV_NONE", "ENV_GRAVITY", "ENV_ORBIT", "external_force", "cw_closed_form"]
+__all__ = ["ENV_NONE", "ENV_GRAVITY", "ENV_ORBIT", "external_force", "external_force_rate", "cw_closed_form"]
 
 ENV_NONE = 0
 ENV_GRAVITY = 1
@@ -38,6 +38,18 @@ def external_force(env_kind, gravity, orbit_rate, mass, x, v):
         f[0] = mass * (2.0 * w * v[2])
         f[1] = mass * (-w * w * x[1])
         f[2] = mass * (-2.0 * w * v[0] + 3.0 * w * w * x[2])
+    return f
+
+
+@jit
+def external_force_rate(env_kind, orbit_rate, mass, v, a):
+    """d f_ext / dt along the motion, N/s, shape (3,), given velocity v and acceleration a (3,)."""
+    f = np.zeros(3)
+    if env_kind == ENV_ORBIT:
+        w = orbit_rate
+        f[0] = mass * (2.0 * w * a[2])
+        f[1] = mass * (-w * w * v[1])
+        f[2] = mass * (-2.0 * w * a[0] + 3.0 * w * w * v[2])
     return f
 
 

@@ -14,26 +14,31 @@ import numpy as np
 
 from .._jit import jit
 from ..control.fully_actuated import algorithm1
-from ..control.gyroscopic import total_gyroscopic_force
-from ..dynamics.actuators import MAX_ACTUATORS
-from ..dynamics.external import external_force
+from ..control.gyroscopic import VD_BRAKE, admissible_desired_velocity, total_gyroscopic_force
+from ..control.underactuated import CS_FLAG, CS_U, algorithm2
+from ..dynamics.actuators import MAX_ACTUATORS, quadrotor_mix
+from ..dynamics.external import external_force, external_force_rate
+from ..geometry.so3 import matvec3
+from .reference import reference_state, desired_state
 from ..dynamics.integrator import rkmk4_step
 from ..geometry.distance_kernels import pair_signed_distance
 from .world import CTRL_NONE, MODEL_FULLY_ACTUATED
 
 __all__ = ["N_ACC", "A_MIN_CLEAR", "A_FIRST_COLL", "A_PATH", "A_EFFORT", "A_ACTIVE", "A_LAST_OUT",
-           "A_SAT", "A_STEPS", "A_MIN_CLEAR_T", "new_accumulators", "compute_pairs", "advance_world"]
+           "A_SAT", "A_STEPS", "A_MIN_CLEAR_T", "A_TRACK_SQ", "A_TRACK_MAX", "new_accumulators", "compute_pairs", "advance_world"]
 
 # Per-vehicle accumulators (columns of ``acc``)
 A_MIN_CLEAR = 0    # smallest true clearance so far, m
 A_FIRST_COLL = 1   # time of the first collision, s (−1: none)
 A_PATH = 2         # path length, m
-A_EFFORT = 3       # ∫ Σ|u_i| dt, input units × s
+A_EFFORT = 3       # thrust impulse ∫ Σ|thrust_i| dt, N s
 A_ACTIVE = 4       # controller periods with avoidance active
 A_LAST_OUT = 5     # last evaluation time with position error ≥ tolerance, s (−1: none)
 A_SAT = 6          # controller periods with an actuator command saturated
 A_STEPS = 7        # controller periods run
 A_MIN_CLEAR_T = 8  # time of the smallest clearance, s
+A_TRACK_SQ = 9     # Σ ‖x − x_r(t)‖² over controller periods, m² (reference tracking)
+A_TRACK_MAX = 10   # max ‖x − x_r(t)‖, m
 N_ACC = 12
 
 
@@ -68,34 +73,31 @@ def compute_pairs(veh, obs, pos, rot, pair_a, pair_b, pair_bveh, pair_analytic, 
 
 
 @jit
-def desired_state(rec, t):
-    """(x_d, ẋ_d, ẍ_d), each (3,), for vehicle record ``rec`` at time t: its goal, at rest."""
-    return rec.goal_pos.copy(), np.zeros(3), np.zeros(3)
-
-
-@jit
-def vehicle_control(rec, t, x, v, R, w, cst, normals, dists, visible, count,
+def vehicle_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count,
                     env_kind, gravity, orbit_rate, u):
     """One controller evaluation for one vehicle.
 
-    Writes actuator commands into ``u``; returns (f_body (3,) N, τ_body (3,) N m,
-    avoidance weight, Lyapunov value V of eq. 9, saturated flag).
+    Writes actuator commands into ``u`` (thrusts N for thrusters, rotor speeds rad/s for
+    rotors); returns (f_body (3,) N, τ_body (3,) N m, avoidance weight, Lyapunov value
+    (V of eq. 9 or V₂ of eq. 26), saturated flag, thrust impulse rate Σ|thrust_i| N).
     """
     f_body = np.zeros(3)
     tau_body = np.zeros(3)
     for i in range(u.shape[0]):
         u[i] = 0.0
-    xd, vd, ad = desired_state(rec, t)
-    V = 0.0
-    for i in range(3):
-        V += 0.5 * rec.k_x * (x[i] - xd[i]) ** 2 + 0.5 * rec.mass * (v[i] - vd[i]) ** 2
     if rec.controller == CTRL_NONE:
-        return f_body, tau_body, 0.0, V, False
+        xd, vd, ad, jd, sd = desired_state(rec, t, 0.0)
+        V = 0.0
+        for i in range(3):
+            V += 0.5 * rec.k_x * (x[i] - xd[i]) ** 2 + 0.5 * rec.mass * (v[i] - vd[i]) ** 2
+        return f_body, tau_body, 0.0, V, False, 0.0
     f_ext = external_force(env_kind, gravity, orbit_rate, rec.mass, x, v)
     f_gyro, weight = total_gyroscopic_force(v, normals, dists, visible, count, rec.k_g, rec.v_max,
                                             rec.detection_range, rec.activation,
                                             rec.distance_band, rec.heading_band)
+    xd, vd, ad, jd, sd = desired_state(rec, t, weight)
     saturated = False
+    thrust_sum = 0.0
     if rec.model == MODEL_FULLY_ACTUATED:
         Rd = np.empty((3, 3))
         for r in range(3):
@@ -113,7 +115,32 @@ def vehicle_control(rec, t, x, v, R, w, cst, normals, dists, visible, count,
                 s_f += rec.B[3 + r, c] * u[c]
             tau_body[r] = s_t
             f_body[r] = s_f
-    return f_body, tau_body, weight, V, saturated
+        for c in range(rec.n_act):
+            thrust_sum += abs(u[c])
+        V = 0.0
+        vd_eff = admissible_desired_velocity(vd, f_gyro, weight, rec.vd_rule)
+        for i in range(3):
+            V += 0.5 * rec.k_x * (x[i] - xd[i]) ** 2 + 0.5 * rec.mass * (v[i] - vd_eff[i]) ** 2
+    else:
+        vd_eff = admissible_desired_velocity(vd, f_gyro, weight, rec.vd_rule)
+        if weight > 0.0 and rec.vd_rule == VD_BRAKE:
+            ad = np.zeros(3)
+            jd = np.zeros(3)
+            sd = np.zeros(3)
+        Re = matvec3(R, rec.e)
+        acc = (f_ext + Re * cst[CS_U]) / rec.mass
+        f_ext_dot = external_force_rate(env_kind, orbit_rate, rec.mass, v, acc)
+        thrust, tau_cmd, V = algorithm2(rec.mass, rec.J, rec.e, rec.k_x, rec.k_v, rec.k_eta, rec.k_zeta,
+                                        rec.k_yaw, rec.u_floor, rec.derivatives, dt,
+                                        x, v, R, w, xd, vd_eff, ad, jd, sd, f_ext, f_ext_dot, f_gyro, cst)
+        sat, thrust_app, tau_app = quadrotor_mix(rec.k_t, rec.k_m, rec.arm, thrust, tau_cmd,
+                                                 rec.rotor_min, rec.rotor_max, u[:4])
+        saturated = sat or cst[CS_FLAG] > 0.0
+        for i in range(3):
+            f_body[i] = rec.e[i] * thrust_app
+            tau_body[i] = tau_app[i]
+        thrust_sum = thrust_app
+    return f_body, tau_body, weight, V, saturated, thrust_sum
 
 
 @jit
@@ -164,7 +191,7 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate,
                 collided = True
                 if acc[i, A_FIRST_COLL] < 0.0:
                     acc[i, A_FIRST_COLL] = t
-            f_b, t_b, wgt, V, sat = vehicle_control(rec, t, pos[i], vel[i], rot[i], omg[i], cstate[i],
+            f_b, t_b, wgt, V, sat, thr = vehicle_control(rec, t, dt, pos[i], vel[i], rot[i], omg[i], cstate[i],
                                                     sc_n[i], sc_d[i], sc_vis[i], cnt,
                                                     env_kind, gravity, orbit_rate, u_all[i])
             for c in range(3):
@@ -196,10 +223,13 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate,
                     acc[i, A_ACTIVE] += 1.0
                 if sat:
                     acc[i, A_SAT] += 1.0
-                eff = 0.0
-                for c in range(rec.n_act):
-                    eff += abs(u_all[i, c])
-                acc[i, A_EFFORT] += eff * dt
+                acc[i, A_EFFORT] += thr * dt
+                if rec.ref_kind != 0:
+                    xr, _, _, _, _ = reference_state(rec, t)
+                    te = math.sqrt((pos[i, 0] - xr[0]) ** 2 + (pos[i, 1] - xr[1]) ** 2 + (pos[i, 2] - xr[2]) ** 2)
+                    acc[i, A_TRACK_SQ] += te * te
+                    if te > acc[i, A_TRACK_MAX]:
+                        acc[i, A_TRACK_MAX] = te
         if record or (collided and stop_on_collision):
             r_count[0] += 1
         if collided and stop_on_collision:

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..geometry.so3 import rotation_angle_deg
 from .kernel import (A_ACTIVE, A_EFFORT, A_FIRST_COLL, A_LAST_OUT, A_MIN_CLEAR, A_PATH, A_SAT,
-                     A_STEPS)
+                     A_STEPS, A_TRACK_MAX, A_TRACK_SQ)
 
 __all__ = ["vehicle_metrics"]
 
@@ -44,4 +44,7 @@ def vehicle_metrics(scenario, acc: np.ndarray, final_pos, final_vel, final_rot, 
             "avoidance_active_fraction": float(a[A_ACTIVE] / steps),
             "saturated_fraction": float(a[A_SAT] / steps),
         })
+        if spec.reference is not None:
+            out[-1]["tracking_error_rms_m"] = float(np.sqrt(a[A_TRACK_SQ] / steps))
+            out[-1]["tracking_error_max_m"] = float(a[A_TRACK_MAX])
     return out

@@ -15,7 +15,7 @@ import numpy as np
 from ..control.config import ControllerConfig
 from ..geometry.shapes import Shape
 
-__all__ = ["Goal", "VehicleSpec", "ObstacleSpec", "Environment", "Scenario"]
+__all__ = ["Goal", "VehicleSpec", "ObstacleSpec", "Environment", "Scenario", "Reference", "MAX_WAYPOINTS"]
 
 
 def _vec(name: str, v, n: int = 3) -> np.ndarray:
@@ -68,6 +68,7 @@ class VehicleSpec:
     angular_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))  # rad/s, body
     controller: ControllerConfig | None = None   # None: the model's default
     shape: Shape | None = None                   # None: the model's default
+    reference: "Reference | None" = None         # track x_r(t) instead of resting at the goal
 
     def __post_init__(self):
         object.__setattr__(self, "position", _vec("position", self.position))
@@ -153,3 +154,89 @@ class Scenario:
     def n_steps(self) -> int:
         """Number of controller periods."""
         return int(round(self.duration / self.dt))
+
+
+REFERENCE_KINDS = ("line", "circle", "waypoints")
+MAX_WAYPOINTS = 33   # a waypoint reference holds at most this many points (32 spline segments)
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """A reference trajectory x_r(t) to track (§III), and the look-ahead used while avoiding.
+
+    - ``line``: x_r(t) = start + velocity · t (m, m/s);
+    - ``circle``: centre, radius (m), speed (m/s) along the circle, in the plane normal to
+      ``axis`` (default z), starting at angle ``phase`` (rad) from the plane's first axis;
+    - ``waypoints``: ``times`` (K,) s increasing and ``points`` (K, 3) m, joined by a C² cubic
+      spline with zero velocity at both ends, held at the last point afterwards.
+
+    While the gyroscopic term is active with weight w the vehicle steers to
+    x_d = x_r(t + w·lookahead) instead of x_r(t) (x_d = x_r(t_g) of §III with a smooth t_g),
+    with ẋ_d made admissible for condition (12) by the controller's ``desired_velocity`` rule.
+    """
+
+    kind: str
+    lookahead: float = 1.0                 # s
+    start: np.ndarray | None = None        # line
+    velocity: np.ndarray | None = None     # line
+    center: np.ndarray | None = None       # circle
+    radius: float = 1.0                    # circle
+    speed: float = 1.0                     # circle
+    axis: np.ndarray | None = None         # circle (default z)
+    phase: float = 0.0                     # circle
+    times: np.ndarray | None = None        # waypoints (K,)
+    points: np.ndarray | None = None       # waypoints (K, 3)
+
+    def __post_init__(self):
+        if self.kind not in REFERENCE_KINDS:
+            raise ValueError(f"reference.kind: must be one of {', '.join(REFERENCE_KINDS)}, got {self.kind!r}")
+        if not math.isfinite(self.lookahead) or self.lookahead < 0:
+            raise ValueError(f"reference.lookahead: must be a finite number >= 0, got {self.lookahead!r}")
+        if self.kind == "line":
+            object.__setattr__(self, "start", _vec("reference.start", self.start if self.start is not None else [0, 0, 0]))
+            if self.velocity is None:
+                raise ValueError("reference.velocity: is required for a line")
+            object.__setattr__(self, "velocity", _vec("reference.velocity", self.velocity))
+        elif self.kind == "circle":
+            if self.center is None:
+                raise ValueError("reference.center: is required for a circle")
+            object.__setattr__(self, "center", _vec("reference.center", self.center))
+            ax = _vec("reference.axis", self.axis if self.axis is not None else [0, 0, 1])
+            if np.linalg.norm(ax) < 1e-9:
+                raise ValueError("reference.axis: must be non-zero")
+            object.__setattr__(self, "axis", ax / np.linalg.norm(ax))
+            for key in ("radius", "speed"):
+                val = getattr(self, key)
+                if not math.isfinite(val) or val <= 0:
+                    raise ValueError(f"reference.{key}: must be a finite number > 0, got {val!r}")
+            if not math.isfinite(self.phase):
+                raise ValueError("reference.phase: must be finite")
+        else:
+            if self.times is None or self.points is None:
+                raise ValueError("reference.times: waypoints need times and points")
+            t = np.asarray(self.times, float).reshape(-1)
+            p = np.asarray(self.points, float)
+            if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] != t.size:
+                raise ValueError(f"reference.points: need one [x, y, z] per time ({t.size}), got shape {p.shape}")
+            if t.size < 2 or t.size > MAX_WAYPOINTS:
+                raise ValueError(f"reference.times: need 2 to {MAX_WAYPOINTS} waypoints, got {t.size}")
+            if not (np.all(np.isfinite(t)) and np.all(np.isfinite(p))):
+                raise ValueError("reference.points: must be finite numbers")
+            if np.any(np.diff(t) <= 0):
+                raise ValueError("reference.times: must be strictly increasing")
+            object.__setattr__(self, "times", t)
+            object.__setattr__(self, "points", p)
+
+    def evaluate(self, t) -> tuple[np.ndarray, np.ndarray]:
+        """x_r(t) and ẋ_r(t) for times t (T,) → (T, 3), (T, 3). Uses the compiled evaluator."""
+        from .reference import pack_reference, reference_state
+        from .world import VEHICLE_DTYPE
+        rec = np.zeros(1, VEHICLE_DTYPE)
+        pack_reference(rec[0], self)
+        t = np.atleast_1d(np.asarray(t, float))
+        xs = np.zeros((t.size, 3))
+        vs = np.zeros((t.size, 3))
+        for k, tk in enumerate(t):
+            x, v, _, _, _ = reference_state(rec[0], tk)
+            xs[k], vs[k] = x, v
+        return xs, vs

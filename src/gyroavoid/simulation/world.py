@@ -16,7 +16,8 @@ from ..dynamics.actuators import MAX_ACTUATORS, allocation_pseudo_inverse
 from ..dynamics.external import ENV_GRAVITY, ENV_NONE, ENV_ORBIT
 from ..geometry.distance_kernels import is_analytic_pair
 from ..geometry.shapes import Shape
-from .spec import Scenario
+from .reference import pack_reference
+from .spec import MAX_WAYPOINTS, Scenario
 
 __all__ = [
     "MODEL_FULLY_ACTUATED", "MODEL_UNDERACTUATED", "CTRL_NONE", "CTRL_GYROSCOPIC",
@@ -42,6 +43,13 @@ VEHICLE_DTYPE = np.dtype([
     ("vd_rule", np.int64), ("derivatives", np.int64),
     ("goal_pos", np.float64, 3), ("goal_R", np.float64, (3, 3)), ("has_goal_att", np.int64),
     ("goal_tol", np.float64),
+    # under-actuated (quadrotor) fields
+    ("arm", np.float64), ("k_t", np.float64), ("k_m", np.float64),
+    ("rotor_min", np.float64), ("rotor_max", np.float64), ("e", np.float64, 3),
+    ("k_yaw", np.float64), ("u_floor", np.float64),
+    # reference trajectory (see simulation/reference.py)
+    ("ref_kind", np.int64), ("ref_prm", np.float64, 16), ("lookahead", np.float64),
+    ("ref_n", np.int64), ("ref_t", np.float64, MAX_WAYPOINTS), ("ref_c", np.float64, (MAX_WAYPOINTS - 1, 4, 3)),
 ], align=True)
 
 OBSTACLE_DTYPE = np.dtype([
@@ -118,6 +126,7 @@ def _pack_vehicle(rec, spec) -> None:
     rec["derivatives"] = 1 if c.derivatives == "exact" else 0
     rec["goal_pos"] = spec.goal.position
     rec["goal_tol"] = spec.goal.tolerance
+    pack_reference(rec, spec.reference)
     if spec.goal.attitude is not None:
         rec["has_goal_att"] = 1
         rec["goal_R"] = spec.goal.attitude

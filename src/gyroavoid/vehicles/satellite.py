@@ -7,11 +7,12 @@ nowhere else:
 - mass 5 kg; uniform-cube inertia m s²/6 = 0.075 kg m² about each axis;
 - thruster offsets a = h = 0.1 m (lateral and vertical, see B);
 - body shape: a 0.3 m cube;
-- gains: k_x = 0.5 N/m, k_v = 1.5 N s/m (about 0.3 rad/s, damping 0.47 for 5 kg), attitude
+- gains: k_x = 1.0 N/m, k_v = 3.0 N s/m (about 0.45 rad/s, damping 0.67 for 5 kg), attitude
   K_R = 0.2 N m, K_ω = 0.3 N m s (about 2.3 rad/s, damping 0.87 for 0.075 kg m²);
-  k_g = 25 with v_max = 0.5 m/s, i.e. k_g v_max = 12.5 kg/s, several times m ‖ẋ‖ at the
-  speeds reached (NOTES.md, "The scale of k_g": the turn radius m‖ẋ‖d/(k_g v_max) must stay
-  below d); detection range 2 m.
+  k_g = 10 with v_max = 0.5 m/s, i.e. k_g v_max = 5 kg/s, about m‖ẋ‖ at the ≈ 1 m/s reached
+  in Fig. 2 (NOTES.md, "The scale of k_g": the turn radius m‖ẋ‖d/(k_g v_max) must stay below
+  d). In the Fig. 2 scene k_g = 2.5 grazes the sphere (9 cm), 5 passes at 23 cm, 10 at 63 cm
+  and 25 at 1.27 m but takes twice as long to settle; detection range 2 m.
 """
 from __future__ import annotations
 
@@ -75,8 +76,8 @@ class SatelliteParams:
     @staticmethod
     def default_controller() -> ControllerConfig:
         return ControllerConfig(
-            type="gyroscopic", k_x=0.5, k_v=1.5, K_R=(0.2, 0.2, 0.2), K_omega=(0.3, 0.3, 0.3),
-            k_g=25.0, v_max=0.5, detection_range=2.0, activation="on-off")
+            type="gyroscopic", k_x=1.0, k_v=3.0, K_R=(0.2, 0.2, 0.2), K_omega=(0.3, 0.3, 0.3),
+            k_g=10.0, v_max=0.5, detection_range=2.0, activation="on-off")
 
 
 def _pos(name, x):

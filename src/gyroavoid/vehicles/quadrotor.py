@@ -1,0 +1,94 @@
+"""The quadrotor of §VI-B: four rotors, eqs. (15)–(16), gravity as f_ext (Fig. 4).
+
+Physical parameters are those of the AscTec Hummingbird as published in RotorPy's
+parameter set (S. Folk et al., "RotorPy: A Python-based Multirotor Simulator with
+Aerodynamics for Education and Research", 2023; file ``vehicles/hummingbird_params.py``):
+mass 0.5 kg, J = diag(3.65, 3.68, 7.03)·10⁻³ kg m², arm 0.17 m, rotor radius 0.10 m,
+thrust coefficient k_t = 5.57·10⁻⁶ N/(rad/s)², drag-moment coefficient
+k_m = 1.36·10⁻⁷ N m/(rad/s)², rotor speeds 0–1500 rad/s. Hover needs ≈ 469 rad/s per rotor.
+
+This project's choices: the rotors in the "+" layout of eq. (15); the vehicle's region
+A(R, x) is its bounding sphere of radius arm + rotor radius = 0.27 m (conservative, and a
+closed-form distance to every simple obstacle); smooth activation (the paper's on/off
+switch makes Algorithm 2's finite differences spike, see control/activation.py); and the
+gains below, chosen in the Fig. 4 scene: a slow position loop (k_x = 0.15 N/m,
+k_v = 0.5 N s/m: 0.55 rad/s, damping 0.91 for 0.5 kg) so the vehicle meets the obstacle at
+about 1 m/s ("at low speeds", §VI-B), a faster backstepping chain (k_η = 6, k_ζ = 12 1/s),
+and k_g v_max = 1 kg/s, about twice m‖ẋ‖ there. With k_x = 1 the vehicle reaches ≈ 3 m/s,
+the lateral force k_g v_max‖ẋ‖/d exceeds what the rotors can give, and the run diverges.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..control.config import ControllerConfig
+from ..geometry.shapes import Shape, Sphere
+
+__all__ = ["QuadrotorParams"]
+
+
+@dataclass(frozen=True)
+class QuadrotorParams:
+    """Physical parameters of the quadrotor (SI units)."""
+
+    mass: float = 0.5                                       # kg
+    inertia: tuple[float, float, float] = (3.65e-3, 3.68e-3, 7.03e-3)  # kg m²
+    arm: float = 0.17                                       # rotor distance from the centre, m
+    rotor_radius: float = 0.10                              # m
+    k_t: float = 5.57e-6                                    # thrust coefficient, N/(rad/s)²
+    k_m: float = 1.36e-7                                    # drag moment coefficient, N m/(rad/s)²
+    rotor_speed_min: float = 0.0                            # rad/s
+    rotor_speed_max: float = 1500.0                         # rad/s
+    yaw_damping: float = 2.0                                # k_yaw of Algorithm 2's yaw-rate damping, 1/s
+    thrust_floor: float = 0.05                              # u is kept above this before dividing, N
+
+    model_name = "quadrotor"
+    fully_actuated = False
+
+    def validated(self) -> "QuadrotorParams":
+        for name in ("mass", "arm", "rotor_radius", "k_t", "k_m", "rotor_speed_max", "yaw_damping",
+                     "thrust_floor"):
+            _pos(f"params.{name}", getattr(self, name))
+        if len(self.inertia) != 3:
+            raise ValueError(f"params.inertia: must have 3 numbers, got {len(self.inertia)}")
+        for i, j in enumerate(self.inertia):
+            _pos(f"params.inertia[{i}]", j)
+        if not math.isfinite(self.rotor_speed_min) or self.rotor_speed_min < 0:
+            raise ValueError(f"params.rotor_speed_min: must be a finite number >= 0, got {self.rotor_speed_min!r}")
+        if self.rotor_speed_min >= self.rotor_speed_max:
+            raise ValueError("params.rotor_speed_min: must be below rotor_speed_max")
+        return self
+
+    @property
+    def hover_rotor_speed(self) -> float:
+        """Rotor speed that holds the vehicle against 9.81 m/s² gravity, rad/s."""
+        return math.sqrt(self.mass * 9.81 / (4.0 * self.k_t))
+
+    def default_shape(self) -> Shape:
+        return Sphere(self.arm + self.rotor_radius)
+
+    @staticmethod
+    def default_controller() -> ControllerConfig:
+        return ControllerConfig(
+            type="gyroscopic", k_x=0.15, k_v=0.5, k_eta=6.0, k_zeta=12.0,
+            k_g=1.0, v_max=1.0, detection_range=1.0, activation="smooth")
+
+    def pack(self, rec) -> None:
+        """Fill the quadrotor fields of a VEHICLE_DTYPE record."""
+        rec["n_act"] = 4
+        rec["arm"] = self.arm
+        rec["k_t"] = self.k_t
+        rec["k_m"] = self.k_m
+        rec["rotor_min"] = self.rotor_speed_min
+        rec["rotor_max"] = self.rotor_speed_max
+        rec["e"] = np.array([0.0, 0.0, 1.0])
+        rec["k_yaw"] = self.yaw_damping
+        rec["u_floor"] = self.thrust_floor
+
+
+def _pos(name, x):
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x <= 0.0:
+        raise ValueError(f"{name}: must be a finite number > 0, got {x!r}")
