@@ -4,3 +4,7 @@ from .result import SimulationResult
 from .simulator import simulate
 
 __all__ = ["Environment", "Goal", "ObstacleSpec", "Scenario", "VehicleSpec", "SimulationResult", "simulate"]
+from .spec import Reference
+from .standalone import AvoidanceController, ControlOutput
+
+__all__ += ["Reference", "AvoidanceController", "ControlOutput"]
