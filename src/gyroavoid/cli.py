@@ -1,0 +1,178 @@
+"""The ``gyroavoid`` command.
+
+::
+
+    gyroavoid run SCENARIO [--out DIR] [--no-figure]   # built-in name or path to a .toml
+    gyroavoid list                                       # built-in scenarios
+    gyroavoid --version
+
+Exit codes: 0 when the command completed (a run that collides has completed: a collision
+is a result), 1 when results could not be written, 2 for bad input (usage, scenario
+file, scenario values). Bad input is reported as one line ``gyroavoid: error: ...`` on
+stderr, before anything is written. Internal errors keep their traceback.
+
+Each subcommand is one ``_cmd_<name>(args) -> int`` function registered in
+:func:`build_parser`; set-up problems are raised as :class:`UsageError`.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["main", "build_parser", "UsageError"]
+
+PROG = "gyroavoid"
+EXIT_OK = 0
+EXIT_FAILURE = 1
+EXIT_USAGE = 2
+
+
+class UsageError(Exception):
+    """Bad input from the user: reported as one line, exit code 2."""
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version("gyroavoid")
+    except PackageNotFoundError:  # pragma: no cover - running from a source tree without install
+        return "unknown"
+
+
+def _one_line(text: object) -> str:
+    return " ".join(str(text).split())
+
+
+def _fmt(x, unit: str = "", spec: str = ".3g") -> str:
+    return "n/a" if x is None else f"{x:{spec}}{unit}"
+
+
+# --------------------------------------------------------------------------- run
+
+def _setup_run(args):
+    """Load and check everything a run needs; raise UsageError on bad input. Writes nothing."""
+    from .dynamics.actuators import AllocationError
+    from .errors import ScenarioError
+    from .scenarios import load_scenario
+
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as err:
+        prefix = f"{err.source}: " if err.source else ""
+        raise UsageError(f"{prefix}{err}") from err
+    out = Path(args.out) if args.out is not None else Path("runs") / scenario.name
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out: {out} exists and is not a directory")
+    try:
+        # The packing the simulator does first: any remaining set-up problem shows here.
+        from .simulation.world import pack_world
+        pack_world(scenario)
+    except (AllocationError, ValueError) as err:
+        raise UsageError(f"{args.scenario}: {_one_line(err)}") from err
+    return scenario, out
+
+
+def _summary_lines(result, out: Path) -> list[str]:
+    m = result.metrics
+    lines = [f"{m['scenario']}: simulated {m['duration_s']:.6g} s in {m['steps']} steps "
+             f"({m['wall_time_s']:.2f} s wall time){', stopped at the first collision' if m.get('stopped_at_collision') else ''}"]
+    for v in m["vehicles"]:
+        if v["collided"]:
+            coll = f"collided yes (t = {_fmt(v['first_collision_time_s'], ' s')})"
+        else:
+            coll = "collided no"
+        ttg = _fmt(v["time_to_goal_s"], " s") if v["time_to_goal_s"] is not None else "not reached"
+        lines.append(f"  {v['name']}: {coll}, min clearance {_fmt(v['min_clearance_m'], ' m')}, "
+                     f"position error {_fmt(v['final_position_error_m'], ' m')}, "
+                     f"attitude error {_fmt(v['final_attitude_error_deg'], ' deg')}, time to goal {ttg}")
+    lines.append(f"results: {out}")
+    return lines
+
+
+def _cmd_run(args) -> int:
+    scenario, out = _setup_run(args)
+    from .simulation import simulate
+
+    result = simulate(scenario)
+    try:
+        result.save(out)
+    except OSError as err:
+        print(f"{PROG}: error: cannot write results to {out}: {_one_line(err)}", file=sys.stderr)
+        return EXIT_FAILURE
+    figure = out / "figure.png"
+    if not args.no_figure:
+        try:
+            from .visualization.figure import save_run_figure
+        except ModuleNotFoundError as err:
+            if err.name not in ("gyroavoid.visualization", "gyroavoid.visualization.figure", "matplotlib"):
+                raise
+            print(f"{PROG}: warning: figure not written ({err.name} is not available)", file=sys.stderr)
+        else:
+            try:
+                save_run_figure(result, figure)
+            except OSError as err:
+                print(f"{PROG}: error: cannot write {figure}: {_one_line(err)}", file=sys.stderr)
+                return EXIT_FAILURE
+    for line in _summary_lines(result, out):
+        print(line)
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- list
+
+def _cmd_list(args) -> int:
+    from .errors import ScenarioError
+    from .scenarios import list_builtin
+
+    try:
+        items = list_builtin()
+    except ScenarioError as err:
+        raise UsageError(str(err)) from err
+    width = max((len(name) for name, _ in items), default=0)
+    for name, desc in items:
+        print(f"{name:<{width}}  {_one_line(desc)}".rstrip())
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- parser
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser; each subparser sets ``func`` to its ``_cmd_*`` function."""
+    parser = argparse.ArgumentParser(
+        prog=PROG, description="Gyroscopic obstacle avoidance for rigid-body vehicles in 3-D.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    p = sub.add_parser("run", help="simulate a scenario and save its results",
+                       description="Simulate a scenario; write metrics.json, trajectory.npz and figure.png.")
+    p.add_argument("scenario", metavar="SCENARIO", help="a built-in scenario name (see 'gyroavoid list') or a .toml file")
+    p.add_argument("--out", metavar="DIR", default=None, help="output directory (default: runs/<scenario name>)")
+    p.add_argument("--no-figure", action="store_true", help="do not draw figure.png")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("list", help="list the built-in scenarios", description="List the built-in scenarios.")
+    p.set_defaults(func=_cmd_list)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line ``argv`` (default ``sys.argv[1:]``); return the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # usage errors (2), --help and --version (0)
+        code = exc.code
+        return code if isinstance(code, int) else (EXIT_OK if code is None else EXIT_USAGE)
+    try:
+        return args.func(args)
+    except UsageError as err:
+        print(f"{PROG}: error: {_one_line(err)}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,610 @@
+"""Scenario files: TOML → validated :class:`~gyroavoid.simulation.spec.Scenario`.
+
+The format is described in :func:`scenario_from_dict` (and shown by the built-in files in
+``gyroavoid/scenarios/builtin/``). Everything a scenario says is checked before anything
+runs, and every problem is a :class:`~gyroavoid.errors.ScenarioError`
+whose one-line message starts with the field path, e.g.
+``vehicles[1].params.mass: must be a finite number > 0, got -1.0`` or
+``obstacles[0].radius: must be a number, got a string ('1')``.
+
+Checks made here, beyond those of the dataclasses themselves: unknown keys in every table
+(with the allowed ones listed), TOML types, NaN and infinities, vector lengths, unit
+quaternions (|q| within 1e-3 of 1), vehicle models and shape types, the rank of custom
+allocation matrices, and that no vehicle starts inside or touching an obstacle present
+at t = 0 or another vehicle (true signed distance through coal).
+"""
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import os
+import re
+import tomllib
+import types
+import typing
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+
+from ..errors import ScenarioError
+
+__all__ = [
+    "SHAPE_TYPES", "QUATERNION_TOLERANCE", "MAX_RECORD_BYTES",
+    "scenario_from_dict", "loads_scenario", "load_scenario_file", "check_initial_clearance",
+]
+
+#: Shape types of ``[[obstacles]]`` and ``vehicles[i].shape`` and the keys each one needs.
+_SHAPE_KEYS: dict[str, tuple[str, ...]] = {
+    "sphere": ("radius",),
+    "box": ("size",),
+    "cylinder": ("radius", "length"),
+    "capsule": ("radius", "length"),
+    "ellipsoid": ("radii",),
+    "convex": ("points",),
+    "hexagonal_prism": ("circumradius", "thickness"),
+}
+SHAPE_TYPES = tuple(_SHAPE_KEYS)
+
+QUATERNION_TOLERANCE = 1e-3   # accepted | |q| - 1 |; the quaternion is then normalised
+MAX_RECORD_BYTES = 2 * 1024**3  # refuse runs whose recorded time series would exceed this
+TOUCH_TOLERANCE = 1e-9        # m; a signed distance at or below this counts as contact
+
+_TOP_KEYS = ("name", "description", "duration", "dt", "substeps", "record_every", "stop_on_collision",
+             "environment", "vehicles", "obstacles")
+_ENV_KEYS = ("gravity", "orbit_rate")
+_VEHICLE_KEYS = ("name", "model", "position", "velocity", "attitude", "angular_velocity", "goal",
+                 "controller", "params", "shape", "reference")
+_GOAL_KEYS = ("position", "attitude", "tolerance")
+_OBSTACLE_KEYS = ("type", "position", "attitude", "appears_at", "name")
+_BROADCAST_GAINS = ("K_R", "K_omega")   # controller gains that accept one number for all axes
+_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
+# Floats recorded per vehicle and sample by the simulator (position, velocity, rotation,
+# angular velocity, clearance, controls, force, torque, weight, Lyapunov).
+_RECORDED_FLOATS = 3 + 3 + 9 + 3 + 1 + 12 + 3 + 3 + 1 + 1
+
+
+# --------------------------------------------------------------------------- helpers
+
+def _join(path: str | None, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def _describe(v: Any) -> str:
+    """How a TOML value looks to the user, for 'got …' messages."""
+    if isinstance(v, bool):
+        return f"a boolean ({str(v).lower()})"
+    if isinstance(v, (int, float)):
+        return f"the number {v!r}"
+    if isinstance(v, str):
+        s = v if len(v) <= 40 else v[:37] + "..."
+        return f"a string ({s!r})"
+    if isinstance(v, list):
+        return f"an array of {len(v)} item{'s' if len(v) != 1 else ''}"
+    if isinstance(v, dict):
+        return "a table"
+    return f"a {type(v).__name__} ({v})"   # TOML dates and times
+
+
+def _table(v: Any, path: str | None) -> dict:
+    if not isinstance(v, dict):
+        raise ScenarioError(f"must be a table, got {_describe(v)}", path or "scenario")
+    return v
+
+
+def _check_keys(tbl: Mapping, allowed: Iterable[str], path: str | None, what: str = "") -> None:
+    allowed = list(allowed)
+    for key in tbl:
+        if key not in allowed:
+            close = difflib.get_close_matches(key, allowed, n=1, cutoff=0.7)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ScenarioError(f"unknown key{hint}; allowed keys{what}: {', '.join(sorted(allowed))}",
+                                _join(path, key))
+
+
+def _require(tbl: Mapping, key: str, path: str | None, hint: str = "") -> Any:
+    if key not in tbl:
+        raise ScenarioError(f"missing{hint}", _join(path, key))
+    return tbl[key]
+
+
+def _number(v: Any, path: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ScenarioError(f"must be a number, got {_describe(v)}", path)
+    try:
+        x = float(v)
+    except OverflowError:
+        raise ScenarioError("must be a finite number, got an integer too large for a float", path) from None
+    if not math.isfinite(x):
+        raise ScenarioError(f"must be a finite number, got {x!r}", path)
+    return x
+
+
+def _positive(v: Any, path: str) -> float:
+    x = _number(v, path)
+    if x <= 0.0:
+        raise ScenarioError(f"must be a finite number > 0, got {x!r}", path)
+    return x
+
+
+def _integer(v: Any, path: str, minimum: int | None = None) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise ScenarioError(f"must be an integer, got {_describe(v)}", path)
+    if minimum is not None and v < minimum:
+        raise ScenarioError(f"must be an integer >= {minimum}, got {v!r}", path)
+    return v
+
+
+def _boolean(v: Any, path: str) -> bool:
+    if not isinstance(v, bool):
+        raise ScenarioError(f"must be true or false, got {_describe(v)}", path)
+    return v
+
+
+def _string(v: Any, path: str) -> str:
+    if not isinstance(v, str):
+        raise ScenarioError(f"must be a string, got {_describe(v)}", path)
+    return v
+
+
+def _name(v: Any, path: str) -> str:
+    s = _string(v, path)
+    if not _NAME_RE.match(s):
+        raise ScenarioError("must be a non-empty name made of letters, digits, '.', '_' and '-' "
+                            f"(starting with a letter or digit), got {s!r}", path)
+    return s
+
+
+def _vector(v: Any, path: str, n: int = 3) -> np.ndarray:
+    if not isinstance(v, list):
+        raise ScenarioError(f"must be an array of {n} numbers, got {_describe(v)}", path)
+    if len(v) != n:
+        raise ScenarioError(f"must be an array of {n} numbers, got {len(v)}", path)
+    return np.array([_number(x, f"{path}[{i}]") for i, x in enumerate(v)], dtype=float)
+
+
+def _rotation(v: Any, path: str) -> np.ndarray:
+    """A unit quaternion (w, x, y, z) → rotation matrix."""
+    from ..geometry.so3 import quat_to_matrix
+
+    q = _vector(v, path, 4)
+    n = float(np.linalg.norm(q))
+    if n == 0.0:
+        raise ScenarioError("must be a unit quaternion (w, x, y, z), got the zero quaternion", path)
+    if abs(n - 1.0) > QUATERNION_TOLERANCE:
+        raise ScenarioError(f"must be a unit quaternion (w, x, y, z) with norm 1 within {QUATERNION_TOLERANCE:g}, "
+                            f"got norm {n:.6g} (divide each number by {n:.6g})", path)
+    return quat_to_matrix(q / n)
+
+
+def _prefixed(err: ValueError, base: str | None, section: str | None) -> ScenarioError:
+    """A dataclass' ``ValueError('field: problem')`` as a ScenarioError with the full path."""
+    msg = " ".join(str(err).split())
+    m = re.match(r"^([A-Za-z_][\w.\[\]]*): (.*)$", msg)
+    if m:
+        rel, problem = m.groups()
+        if section and not (rel == section or rel.startswith(section + ".") or rel.startswith(section + "[")):
+            rel = f"{section}.{rel}"
+        return ScenarioError(problem, _join(base, rel))
+    where = _join(base, section) if section else base
+    return ScenarioError(msg, where or "scenario")
+
+
+@contextmanager
+def _reraise(base: str | None, section: str | None = None):
+    """Turn a library ValueError raised inside into a ScenarioError under ``base[.section]``."""
+    try:
+        yield
+    except ScenarioError:
+        raise
+    except ValueError as err:   # includes AllocationError
+        raise _prefixed(err, base, section) from err
+
+
+def _hints(cls) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def _init_fields(cls) -> list[str]:
+    return [f.name for f in dataclasses.fields(cls) if f.init]
+
+
+def _coerce(v: Any, hint: Any, path: str) -> Any:
+    """Check a TOML value against a dataclass field's type hint and convert it (arrays → tuples)."""
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        return _coerce(v, args[0], path) if len(args) == 1 else v
+    if hint is bool:
+        return _boolean(v, path)
+    if hint is int:
+        return _integer(v, path)
+    if hint is float:
+        return _number(v, path)
+    if hint is str:
+        return _string(v, path)
+    if origin in (tuple, list):
+        args = typing.get_args(hint)
+        variadic = len(args) == 2 and args[1] is Ellipsis
+        item_hint = args[0] if args else Any
+        noun = "numbers" if item_hint in (float, int) else "arrays" if typing.get_origin(item_hint) in (tuple, list) \
+            else "items"
+        if not isinstance(v, list):
+            what = f"{len(args)} {noun}" if args and not variadic else noun
+            raise ScenarioError(f"must be an array of {what}, got {_describe(v)}", path)
+        if args and not variadic and len(v) != len(args):
+            raise ScenarioError(f"must be an array of {len(args)} {noun}, got {len(v)}", path)
+        items = [_coerce(x, args[i] if args and not variadic else item_hint, f"{path}[{i}]")
+                 for i, x in enumerate(v)]
+        if items and all(isinstance(x, (tuple, list)) for x in items):
+            lengths = [len(x) for x in items]
+            if len(set(lengths)) > 1:
+                k = next(i for i, n in enumerate(lengths) if n != lengths[0])
+                raise ScenarioError(f"rows must all have the same length: {path}[0] has {lengths[0]}, "
+                                    f"{path}[{k}] has {lengths[k]}", path)
+        return tuple(items) if origin is tuple else items
+    return v   # a type the loader does not know: left to the dataclass' own validation
+
+
+# --------------------------------------------------------------------------- sections
+
+def _environment(v: Any, path: str = "environment"):
+    from ..simulation.spec import Environment
+
+    tbl = _table(v, path)
+    _check_keys(tbl, _ENV_KEYS, path)
+    if "gravity" in tbl and "orbit_rate" in tbl:
+        raise ScenarioError("give gravity or orbit_rate, not both", path)
+    gravity = _vector(tbl["gravity"], _join(path, "gravity")) if "gravity" in tbl else None
+    rate = _positive(tbl["orbit_rate"], _join(path, "orbit_rate")) if "orbit_rate" in tbl else None
+    with _reraise(None):
+        return Environment(gravity=gravity, orbit_rate=rate)
+
+
+def _shape_type(tbl: Mapping, path: str) -> str:
+    tp = _join(path, "type")
+    t = _string(_require(tbl, "type", path, f"; one of {', '.join(SHAPE_TYPES)}"), tp)
+    if t not in _SHAPE_KEYS:
+        close = difflib.get_close_matches(t, SHAPE_TYPES, n=1, cutoff=0.6)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ScenarioError(f"unknown shape type {t!r}{hint}; known types: {', '.join(SHAPE_TYPES)}", tp)
+    return t
+
+
+def _shape(tbl: Mapping, t: str, path: str):
+    """The shape described by the keys of ``tbl`` (already checked for unknown keys)."""
+    from ..geometry import shapes as S
+
+    need = _SHAPE_KEYS[t]
+    for key in need:
+        _require(tbl, key, path, f" (a {t} needs {' and '.join(need)})")
+    p = lambda key: _join(path, key)  # noqa: E731
+    with _reraise(path):
+        if t == "sphere":
+            return S.Sphere(_number(tbl["radius"], p("radius")))
+        if t == "box":
+            return S.Box(tuple(_vector(tbl["size"], p("size"))))
+        if t == "cylinder":
+            return S.Cylinder(_number(tbl["radius"], p("radius")), _number(tbl["length"], p("length")))
+        if t == "capsule":
+            return S.Capsule(_number(tbl["radius"], p("radius")), _number(tbl["length"], p("length")))
+        if t == "ellipsoid":
+            return S.Ellipsoid(tuple(_vector(tbl["radii"], p("radii"))))
+        if t == "convex":
+            pts = tbl["points"]
+            if not isinstance(pts, list):
+                raise ScenarioError(f"must be an array of [x, y, z] points, got {_describe(pts)}", p("points"))
+            if len(pts) < 4:
+                raise ScenarioError(f"needs at least 4 points, got {len(pts)}", p("points"))
+            arr = np.array([_vector(q, f"{p('points')}[{i}]") for i, q in enumerate(pts)])
+            return S.ConvexHull(arr)
+        if t == "hexagonal_prism":
+            return S.hexagonal_prism(_number(tbl["circumradius"], p("circumradius")),
+                                     _number(tbl["thickness"], p("thickness")))
+    raise AssertionError(t)  # pragma: no cover
+
+
+def _params(model_cls, v: Any, vpath: str):
+    from ..dynamics.actuators import allocation_pseudo_inverse
+
+    path = _join(vpath, "params")
+    tbl = _table(v, path)
+    names = _init_fields(model_cls)
+    _check_keys(tbl, names, path, f" for model {getattr(model_cls, 'model_name', model_cls.__name__)!r}")
+    hints = _hints(model_cls)
+    kwargs = {k: _coerce(val, hints.get(k, Any), _join(path, k)) for k, val in tbl.items()}
+    with _reraise(vpath, "params"):
+        params = model_cls(**kwargs)
+        validated = params.validated()
+        if validated is not None:
+            params = validated
+    if getattr(params, "fully_actuated", False) and hasattr(params, "allocation_matrix"):
+        with _reraise(vpath, "params"):
+            allocation_pseudo_inverse(params.allocation_matrix(), name="allocation")
+    return params
+
+
+def _controller(default, v: Any, vpath: str):
+    from ..control.config import ControllerConfig
+
+    path = _join(vpath, "controller")
+    tbl = _table(v, path)
+    _check_keys(tbl, _init_fields(ControllerConfig), path)
+    hints = _hints(ControllerConfig)
+    kwargs = {}
+    for k, val in tbl.items():
+        kp = _join(path, k)
+        if k in _BROADCAST_GAINS:
+            if isinstance(val, list):
+                kwargs[k] = tuple(_vector(val, kp, 3))
+            elif isinstance(val, (int, float)) and not isinstance(val, bool):
+                x = _number(val, kp)
+                kwargs[k] = (x, x, x)
+            else:
+                raise ScenarioError(f"must be a number or an array of 3 numbers, got {_describe(val)}", kp)
+        else:
+            kwargs[k] = _coerce(val, hints.get(k, Any), kp)
+    with _reraise(vpath, "controller"):
+        return dataclasses.replace(default, **kwargs).validated()
+
+
+def _goal(v: Any, vpath: str):
+    from ..simulation.spec import Goal
+
+    path = _join(vpath, "goal")
+    tbl = _table(v, path)
+    _check_keys(tbl, _GOAL_KEYS, path)
+    pos = _vector(_require(tbl, "position", path), _join(path, "position"))
+    att = _rotation(tbl["attitude"], _join(path, "attitude")) if "attitude" in tbl else None
+    kwargs = {}
+    if "tolerance" in tbl:
+        kwargs["tolerance"] = _number(tbl["tolerance"], _join(path, "tolerance"))
+    with _reraise(vpath, "goal"):
+        return Goal(position=pos, attitude=att, **kwargs)
+
+
+def _reference(v: Any, vpath: str):
+    """``reference = { kind = "line" | "circle" | "waypoints", ... }`` (see spec.Reference)."""
+    from ..simulation import spec as S
+
+    Reference = getattr(S, "Reference", None)
+    path = _join(vpath, "reference")
+    if Reference is None:   # pragma: no cover - older simulation layer without references
+        raise ScenarioError("reference trajectories are not supported by this version", path)
+    tbl = _table(v, path)
+    names = _init_fields(Reference)
+    _check_keys(tbl, names, path)
+    hints = _hints(Reference)
+    kwargs: dict[str, Any] = {}
+    for k, val in tbl.items():
+        kp = _join(path, k)
+        if k == "times":
+            if not isinstance(val, list):
+                raise ScenarioError(f"must be an array of numbers, got {_describe(val)}", kp)
+            kwargs[k] = np.array([_number(x, f"{kp}[{i}]") for i, x in enumerate(val)])
+        elif k == "points":
+            if not isinstance(val, list):
+                raise ScenarioError(f"must be an array of [x, y, z] points, got {_describe(val)}", kp)
+            kwargs[k] = np.array([_vector(x, f"{kp}[{i}]") for i, x in enumerate(val)]).reshape(-1, 3)
+        elif "ndarray" in str(hints.get(k, "")):
+            kwargs[k] = _vector(val, kp)
+        else:
+            kwargs[k] = _coerce(val, hints.get(k, Any), kp)
+    _require(tbl, "kind", path, f"; one of {', '.join(getattr(S, 'REFERENCE_KINDS', ()))}")
+    with _reraise(vpath, "reference"):
+        return Reference(**kwargs)
+
+
+def _vehicle(v: Any, i: int):
+    from ..simulation.spec import VehicleSpec
+    from ..vehicles import MODELS
+
+    path = f"vehicles[{i}]"
+    tbl = _table(v, path)
+    _check_keys(tbl, _VEHICLE_KEYS, path)
+    name = _name(tbl["name"], _join(path, "name")) if "name" in tbl else f"vehicle{i}"
+    mp = _join(path, "model")
+    model = _string(_require(tbl, "model", path, f"; one of {', '.join(sorted(MODELS))}"), mp)
+    if model not in MODELS:
+        raise ScenarioError(f"unknown model {model!r}; known models: {', '.join(sorted(MODELS))}", mp)
+    params = _params(MODELS[model], tbl.get("params", {}), path)
+    with _reraise(path, "controller"):
+        default_ctrl = params.default_controller()
+    controller = _controller(default_ctrl, tbl.get("controller", {}), path)
+    shape = None
+    if "shape" in tbl:
+        sp = _join(path, "shape")
+        st = _table(tbl["shape"], sp)
+        t = _shape_type(st, sp)
+        _check_keys(st, ("type",) + _SHAPE_KEYS[t], sp, f" for a {t}")
+        shape = _shape(st, t, sp)
+    goal = _goal(_require(tbl, "goal", path, "; every vehicle needs a goal, e.g. "
+                                             "goal = { position = [0.0, 0.0, 0.0] }"), path)
+    kwargs = {}
+    for key in ("position", "velocity", "angular_velocity"):
+        if key in tbl:
+            kwargs[key] = _vector(tbl[key], _join(path, key))
+    if "attitude" in tbl:
+        kwargs["attitude"] = _rotation(tbl["attitude"], _join(path, "attitude"))
+    if "reference" in tbl:
+        kwargs["reference"] = _reference(tbl["reference"], path)
+    with _reraise(path):
+        return VehicleSpec(name=name, params=params, goal=goal, controller=controller, shape=shape, **kwargs)
+
+
+def _obstacle(v: Any, j: int):
+    from ..simulation.spec import ObstacleSpec
+
+    path = f"obstacles[{j}]"
+    tbl = _table(v, path)
+    t = _shape_type(tbl, path)
+    _check_keys(tbl, _OBSTACLE_KEYS + _SHAPE_KEYS[t], path, f" for a {t} obstacle")
+    shape = _shape(tbl, t, path)
+    kwargs: dict[str, Any] = {}
+    if "position" in tbl:
+        kwargs["position"] = _vector(tbl["position"], _join(path, "position"))
+    if "attitude" in tbl:
+        kwargs["attitude"] = _rotation(tbl["attitude"], _join(path, "attitude"))
+    if "appears_at" in tbl:
+        kwargs["appears_at"] = _number(tbl["appears_at"], _join(path, "appears_at"))
+    if "name" in tbl:
+        kwargs["name"] = _string(tbl["name"], _join(path, "name"))
+    with _reraise(path):
+        return ObstacleSpec(shape=shape, **kwargs)
+
+
+def _array_of_tables(v: Any, key: str) -> list:
+    if isinstance(v, dict):
+        raise ScenarioError(f"must be an array of tables (write [[{key}]], not [{key}]), got a table", key)
+    if not isinstance(v, list):
+        raise ScenarioError(f"must be an array of tables ([[{key}]]), got {_describe(v)}", key)
+    return v
+
+
+# --------------------------------------------------------------------------- public API
+
+def check_initial_clearance(scenario) -> None:
+    """Raise ScenarioError if a vehicle starts inside or touching an obstacle present at t = 0
+    or another vehicle (signed distance ≤ :data:`TOUCH_TOLERANCE`, through coal)."""
+    from ..geometry.proximity import proximity
+    from ..geometry.shapes import Pose
+
+    vs = scenario.vehicles
+    poses = [Pose(v.position, v.attitude) for v in vs]
+
+    def contact(d: float) -> str:
+        return "touching" if d >= -TOUCH_TOLERANCE else "inside"
+
+    for i, v in enumerate(vs):
+        for j, o in enumerate(scenario.obstacles):
+            if o.appears_at > 0.0:
+                continue
+            gap = float(np.linalg.norm(v.position - o.position))
+            if gap > v.shape.bounding_radius + o.shape.bounding_radius + 1e-6:
+                continue
+            d = proximity(v.shape, poses[i], o.shape, Pose(o.position, o.attitude)).distance
+            if d <= TOUCH_TOLERANCE:
+                label = f" ({o.name!r})" if o.name else ""
+                raise ScenarioError(f"the vehicle starts {contact(d)} obstacle obstacles[{j}]{label} "
+                                    f"(signed distance {d:.3g} m)", f"vehicles[{i}].position")
+        for k in range(i):
+            w = vs[k]
+            gap = float(np.linalg.norm(v.position - w.position))
+            if gap > v.shape.bounding_radius + w.shape.bounding_radius + 1e-6:
+                continue
+            d = proximity(v.shape, poses[i], w.shape, poses[k]).distance
+            if d <= TOUCH_TOLERANCE:
+                what = "overlapping" if d < -TOUCH_TOLERANCE else "touching"
+                raise ScenarioError(f"the vehicle starts {what} vehicle vehicles[{k}] ({w.name!r}) "
+                                    f"(signed distance {d:.3g} m)", f"vehicles[{i}].position")
+
+
+def scenario_from_dict(data: Mapping[str, Any], *, source: str | None = None):
+    """Build and validate a Scenario from the parsed TOML tables (see the module docstring).
+
+    Top-level keys: ``name`` (required), ``description``, ``duration`` (s), ``dt`` (s),
+    ``substeps``, ``record_every``, ``stop_on_collision``, ``[environment]`` (``gravity``
+    or ``orbit_rate``), ``[[vehicles]]`` (at least one) and ``[[obstacles]]``.
+    Raises :class:`ScenarioError` (``source`` attached) on the first problem found.
+    """
+    try:
+        return _scenario(data)
+    except ScenarioError as err:
+        err.source = source
+        raise
+
+
+def _scenario(data: Mapping[str, Any]):
+    from ..simulation.spec import Environment, Scenario
+
+    tbl = _table(dict(data) if isinstance(data, Mapping) else data, None)
+    _check_keys(tbl, _TOP_KEYS, None)
+    name = _name(_require(tbl, "name", None), "name")
+    description = _string(tbl["description"], "description") if "description" in tbl else ""
+    kwargs: dict[str, Any] = {}
+    for key in ("duration", "dt"):
+        if key in tbl:
+            kwargs[key] = _positive(tbl[key], key)
+    duration = kwargs.get("duration", Scenario.duration)
+    dt = kwargs.get("dt", Scenario.dt)
+    if dt > duration:
+        raise ScenarioError(f"must not exceed duration ({duration!r} s), got {dt!r}", "dt")
+    for key in ("substeps", "record_every"):
+        if key in tbl:
+            kwargs[key] = _integer(tbl[key], key, minimum=1)
+    if "stop_on_collision" in tbl:
+        kwargs["stop_on_collision"] = _boolean(tbl["stop_on_collision"], "stop_on_collision")
+    env = _environment(tbl["environment"]) if "environment" in tbl else Environment()
+
+    raw_vehicles = _array_of_tables(_require(tbl, "vehicles", None, "; add at least one [[vehicles]] table"),
+                                    "vehicles")
+    if not raw_vehicles:
+        raise ScenarioError("at least one vehicle is needed", "vehicles")
+    vehicles = []
+    seen: dict[str, int] = {}
+    for i, rv in enumerate(raw_vehicles):
+        spec = _vehicle(rv, i)
+        if spec.name in seen:
+            raise ScenarioError(f"duplicate vehicle name {spec.name!r} (also vehicles[{seen[spec.name]}].name)",
+                                f"vehicles[{i}].name")
+        seen[spec.name] = i
+        vehicles.append(spec)
+    raw_obstacles = _array_of_tables(tbl["obstacles"], "obstacles") if "obstacles" in tbl else []
+    obstacles = [_obstacle(ro, j) for j, ro in enumerate(raw_obstacles)]
+
+    record_every = kwargs.get("record_every", 1)
+    samples = int(round(duration / dt)) // record_every + 2
+    nbytes = samples * len(vehicles) * _RECORDED_FLOATS * 8
+    if nbytes > MAX_RECORD_BYTES:
+        raise ScenarioError(
+            f"the run would record {samples} samples of {len(vehicles)} vehicle(s) ({nbytes / 1024**3:.1f} GiB, "
+            f"limit {MAX_RECORD_BYTES / 1024**3:.0f} GiB); raise record_every or dt, or shorten duration",
+            "record_every")
+
+    with _reraise(None):
+        scenario = Scenario(name=name, description=description, vehicles=tuple(vehicles),
+                            obstacles=tuple(obstacles), environment=env, **kwargs)
+    check_initial_clearance(scenario)
+    return scenario
+
+
+def _toml_error(err: tomllib.TOMLDecodeError) -> str:
+    msg = " ".join(str(err).split())
+    m = re.match(r"^(.*?)\s*\(at line (\d+), column (\d+)\)$", msg)
+    if m:
+        return f"invalid TOML at line {m.group(2)}, column {m.group(3)}: {m.group(1)}"
+    m = re.match(r"^(.*?)\s*\(at end of document\)$", msg)
+    if m:
+        return f"invalid TOML at the end of the document: {m.group(1)}"
+    return f"invalid TOML: {msg}"
+
+
+def loads_scenario(text: str, *, source: str | None = None):
+    """Parse TOML text and build the validated Scenario. Raises :class:`ScenarioError`."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(_toml_error(err), source=source) from None
+    return scenario_from_dict(data, source=source)
+
+
+def load_scenario_file(path: str | os.PathLike):
+    """Read a scenario ``.toml`` file. Raises :class:`ScenarioError` (missing file, bad TOML, bad field)."""
+    p = Path(path)
+    src = str(p)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise ScenarioError(f"scenario file not found: {src}") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"scenario path is a directory, not a .toml file: {src}") from None
+    except OSError as err:
+        raise ScenarioError(f"cannot read scenario file {src}: {err.strerror or err}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = raw[: err.start].count(b"\n") + 1
+        raise ScenarioError(f"invalid TOML at line {line}: the file is not UTF-8 text", source=src) from None
+    return loads_scenario(text, source=src)

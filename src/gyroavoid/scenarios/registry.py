@@ -1,0 +1,87 @@
+"""Built-in scenarios: every ``*.toml`` file in ``gyroavoid/scenarios/builtin/``, looked up by
+the ``name`` it declares (not by its file name)."""
+from __future__ import annotations
+
+import os
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+from ..errors import ScenarioError
+from .loader import load_scenario_file, loads_scenario
+
+__all__ = ["builtin_files", "list_builtin", "builtin_names", "load_builtin", "load_scenario"]
+
+
+def builtin_files() -> list:
+    """The built-in scenario files (importlib.resources traversables), sorted by file name."""
+    root = resources.files("gyroavoid.scenarios").joinpath("builtin")
+    if not root.is_dir():
+        return []
+    return sorted((p for p in root.iterdir() if p.name.endswith(".toml") and p.is_file()), key=lambda p: p.name)
+
+
+def _index() -> dict[str, tuple[object, str]]:
+    """name → (file, description), read from each file's top-level ``name`` and ``description``."""
+    out: dict[str, tuple[object, str]] = {}
+    for f in builtin_files():
+        src = f"builtin/{f.name}"
+        try:
+            data = tomllib.loads(f.read_text(encoding="utf-8"))
+        except tomllib.TOMLDecodeError as err:
+            raise ScenarioError(f"built-in scenario file {src} is not valid TOML: {err}") from None
+        name = data.get("name")
+        if not isinstance(name, str) or not name:
+            raise ScenarioError(f"built-in scenario file {src} has no name", "name", src)
+        if name in out:
+            raise ScenarioError(f"built-in scenarios builtin/{out[name][0].name} and {src} "
+                                f"both declare the name {name!r}", "name", src)
+        desc = data.get("description", "")
+        out[name] = (f, desc if isinstance(desc, str) else "")
+    return out
+
+
+def list_builtin() -> list[tuple[str, str]]:
+    """(name, description) of every built-in scenario, sorted by name."""
+    return sorted((name, desc) for name, (_, desc) in _index().items())
+
+
+def builtin_names() -> list[str]:
+    return [name for name, _ in list_builtin()]
+
+
+def load_builtin(name: str):
+    """The built-in scenario called ``name``. Raises ScenarioError for an unknown name."""
+    index = _index()
+    if name not in index:
+        known = ", ".join(sorted(index)) or "none"
+        raise ScenarioError(f"unknown built-in scenario {name!r}; built-in scenarios: {known}")
+    f = index[name][0]
+    return loads_scenario(f.read_text(encoding="utf-8"), source=f"builtin/{f.name}")
+
+
+def _looks_like_path(s: str) -> bool:
+    return s.endswith(".toml") or "/" in s or os.sep in s or (os.altsep is not None and os.altsep in s)
+
+
+def load_scenario(name_or_path: str | os.PathLike):
+    """A scenario from a built-in name (``"paper-satellite"``) or a path to a ``.toml`` file.
+
+    A bare word is looked up among the built-ins first, then as a file; anything that looks
+    like a path (ends with ``.toml`` or contains a separator) is read as a file.
+    Raises :class:`~gyroavoid.errors.ScenarioError` on every problem.
+    """
+    if isinstance(name_or_path, os.PathLike):
+        return load_scenario_file(name_or_path)
+    if not isinstance(name_or_path, str):
+        raise TypeError(f"load_scenario: expected a name or a path, got {type(name_or_path).__name__}")
+    s = name_or_path
+    if _looks_like_path(s):
+        return load_scenario_file(s)
+    index = _index()
+    if s in index:
+        return load_builtin(s)
+    if Path(s).is_file():
+        return load_scenario_file(s)
+    known = ", ".join(sorted(index)) or "none"
+    raise ScenarioError(f"unknown scenario {s!r}: not a built-in scenario ({known}) and not an existing file")
