@@ -247,3 +247,25 @@ def test_subprocess_list_and_version():
     assert proc.returncode == 0 and "paper-satellite" in proc.stdout
     proc = subprocess.run(cmd + ["--version"], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0 and proc.stdout.strip() == f"gyroavoid {version('gyroavoid')}"
+
+
+def test_run_without_the_figure_module(tmp_path, capsys, monkeypatch):
+    """If the figure module cannot be imported the run still completes, with a warning."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "figure.png").write_bytes(b"stale")
+    monkeypatch.setitem(sys.modules, "gyroavoid.visualization.figure", None)   # import → ModuleNotFoundError
+    assert main(["run", str(write(tmp_path, SMALL)), "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "gyroavoid: warning: figure not written" in captured.err
+    assert (out / "metrics.json").is_file() and not (out / "figure.png").exists()
+
+
+def test_rerun_overwrites_results_and_drops_a_stale_figure(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "metrics.json").write_text("{}")
+    (out / "figure.png").write_bytes(b"stale")
+    assert main(["run", str(write(tmp_path, SMALL)), "--out", str(out), "--no-figure"]) == 0
+    assert json.loads((out / "metrics.json").read_text())["scenario"] == "small"
+    assert not (out / "figure.png").exists()

@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -119,7 +118,7 @@ def test_every_builtin_loads(name):
     assert load_builtin(name).name == name
 
 
-def test_load_by_path_str_and_pathlike(tmp_path):
+def test_load_by_path_str_and_pathlike(tmp_path, monkeypatch):
     f = tmp_path / "my.toml"
     f.write_text(scenario_text())
     for arg in (str(f), f):
@@ -129,13 +128,8 @@ def test_load_by_path_str_and_pathlike(tmp_path):
     # a bare word that is not a built-in but is an existing file is read as a file
     bare = tmp_path / "bare"
     bare.write_text(scenario_text())
-    import os
-    cwd = os.getcwd()
-    os.chdir(tmp_path)
-    try:
-        assert load_scenario("bare").name == "t"
-    finally:
-        os.chdir(cwd)
+    monkeypatch.chdir(tmp_path)
+    assert load_scenario("bare").name == "t"
 
 
 def test_builtin_file_by_path_round_trip():
@@ -296,6 +290,8 @@ BAD_CASES = [
     ("negative dt", scenario_text(head=HEAD.replace("dt = 0.01", "dt = -0.01")), "dt", "> 0, got -0.01"),
     ("dt above duration", scenario_text(head=HEAD.replace("dt = 0.01", "dt = 2.0")), "dt",
      "must not exceed duration"),
+    ("duration not a whole number of periods", scenario_text(head=HEAD.replace("dt = 0.01", "dt = 0.3")), "dt",
+     "duration (1.0 s) must be a whole number of controller periods, got 3.33333 periods of 0.3 s"),
     ("negative mass", scenario_text(vehicle_extra="params = { mass = -1.0 }\n"), "vehicles[0].params.mass",
      "must be a finite number > 0, got -1.0"),
     ("zero inertia", scenario_text(vehicle_extra="params = { inertia = [0.1, 0.0, 0.1] }\n"),

@@ -61,6 +61,8 @@ def _setup_run(args):
     except ScenarioError as err:
         prefix = f"{err.source}: " if err.source else ""
         raise UsageError(f"{prefix}{err}") from err
+    except ValueError as err:   # a library check the loader does not wrap (includes AllocationError)
+        raise UsageError(f"{args.scenario}: {_one_line(err)}") from err
     out = Path(args.out) if args.out is not None else Path("runs") / scenario.name
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out: {out} exists and is not a directory")
@@ -90,6 +92,21 @@ def _summary_lines(result, out: Path) -> list[str]:
     return lines
 
 
+def _write_figure(result, figure: Path, enabled: bool) -> None:
+    """Draw ``figure`` (lazy import: matplotlib is slow to load). Raises OSError on write errors."""
+    figure.unlink(missing_ok=True)   # never leave an earlier run's figure beside new results
+    if not enabled:
+        return
+    try:
+        from .visualization.figure import save_run_figure
+    except ModuleNotFoundError as err:
+        if err.name not in ("gyroavoid.visualization", "gyroavoid.visualization.figure", "matplotlib"):
+            raise
+        print(f"{PROG}: warning: figure not written ({err.name} is not available)", file=sys.stderr)
+        return
+    save_run_figure(result, figure)
+
+
 def _cmd_run(args) -> int:
     scenario, out = _setup_run(args)
     from .simulation import simulate
@@ -97,23 +114,10 @@ def _cmd_run(args) -> int:
     result = simulate(scenario)
     try:
         result.save(out)
+        _write_figure(result, out / "figure.png", not args.no_figure)
     except OSError as err:
         print(f"{PROG}: error: cannot write results to {out}: {_one_line(err)}", file=sys.stderr)
         return EXIT_FAILURE
-    figure = out / "figure.png"
-    if not args.no_figure:
-        try:
-            from .visualization.figure import save_run_figure
-        except ModuleNotFoundError as err:
-            if err.name not in ("gyroavoid.visualization", "gyroavoid.visualization.figure", "matplotlib"):
-                raise
-            print(f"{PROG}: warning: figure not written ({err.name} is not available)", file=sys.stderr)
-        else:
-            try:
-                save_run_figure(result, figure)
-            except OSError as err:
-                print(f"{PROG}: error: cannot write {figure}: {_one_line(err)}", file=sys.stderr)
-                return EXIT_FAILURE
     for line in _summary_lines(result, out):
         print(line)
     return EXIT_OK
@@ -148,7 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Simulate a scenario; write metrics.json, trajectory.npz and figure.png.")
     p.add_argument("scenario", metavar="SCENARIO", help="a built-in scenario name (see 'gyroavoid list') or a .toml file")
     p.add_argument("--out", metavar="DIR", default=None, help="output directory (default: runs/<scenario name>)")
-    p.add_argument("--no-figure", action="store_true", help="do not draw figure.png")
+    p.add_argument("--no-figure", action="store_true", help="do not draw figure.png (removes one left in DIR by an earlier run)")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("list", help="list the built-in scenarios", description="List the built-in scenarios.")

@@ -507,6 +507,17 @@ def scenario_from_dict(data: Mapping[str, Any], *, source: str | None = None):
     Top-level keys: ``name`` (required), ``description``, ``duration`` (s), ``dt`` (s),
     ``substeps``, ``record_every``, ``stop_on_collision``, ``[environment]`` (``gravity``
     or ``orbit_rate``), ``[[vehicles]]`` (at least one) and ``[[obstacles]]``.
+
+    A vehicle: ``name``, ``model`` (a key of :data:`gyroavoid.vehicles.MODELS`), ``position``,
+    ``velocity``, ``attitude`` (unit quaternion w, x, y, z), ``angular_velocity`` (body),
+    ``goal = { position, attitude?, tolerance? }``, ``controller`` (ControllerConfig fields,
+    merged over the model's default; ``K_R``/``K_omega`` take a number or 3), ``params``
+    (fields of the model's parameter dataclass), ``shape`` (``{ type = ..., ... }``) and
+    ``reference`` (fields of :class:`~gyroavoid.simulation.spec.Reference`).
+    An obstacle: ``type`` (one of :data:`SHAPE_TYPES`) with that shape's keys (sphere:
+    ``radius``; box: ``size``; cylinder, capsule: ``radius``, ``length``; ellipsoid:
+    ``radii``; convex: ``points``; hexagonal_prism: ``circumradius``, ``thickness``), and
+    ``position``, ``attitude``, ``appears_at``, ``name``.
     Raises :class:`ScenarioError` (``source`` attached) on the first problem found.
     """
     try:
@@ -531,6 +542,10 @@ def _scenario(data: Mapping[str, Any]):
     dt = kwargs.get("dt", Scenario.dt)
     if dt > duration:
         raise ScenarioError(f"must not exceed duration ({duration!r} s), got {dt!r}", "dt")
+    periods = duration / dt
+    if abs(periods - round(periods)) > 1e-6 * max(1.0, periods):
+        raise ScenarioError(f"duration ({duration!r} s) must be a whole number of controller periods, "
+                            f"got {periods:.6g} periods of {dt!r} s", "dt")
     for key in ("substeps", "record_every"):
         if key in tbl:
             kwargs[key] = _integer(tbl[key], key, minimum=1)
