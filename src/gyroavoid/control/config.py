@@ -31,6 +31,7 @@ class ControllerConfig:
     k_g: float = 1.0                          # gyroscopic gain (eq. 7), N s/m when × v_max/d
     v_max: float = 1.0                        # speed scale of eq. (7), m/s
     detection_range: float = 2.0              # obstacles farther than this are not seen, m
+    gyro_force_limit: float = 0.0             # smooth bound on ‖Γẋ‖, N (0: unbounded, as in the paper)
     activation: str = "on-off"                # "on-off" (paper) or "smooth" (C², see activation.py)
     distance_band: float = 0.5                # smooth: fraction of the range over which w rises
     heading_band: float = 0.5                 # smooth: cos β at which w reaches 1
@@ -59,7 +60,7 @@ class ControllerConfig:
                 for x in v:
                     _check_positive(f"controller.{f.name}", x)
             elif isinstance(v, float) or isinstance(v, int) and not isinstance(v, bool):
-                if f.name in ("k_g",):
+                if f.name in ("k_g", "gyro_force_limit"):
                     if not math.isfinite(v) or v < 0.0:
                         raise ValueError(f"controller.{f.name}: must be a finite number >= 0, got {v!r}")
                 else:

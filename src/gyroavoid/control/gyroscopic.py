@@ -80,10 +80,12 @@ def gyroscopic_term(v, n, d, k_g, v_max, weight):
 
 @jit
 def total_gyroscopic_force(v, normals, distances, visible, count, k_g, v_max, detection_range,
-                           activation, distance_band, heading_band):
+                           activation, distance_band, heading_band, force_limit):
     """Sum of weighted gyroscopic terms over the visible obstacles, and the largest weight.
 
-    normals (K, 3), distances (K,), visible (K,) bool for the first ``count`` entries.
+    normals (K, 3), distances (K,), visible (K,) bool for the first ``count`` entries;
+    force_limit F_max (N): when > 0 the total F is smoothly bounded, F / √(1 + (‖F‖/F_max)²)
+    (a C^∞ scalar factor, so the result is still ⟂ ẋ and does no work); 0 means no bound.
     Returns (force (3,) N, max weight in [0, 1]).
     """
     f = np.zeros(3)
@@ -101,6 +103,9 @@ def total_gyroscopic_force(v, normals, distances, visible, count, k_g, v_max, de
             f += gyroscopic_term(v, n, distances[k], k_g, v_max, wk)
             if wk > wmax:
                 wmax = wk
+    if force_limit > 0.0:
+        f2 = f[0] * f[0] + f[1] * f[1] + f[2] * f[2]
+        f /= math.sqrt(1.0 + f2 / (force_limit * force_limit))
     return f, wmax
 
 

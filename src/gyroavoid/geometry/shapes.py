@@ -194,6 +194,12 @@ class ConvexHull(Shape):
         pts.setflags(write=False)
         object.__setattr__(self, "points", pts)
 
+    def __eq__(self, other):
+        return isinstance(other, ConvexHull) and np.array_equal(self.points, other.points)
+
+    def __hash__(self):
+        return hash((self.type_name, self.points.shape, self.points.tobytes()))
+
     def params(self):
         return np.zeros(4)
 
@@ -202,7 +208,8 @@ class ConvexHull(Shape):
         vec = coal.StdVec_Vec3s()
         for p in self.points:
             vec.append(np.array(p, dtype=float))
-        return coal.Convex.convexHull(vec, True, "")
+        # keepTriangles=True needs qhull option "Qt"; None lets coal pass its default ("Qt").
+        return coal.Convex.convexHull(vec, True, None)
 
     @property
     def bounding_radius(self):

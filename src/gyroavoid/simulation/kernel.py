@@ -94,7 +94,7 @@ def vehicle_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count,
     f_ext = external_force(env_kind, gravity, orbit_rate, rec.mass, x, v)
     f_gyro, weight = total_gyroscopic_force(v, normals, dists, visible, count, rec.k_g, rec.v_max,
                                             rec.detection_range, rec.activation,
-                                            rec.distance_band, rec.heading_band)
+                                            rec.distance_band, rec.heading_band, rec.gyro_force_limit)
     xd, vd, ad, jd, sd = desired_state(rec, t, weight)
     saturated = False
     thrust_sum = 0.0

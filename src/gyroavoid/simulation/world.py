@@ -38,7 +38,7 @@ VEHICLE_DTYPE = np.dtype([
     ("n_act", np.int64), ("B", np.float64, (6, _U)), ("B_pinv", np.float64, (_U, 6)),
     ("k_x", np.float64), ("k_v", np.float64), ("K_R", np.float64, 3), ("K_w", np.float64, 3),
     ("k_eta", np.float64), ("k_zeta", np.float64),
-    ("k_g", np.float64), ("v_max", np.float64), ("detection_range", np.float64),
+    ("k_g", np.float64), ("v_max", np.float64), ("detection_range", np.float64), ("gyro_force_limit", np.float64),
     ("activation", np.int64), ("distance_band", np.float64), ("heading_band", np.float64),
     ("vd_rule", np.int64), ("derivatives", np.int64),
     ("goal_pos", np.float64, 3), ("goal_R", np.float64, (3, 3)), ("has_goal_att", np.int64),
@@ -120,6 +120,7 @@ def _pack_vehicle(rec, spec) -> None:
     rec["K_R"], rec["K_w"] = c.K_R, c.K_omega
     rec["k_eta"], rec["k_zeta"] = c.k_eta, c.k_zeta
     rec["k_g"], rec["v_max"], rec["detection_range"] = c.k_g, c.v_max, c.detection_range
+    rec["gyro_force_limit"] = c.gyro_force_limit
     rec["activation"] = ACTIVATION_SMOOTH if c.activation == "smooth" else ACTIVATION_ON_OFF
     rec["distance_band"], rec["heading_band"] = c.distance_band, c.heading_band
     rec["vd_rule"] = VD_PROJECT if c.desired_velocity == "project" else VD_BRAKE
