@@ -7,9 +7,42 @@ to check that compiled and uncompiled paths agree).
 """
 from __future__ import annotations
 
+import hashlib
+import os
+from pathlib import Path
+
 import numba
 
 __all__ = ["jit", "jit_parallel", "prange"]
+
+
+def _drop_stale_caches() -> None:
+    """Delete numba's on-disk caches when any source file of the package changed.
+
+    numba invalidates a cached function only when its own file changes, not when a function
+    it calls (in another module) does; a stale kernel would silently run old code. A hash of
+    every source file of gyroavoid, kept beside the caches, catches that (about 1 ms).
+    """
+    root = Path(__file__).resolve().parent
+    try:
+        digest = hashlib.sha256()
+        for path in sorted(root.rglob("*.py")):
+            digest.update(path.relative_to(root).as_posix().encode())
+            digest.update(path.read_bytes())
+        stamp = root / "__pycache__" / "numba-source.sha256"
+        current = digest.hexdigest()
+        if stamp.exists() and stamp.read_text() == current:
+            return
+        for cache in root.rglob("__pycache__/*.nb[ic]"):
+            cache.unlink(missing_ok=True)
+        stamp.parent.mkdir(exist_ok=True)
+        stamp.write_text(current)
+    except OSError:  # read-only install: numba then caches in its user directory
+        pass
+
+
+if not os.environ.get("NUMBA_DISABLE_JIT"):
+    _drop_stale_caches()
 
 prange = numba.prange
 

@@ -21,7 +21,7 @@ from .._jit import jit
 from ..dynamics.actuators import allocate_pinv
 from ..geometry.so3 import matTvec3
 from .attitude import attitude_torque
-from .gyroscopic import VD_BRAKE, admissible_desired_velocity
+from .gyroscopic import VD_BRAKE, admissible_desired_velocity, engagement
 
 __all__ = ["desired_force", "algorithm1"]
 
@@ -30,7 +30,7 @@ __all__ = ["desired_force", "algorithm1"]
 def desired_force(mass, k_x, k_v, x, v, xd, vd, ad, f_ext, f_gyro, weight, vd_rule):
     """Eq. (6)/(19): f_d (3,) N, world frame, with ẋ_d made admissible for (12)."""
     vd_eff = admissible_desired_velocity(vd, f_gyro, weight, vd_rule)
-    ff = 0.0 if (weight > 0.0 and vd_rule == VD_BRAKE) else mass
+    ff = mass * (1.0 - engagement(weight)) if vd_rule == VD_BRAKE else mass
     f = np.empty(3)
     for i in range(3):
         f[i] = ff * ad[i] - k_x * (x[i] - xd[i]) - k_v * (v[i] - vd_eff[i]) - f_ext[i] + f_gyro[i]

@@ -24,11 +24,11 @@ import math
 import numpy as np
 
 from .._jit import jit
-from .activation import ACTIVATION_ON_OFF, activation_weight
+from .activation import ACTIVATION_ON_OFF, activation_weight, smoothstep5
 
 __all__ = [
     "D_MIN", "gyroscopic_term", "gyroscopic_force", "total_gyroscopic_force",
-    "VD_BRAKE", "VD_PROJECT", "admissible_desired_velocity",
+    "VD_BRAKE", "VD_PROJECT", "W_ENGAGE", "engagement", "admissible_desired_velocity",
 ]
 
 D_MIN = 1e-3        # m, smallest distance used in eq. (7)
@@ -37,6 +37,7 @@ _AXIS_EPS = 1e-9    # ‖c'‖ below this is treated as head-on
 
 VD_BRAKE = 0    # ẋ_d = 0 (and ẍ_d = 0) while avoidance is active: the paper's choice
 VD_PROJECT = 1  # remove from ẋ_d only the part that would violate (12)
+W_ENGAGE = 0.1  # activation weight above which condition (12) is enforced in full
 
 
 @jit
@@ -110,18 +111,35 @@ def total_gyroscopic_force(v, normals, distances, visible, count, k_g, v_max, de
 
 
 @jit
+def engagement(weight):
+    """σ(w) = S(w / W_ENGAGE): how much of the eq. (12) correction of ẋ_d is applied, 0…1.
+
+    σ = 1 for w ≥ W_ENGAGE, so (12) holds exactly there; for 0 < w < W_ENGAGE the correction
+    fades in smoothly instead of jumping at w = 0⁺, and the left-over term of eq. (11),
+    −ẋ_dᵀΓẋ, is bounded by W_ENGAGE ‖ẋ_d‖ ‖Γ₀ẋ‖ (Γ₀ the unweighted term). With the paper's
+    on/off activation w ∈ {0, 1}, so σ = w and the rule is exactly the paper's.
+    """
+    return smoothstep5(weight / W_ENGAGE)
+
+
+@jit
 def admissible_desired_velocity(vd, f_gyro, weight, rule):
-    """ẋ_d that satisfies condition (12), ẋ_dᵀ Γ ẋ ≥ 0, given the gyroscopic force Γẋ. (3,)."""
+    """ẋ_d that satisfies condition (12), ẋ_dᵀ Γ ẋ ≥ 0, given the gyroscopic force Γẋ. (3,).
+
+    VD_BRAKE: ẋ_d ← (1 − σ) ẋ_d (the paper's braking, ẋ_d = 0, once σ = 1);
+    VD_PROJECT: the component of ẋ_d against Γẋ is removed (scaled by σ).
+    """
     out = vd.copy()
     if weight <= 0.0:
         return out
+    sig = engagement(weight)
     if rule == VD_BRAKE:
-        out[:] = 0.0
+        out *= 1.0 - sig
         return out
     dot = vd[0] * f_gyro[0] + vd[1] * f_gyro[1] + vd[2] * f_gyro[2]
     g2 = f_gyro[0] ** 2 + f_gyro[1] ** 2 + f_gyro[2] ** 2
     if dot < 0.0 and g2 > 0.0:
-        out -= (dot / g2) * f_gyro
+        out -= (sig * dot / g2) * f_gyro
     return out
 
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from .._jit import jit
 from ..control.fully_actuated import algorithm1
-from ..control.gyroscopic import VD_BRAKE, admissible_desired_velocity, total_gyroscopic_force
+from ..control.gyroscopic import VD_BRAKE, admissible_desired_velocity, engagement, total_gyroscopic_force
 from ..control.underactuated import CS_FLAG, CS_U, algorithm2
 from ..dynamics.actuators import MAX_ACTUATORS, quadrotor_mix
 from ..dynamics.external import external_force, external_force_rate
@@ -123,10 +123,11 @@ def vehicle_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count,
             V += 0.5 * rec.k_x * (x[i] - xd[i]) ** 2 + 0.5 * rec.mass * (v[i] - vd_eff[i]) ** 2
     else:
         vd_eff = admissible_desired_velocity(vd, f_gyro, weight, rec.vd_rule)
-        if weight > 0.0 and rec.vd_rule == VD_BRAKE:
-            ad = np.zeros(3)
-            jd = np.zeros(3)
-            sd = np.zeros(3)
+        if rec.vd_rule == VD_BRAKE:
+            keep = 1.0 - engagement(weight)
+            ad = ad * keep
+            jd = jd * keep
+            sd = sd * keep
         Re = matvec3(R, rec.e)
         acc = (f_ext + Re * cst[CS_U]) / rec.mass
         f_ext_dot = external_force_rate(env_kind, orbit_rate, rec.mass, v, acc)

@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import PPoly, make_interp_spline
 
 from .._jit import jit
 
@@ -46,11 +46,18 @@ def pack_reference(rec, ref) -> None:
         prm[11] = ref.phase
     else:
         rec["ref_kind"] = REF_SPLINE
-        cs = CubicSpline(ref.times, ref.points, bc_type="clamped")
+        # quintic interpolating spline (C⁴), zero velocity and acceleration at both ends
+        zero = [(1, 0.0), (2, 0.0)]
         n = len(ref.times) - 1
         rec["ref_n"] = n
         rec["ref_t"][: n + 1] = ref.times
-        rec["ref_c"][:n] = np.transpose(cs.c, (1, 0, 2))  # (segment, power 3..0, axis)
+        for axis in range(3):
+            spl = make_interp_spline(ref.times, ref.points[:, axis], k=5, bc_type=(zero, zero))
+            pp = PPoly.from_spline(spl)
+            keep = np.flatnonzero(np.diff(pp.x) > 0.0)
+            if keep.size != n or not np.allclose(pp.x[keep], ref.times[:-1]):
+                raise ValueError("reference.times: could not build the waypoint spline")
+            rec["ref_c"][:n, :, axis] = pp.c[:, keep].T  # (segment, power 5..0)
     rec["ref_prm"] = prm
 
 
@@ -86,25 +93,33 @@ def reference_state(rec, t):
         n = rec.ref_n
         tt = rec.ref_t
         if t <= tt[0]:
-            for i in range(3):
-                x[i] = rec.ref_c[0, 3, i]
+            k = 0
+            dt = 0.0
+            hold = True
         elif t >= tt[n]:
-            # hold the end point: evaluate the last segment at its end
+            k = n - 1
             dt = tt[n] - tt[n - 1]
-            for i in range(3):
-                cc = rec.ref_c[n - 1]
-                x[i] = ((cc[0, i] * dt + cc[1, i]) * dt + cc[2, i]) * dt + cc[3, i]
+            hold = True
         else:
             k = 0
             while k < n - 1 and t >= tt[k + 1]:
                 k += 1
             dt = t - tt[k]
-            cc = rec.ref_c[k]
-            for i in range(3):
-                x[i] = ((cc[0, i] * dt + cc[1, i]) * dt + cc[2, i]) * dt + cc[3, i]
-                v[i] = (3.0 * cc[0, i] * dt + 2.0 * cc[1, i]) * dt + cc[2, i]
-                a[i] = 6.0 * cc[0, i] * dt + 2.0 * cc[1, i]
-                j[i] = 6.0 * cc[0, i]
+            hold = False
+        cc = rec.ref_c[k]
+        for i in range(3):
+            c5 = cc[0, i]
+            c4 = cc[1, i]
+            c3 = cc[2, i]
+            c2 = cc[3, i]
+            c1 = cc[4, i]
+            c0 = cc[5, i]
+            x[i] = ((((c5 * dt + c4) * dt + c3) * dt + c2) * dt + c1) * dt + c0
+            if not hold:
+                v[i] = (((5.0 * c5 * dt + 4.0 * c4) * dt + 3.0 * c3) * dt + 2.0 * c2) * dt + c1
+                a[i] = ((20.0 * c5 * dt + 12.0 * c4) * dt + 6.0 * c3) * dt + 2.0 * c2
+                j[i] = (60.0 * c5 * dt + 24.0 * c4) * dt + 6.0 * c3
+                s[i] = 120.0 * c5 * dt + 24.0 * c4
     return x, v, a, j, s
 
 

@@ -167,8 +167,9 @@ class Reference:
     - ``line``: x_r(t) = start + velocity · t (m, m/s);
     - ``circle``: centre, radius (m), speed (m/s) along the circle, in the plane normal to
       ``axis`` (default z), starting at angle ``phase`` (rad) from the plane's first axis;
-    - ``waypoints``: ``times`` (K,) s increasing and ``points`` (K, 3) m, joined by a C² cubic
-      spline with zero velocity at both ends, held at the last point afterwards.
+    - ``waypoints``: ``times`` (K,) s increasing and ``points`` (K, 3) m, joined by a quintic
+      interpolating spline (C⁴) with zero velocity and acceleration at both ends, held at the
+      first point before and the last point after.
 
     While the gyroscopic term is active with weight w the vehicle steers to
     x_d = x_r(t + w·lookahead) instead of x_r(t) (x_d = x_r(t_g) of §III with a smooth t_g),

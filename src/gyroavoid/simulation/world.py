@@ -49,7 +49,7 @@ VEHICLE_DTYPE = np.dtype([
     ("k_yaw", np.float64), ("u_floor", np.float64),
     # reference trajectory (see simulation/reference.py)
     ("ref_kind", np.int64), ("ref_prm", np.float64, 16), ("lookahead", np.float64),
-    ("ref_n", np.int64), ("ref_t", np.float64, MAX_WAYPOINTS), ("ref_c", np.float64, (MAX_WAYPOINTS - 1, 4, 3)),
+    ("ref_n", np.int64), ("ref_t", np.float64, MAX_WAYPOINTS), ("ref_c", np.float64, (MAX_WAYPOINTS - 1, 6, 3)),
 ], align=True)
 
 OBSTACLE_DTYPE = np.dtype([
