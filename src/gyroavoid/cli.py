@@ -2,7 +2,8 @@
 
 ::
 
-    gyroavoid run SCENARIO [--out DIR] [--no-figure]   # built-in name or path to a .toml
+    gyroavoid run SCENARIO [--out DIR] [--no-figure] [--set KEY=VALUE ...]
+    gyroavoid compare SCENARIO --vary KEY=V1,V2[,...] [--vary ...] [--markdown FILE]
     gyroavoid list                                       # built-in scenarios
     gyroavoid --version
 
@@ -57,7 +58,7 @@ def _setup_run(args):
     from .scenarios import load_scenario
 
     try:
-        scenario = load_scenario(args.scenario)
+        scenario = load_scenario(args.scenario, overrides=getattr(args, "set", None) or ())
     except ScenarioError as err:
         prefix = f"{err.source}: " if err.source else ""
         raise UsageError(f"{prefix}{err}") from err
@@ -123,6 +124,87 @@ def _cmd_run(args) -> int:
     return EXIT_OK
 
 
+# --------------------------------------------------------------------------- compare
+
+COMPARE_COLUMNS = (
+    ("collided", "collided", "{}"),
+    ("min_clearance_m", "min clearance [m]", "{:.3f}"),
+    ("final_position_error_m", "final error [m]", "{:.2e}"),
+    ("time_to_goal_s", "time to goal [s]", "{:.1f}"),
+    ("saturated_fraction", "saturated", "{:.2%}"),
+    ("peak_torque_N_m", "peak torque [N m]", "{:.3f}"),
+    ("peak_command_rate", "peak command rate [/s]", "{:.3g}"),
+    ("max_lyapunov_increase", "max V increase", "{:.3g}"),
+)
+
+
+def _split_values(text: str) -> list[str]:
+    """Split V1,V2,... at top-level commas (not inside [...] or quotes)."""
+    out, depth, quote, cur = [], 0, None, ""
+    for ch in text:
+        if quote:
+            quote = None if ch == quote else quote
+        elif ch in "\"'":
+            quote = ch
+        elif ch == "[":
+            depth += 1
+        elif ch == "]":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            out.append(cur)
+            cur = ""
+            continue
+        cur += ch
+    out.append(cur)
+    return [v.strip() for v in out if v.strip()]
+
+
+def _compare_variants(args) -> list[list[str]]:
+    import itertools
+    axes = []
+    for item in args.vary:
+        if "=" not in item:
+            raise UsageError(f"--vary: expected KEY=V1,V2,..., got {item!r}")
+        key, values = item.split("=", 1)
+        vals = _split_values(values)
+        if not vals:
+            raise UsageError(f"--vary {key}: no values given")
+        axes.append([f"{key.strip()}={v}" for v in vals])
+    return [list(base) + list(combo) for base in [args.set or []] for combo in itertools.product(*axes)]
+
+
+def _cmd_compare(args) -> int:
+    from .simulation import simulate
+
+    variants = _compare_variants(args)
+    scenarios = []
+    for overrides in variants:      # validate every variant before running any
+        ns = argparse.Namespace(scenario=args.scenario, out=None, set=overrides)
+        scenarios.append(_setup_run(ns)[0])
+    header = ["variant", "vehicle"] + [title for _, title, _ in COMPARE_COLUMNS]
+    rows = []
+    for overrides, scenario in zip(variants, scenarios):
+        result = simulate(scenario)
+        label = ", ".join(o for o in overrides if o not in (args.set or [])) or "(as given)"
+        for v in result.metrics["vehicles"]:
+            cells = [label, v["name"]]
+            for key, _, fmt in COMPARE_COLUMNS:
+                x = v.get(key)
+                cells.append("n/a" if x is None else ("yes" if x is True else "no" if x is False else fmt.format(x)))
+            rows.append(cells)
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    table = "\n".join(lines)
+    print(table)
+    if args.markdown:
+        try:
+            Path(args.markdown).write_text(table + "\n")
+        except OSError as err:
+            print(f"{PROG}: error: cannot write {args.markdown}: {_one_line(err)}", file=sys.stderr)
+            return EXIT_FAILURE
+    return EXIT_OK
+
+
 # --------------------------------------------------------------------------- list
 
 def _cmd_list(args) -> int:
@@ -153,7 +235,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", metavar="SCENARIO", help="a built-in scenario name (see 'gyroavoid list') or a .toml file")
     p.add_argument("--out", metavar="DIR", default=None, help="output directory (default: runs/<scenario name>)")
     p.add_argument("--no-figure", action="store_true", help="do not draw figure.png (removes one left in DIR by an earlier run)")
+    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                   help="override a scenario field, e.g. controller.k_g=5 or vehicles[0].position=[0,0,1] (repeatable)")
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("compare", help="run variants of a scenario and print a table of their metrics",
+                       description="Run every combination of the --vary values and print a Markdown table.")
+    p.add_argument("scenario", metavar="SCENARIO", help="a built-in scenario name or a .toml file")
+    p.add_argument("--vary", metavar="KEY=V1,V2", action="append", required=True,
+                   help="a field and the values to try, e.g. controller.activation=on-off,smooth (repeatable)")
+    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], help="a fixed override for every variant")
+    p.add_argument("--markdown", metavar="FILE", default=None, help="also write the table to FILE")
+    p.set_defaults(func=_cmd_compare)
 
     p = sub.add_parser("list", help="list the built-in scenarios", description="List the built-in scenarios.")
     p.set_defaults(func=_cmd_list)

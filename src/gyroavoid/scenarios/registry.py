@@ -10,7 +10,7 @@ from pathlib import Path
 from ..errors import ScenarioError
 from .loader import load_scenario_file, loads_scenario
 
-__all__ = ["builtin_files", "list_builtin", "builtin_names", "load_builtin", "load_scenario"]
+__all__ = ["builtin_files", "list_builtin", "builtin_names", "load_builtin", "load_scenario", "scenario_source"]
 
 
 def builtin_files() -> list:
@@ -64,13 +64,40 @@ def _looks_like_path(s: str) -> bool:
     return s.endswith(".toml") or "/" in s or os.sep in s or (os.altsep is not None and os.altsep in s)
 
 
-def load_scenario(name_or_path: str | os.PathLike):
+def scenario_source(name_or_path: str | os.PathLike) -> tuple[str, str]:
+    """(TOML text, source label) of a built-in name or a file path, resolved as load_scenario does."""
+    s = os.fspath(name_or_path)
+    index = _index()
+    if not _looks_like_path(s) and s in index:
+        f = index[s][0]
+        return f.read_text(encoding="utf-8"), f"builtin/{f.name}"
+    path = Path(s)
+    if not path.is_file():
+        known = ", ".join(sorted(index)) or "none"
+        raise ScenarioError(f"unknown scenario {s!r}: not a built-in scenario ({known}) and not an existing file")
+    try:
+        return path.read_text(encoding="utf-8"), str(path)
+    except (OSError, UnicodeDecodeError) as err:
+        raise ScenarioError(f"cannot read {s}: {err}") from None
+
+
+def load_scenario(name_or_path: str | os.PathLike, overrides=()):
     """A scenario from a built-in name (``"paper-satellite"``) or a path to a ``.toml`` file.
 
     A bare word is looked up among the built-ins first, then as a file; anything that looks
     like a path (ends with ``.toml`` or contains a separator) is read as a file.
+    ``overrides``: ``KEY=VALUE`` strings (see :mod:`gyroavoid.scenarios.overrides`).
     Raises :class:`~gyroavoid.errors.ScenarioError` on every problem.
     """
+    if overrides:
+        from .loader import _toml_error, scenario_from_dict
+        from .overrides import apply_overrides
+        text, source = scenario_source(name_or_path)
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as err:
+            raise ScenarioError(_toml_error(err), None, source) from None
+        return scenario_from_dict(apply_overrides(data, overrides), source=source)
     if isinstance(name_or_path, os.PathLike):
         return load_scenario_file(name_or_path)
     if not isinstance(name_or_path, str):

@@ -25,7 +25,7 @@ from ..geometry.distance_kernels import pair_signed_distance
 from .world import CTRL_NONE, MODEL_FULLY_ACTUATED
 
 __all__ = ["N_ACC", "A_MIN_CLEAR", "A_FIRST_COLL", "A_PATH", "A_EFFORT", "A_ACTIVE", "A_LAST_OUT",
-           "A_SAT", "A_STEPS", "A_MIN_CLEAR_T", "A_TRACK_SQ", "A_TRACK_MAX", "new_accumulators", "compute_pairs", "advance_world"]
+           "A_SAT", "A_STEPS", "A_MIN_CLEAR_T", "A_TRACK_SQ", "A_TRACK_MAX", "A_PEAK_TORQUE", "A_PEAK_DU", "A_V_PREV", "A_MAX_DV", "new_accumulators", "compute_pairs", "advance_world"]
 
 # Per-vehicle accumulators (columns of ``acc``)
 A_MIN_CLEAR = 0    # smallest true clearance so far, m
@@ -39,7 +39,11 @@ A_STEPS = 7        # controller periods run
 A_MIN_CLEAR_T = 8  # time of the smallest clearance, s
 A_TRACK_SQ = 9     # Σ ‖x − x_r(t)‖² over controller periods, m² (reference tracking)
 A_TRACK_MAX = 10   # max ‖x − x_r(t)‖, m
-N_ACC = 12
+A_PEAK_TORQUE = 11  # max ‖τ‖ applied, N m
+A_PEAK_DU = 12     # max |u_i(k) − u_i(k−1)| / dt over actuators (N/s or rad/s²)
+A_V_PREV = 13      # Lyapunov value at the previous evaluation (NaN before the first)
+A_MAX_DV = 14      # largest increase of the Lyapunov function between two evaluations
+N_ACC = 16
 
 
 def new_accumulators(n: int) -> np.ndarray:
@@ -47,6 +51,8 @@ def new_accumulators(n: int) -> np.ndarray:
     acc[:, A_MIN_CLEAR] = np.inf
     acc[:, A_FIRST_COLL] = -1.0
     acc[:, A_LAST_OUT] = -1.0
+    acc[:, A_V_PREV] = np.nan
+    acc[:, A_MAX_DV] = -np.inf
     return acc
 
 
@@ -150,7 +156,7 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate,
                   vp_ptr, vp_idx, vp_sign, env_kind, gravity, orbit_rate,
                   dt, substeps, k0, n_eval, total_steps, rec_every, stop_on_collision,
                   r_count, r_t, r_pos, r_vel, r_rot, r_omg, r_clear, r_u, r_force, r_torque, r_weight, r_lyap,
-                  acc, sc_n, sc_d, sc_vis):
+                  acc, u_prev, sc_n, sc_d, sc_vis):
     """Run controller evaluations k0 … k0 + n_eval − 1 (evaluation k at t = k dt).
 
     Evaluation ``total_steps`` is the final one: it measures, controls and records but does
@@ -218,6 +224,19 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate,
                 r_clear[ri, i] = clear
                 r_weight[ri, i] = wgt
                 r_lyap[ri, i] = V
+            tn = math.sqrt(t_b[0] ** 2 + t_b[1] ** 2 + t_b[2] ** 2)
+            if tn > acc[i, A_PEAK_TORQUE]:
+                acc[i, A_PEAK_TORQUE] = tn
+            if not math.isnan(acc[i, A_V_PREV]):
+                if V - acc[i, A_V_PREV] > acc[i, A_MAX_DV]:
+                    acc[i, A_MAX_DV] = V - acc[i, A_V_PREV]
+                for c in range(rec.n_act):
+                    du = abs(u_all[i, c] - u_prev[i, c]) / dt
+                    if du > acc[i, A_PEAK_DU]:
+                        acc[i, A_PEAK_DU] = du
+            acc[i, A_V_PREV] = V
+            for c in range(rec.n_act):
+                u_prev[i, c] = u_all[i, c]
             if k < total_steps:
                 acc[i, A_STEPS] += 1.0
                 if wgt > 0.0:

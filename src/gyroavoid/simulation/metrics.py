@@ -6,7 +6,7 @@ import numpy as np
 
 from ..geometry.so3 import rotation_angle_deg
 from .kernel import (A_ACTIVE, A_EFFORT, A_FIRST_COLL, A_LAST_OUT, A_MIN_CLEAR, A_PATH, A_SAT,
-                     A_STEPS, A_TRACK_MAX, A_TRACK_SQ)
+                     A_STEPS, A_TRACK_MAX, A_TRACK_SQ, A_PEAK_TORQUE, A_PEAK_DU, A_MAX_DV)
 
 __all__ = ["vehicle_metrics"]
 
@@ -32,6 +32,8 @@ def vehicle_metrics(scenario, acc: np.ndarray, final_pos, final_vel, final_rot, 
             "name": spec.name,
             "model": spec.params.model_name,
             "controller": spec.controller.type,
+            "activation": spec.controller.activation,
+            "derivatives": None if spec.params.fully_actuated else spec.controller.derivatives,
             "collided": bool(a[A_FIRST_COLL] >= 0.0),
             "first_collision_time_s": float(a[A_FIRST_COLL]) if a[A_FIRST_COLL] >= 0.0 else None,
             "min_clearance_m": float(a[A_MIN_CLEAR]) if np.isfinite(a[A_MIN_CLEAR]) else None,
@@ -43,6 +45,9 @@ def vehicle_metrics(scenario, acc: np.ndarray, final_pos, final_vel, final_rot, 
             "control_effort": float(a[A_EFFORT]),
             "avoidance_active_fraction": float(a[A_ACTIVE] / steps),
             "saturated_fraction": float(a[A_SAT] / steps),
+            "peak_torque_N_m": float(a[A_PEAK_TORQUE]),
+            "peak_command_rate": float(a[A_PEAK_DU]),
+            "max_lyapunov_increase": float(a[A_MAX_DV]) if np.isfinite(a[A_MAX_DV]) else None,
         })
         if spec.reference is not None:
             out[-1]["tracking_error_rms_m"] = float(np.sqrt(a[A_TRACK_SQ] / steps))

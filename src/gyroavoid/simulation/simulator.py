@@ -68,6 +68,7 @@ def simulate(scenario: Scenario) -> SimulationResult:
     r_weight = np.zeros((T, N))
     r_lyap = np.zeros((T, N))
     acc = new_accumulators(N)
+    u_prev = np.zeros((N, MAX_ACTUATORS))
     K = max(w.max_pairs_per_vehicle, 1)
     sc_n = np.zeros((N, K, 3))
     sc_d = np.zeros((N, K))
@@ -80,7 +81,7 @@ def simulate(scenario: Scenario) -> SimulationResult:
             w.vp_ptr, w.vp_idx, w.vp_sign, w.env_kind, w.gravity, w.orbit_rate,
             float(scenario.dt), int(scenario.substeps), k0, n_eval, total, re, bool(scenario.stop_on_collision),
             r_count, r_t, r_pos, r_vel, r_rot, r_omg, r_clear, r_u, r_force, r_torque, r_weight, r_lyap,
-            acc, sc_n, sc_d, sc_vis)
+            acc, u_prev, sc_n, sc_d, sc_vis)
 
     coal_pairs = _CoalPairs(w) if w.coal_pairs.size else None
     stopped = False
