@@ -48,7 +48,8 @@ class SimulationResult:
         return [v.name for v in self.scenario.vehicles]
 
     def save(self, out_dir: str | os.PathLike) -> Path:
-        """Write ``metrics.json`` and ``trajectory.npz`` (no pickles) into ``out_dir``."""
+        """Write ``metrics.json``, ``trajectory.npz`` (no pickles) and ``scene.json`` (what
+        drawing the run again needs, see :mod:`gyroavoid.simulation.scene_io`) into ``out_dir``."""
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         n_act = np.array([_n_controls(v) for v in self.scenario.vehicles], dtype=np.int64)
@@ -65,6 +66,8 @@ class SimulationResult:
         tmp = out / "metrics.json.tmp"
         tmp.write_text(json.dumps(_jsonable(self.metrics), indent=2) + "\n")
         os.replace(tmp, out / "metrics.json")
+        from .scene_io import write_scene
+        write_scene(self.scenario, out)
         return out
 
 

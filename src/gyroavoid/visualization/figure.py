@@ -30,6 +30,7 @@ from matplotlib.ticker import LogLocator, NullFormatter
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
 from ..geometry.so3 import rotation_angle_deg
+from ..simulation.scene_io import Scene, as_scene
 from .meshes import shape_mesh, silhouette_edges, sphere_wireframe
 
 __all__ = ["run_figure", "save_run_figure", "vehicle_colors", "FIGSIZE", "MAX_POINTS"]
@@ -102,8 +103,22 @@ def _metadata(fmt):
 
 
 def _n_controls(spec) -> int:
-    p = spec.params
-    return int(p.allocation_matrix().shape[1]) if p.fully_actuated else 4
+    return int(spec.n_controls)
+
+
+def _scene(result):
+    """The run's scene description (a live Scenario is converted once and remembered)."""
+    sc = result.scenario
+    if isinstance(sc, Scene):
+        return sc
+    cached = getattr(result, "_gyroavoid_scene", None)
+    if cached is None or cached[0] is not sc:
+        cached = (sc, as_scene(sc))
+        try:
+            result._gyroavoid_scene = cached
+        except AttributeError:  # pragma: no cover - a frozen or slotted result object
+            pass
+    return cached[1]
 
 
 def vehicle_colors(n: int) -> list:
@@ -184,7 +199,7 @@ class _Series:
 
 
 def _build(result) -> Figure:
-    sc = result.scenario
+    sc = _scene(result)
     vehicles = list(sc.vehicles)
     N = len(vehicles)
     t = np.asarray(result.t, dtype=float)
@@ -314,7 +329,7 @@ def _add_surfaces(ax, tris: list, cols: list, zorder: float, antialiased: bool =
 
 
 def _draw_scene(ax, result, colors, active):
-    sc = result.scenario
+    sc = _scene(result)
     vehicles = list(sc.vehicles)
     N = len(vehicles)
     pos = np.asarray(result.position, dtype=float)
@@ -492,8 +507,41 @@ def _equal_axes(ax, pts: np.ndarray):
 # ----------------------------------------------------------------------------- time series
 
 
+def _control_label(vehicles) -> str:
+    kinds = {(v.control_name, v.control_unit) for v in vehicles}
+    if len(kinds) == 1:
+        name, unit = kinds.pop()
+        name = name.replace(" ", "\n", 1) if len(name) > 8 else name
+        return f"{name} [{unit}]" if unit else name
+    return "control\ninput"
+
+
+def _draw_limits(ax, vehicles):
+    """Dashed lines at the actuators' limits; limits far off the data's scale are named instead."""
+    limits = sorted({v.control_limits for v in vehicles if v.control_limits is not None})
+    if not limits:
+        return
+    lo, hi = ax.get_ylim()
+    span = hi - lo
+    off = []
+    for k, (a, b) in enumerate(limits):
+        for val in (a, b):
+            if lo - 0.6 * span <= val <= hi + 0.6 * span:
+                ax.axhline(val, color="#d62728", lw=0.8, ls="--", alpha=0.8)
+                lo, hi = min(lo, val - 0.05 * span), max(hi, val + 0.05 * span)
+            else:
+                off.append(val)
+    ax.set_ylim(lo, hi)
+    unit = vehicles[0].control_unit
+    text = "limits " + ", ".join(f"{a:g}–{b:g}" for a, b in limits) + (f" {unit}" if unit else "")
+    if off:
+        text += " (" + ", ".join(f"{x:g}" for x in off) + " off scale)"
+    ax.text(0.995, 0.04, text, transform=ax.transAxes, ha="right", va="bottom", fontsize=6.5, color="#a31f1f",
+            bbox=dict(boxstyle="square,pad=0.15", facecolor="white", edgecolor="none", alpha=0.75))
+
+
 def _draw_series(axes, panels, result, colors, active):
-    sc = result.scenario
+    sc = _scene(result)
     vehicles = list(sc.vehicles)
     N = len(vehicles)
     t = np.asarray(result.t, dtype=float)
@@ -607,9 +655,10 @@ def _draw_series(axes, panels, result, colors, active):
             for j in range(min(n_ctrl[i], u.shape[2])):
                 s.add(t[idx], u[idx, i, j], to_rgba(colors[i], 0.75 if N <= 8 else 0.4),
                       0.7 if N <= 8 else 0.35)
-    s.draw(ax)
-    fa = [bool(v.params.fully_actuated) for v in vehicles]
-    ax.set_ylabel("thrust [N]" if all(fa) else "rotor\ncommand" if not any(fa) else "control\ninput")
+    drawn = s.draw(ax)
+    ax.set_ylabel(_control_label(vehicles))
+    if drawn:
+        _draw_limits(ax, vehicles)
     if N == 1 and n_ctrl[0] <= 12 and s.lines:
         hs = [Line2D([], [], color=c, lw=1.2, label=f"u{j + 1}") for j, c in enumerate(s.colors)]
         ax.legend(handles=hs, loc="upper right", ncol=min(len(hs), 6), fontsize=6.5, frameon=False,
