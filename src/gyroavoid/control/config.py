@@ -11,7 +11,7 @@ from dataclasses import dataclass, fields, replace
 
 __all__ = ["CONTROLLER_TYPES", "ACTIVATIONS", "DESIRED_VELOCITY_RULES", "DERIVATIVES", "ControllerConfig"]
 
-CONTROLLER_TYPES = ("none", "gyroscopic")
+CONTROLLER_TYPES = ("none", "gyroscopic", "apf", "cbf")
 ACTIVATIONS = ("on-off", "smooth")
 DESIRED_VELOCITY_RULES = ("brake", "project")
 DERIVATIVES = ("finite-difference", "exact")
@@ -21,14 +21,14 @@ DERIVATIVES = ("finite-difference", "exact")
 class ControllerConfig:
     """Gains and options of the avoidance controller (Algorithms 1 and 2)."""
 
-    type: str = "gyroscopic"                  # "gyroscopic" or "none" (zero input, open loop)
+    type: str = "gyroscopic"                  # "gyroscopic", "apf", "cbf" (baselines, docs/baselines.md) or "none"
     k_x: float = 1.0                          # position gain, N/m (eq. 6)
     k_v: float = 1.0                          # velocity gain, N s/m (eq. 6)
     K_R: tuple[float, float, float] = (1.0, 1.0, 1.0)      # attitude gain, N m (eq. 14)
     K_omega: tuple[float, float, float] = (1.0, 1.0, 1.0)  # rate gain, N m s (eq. 14)
     k_eta: float = 1.0                        # backstepping gain on η, 1/s (eq. 22)
     k_zeta: float = 1.0                       # backstepping gain on ζ, 1/s (eq. 27)
-    k_g: float = 1.0                          # gyroscopic gain (eq. 7), N s/m when × v_max/d
+    k_g: float = 1.0                          # gyroscopic gain (eq. 7), kg: Γ = k_g v_max / d is in kg/s
     v_max: float = 1.0                        # speed scale of eq. (7), m/s
     detection_range: float = 2.0              # obstacles farther than this are not seen, m
     gyro_force_limit: float = 0.0             # smooth bound on ‖Γẋ‖, N (0: unbounded, as in the paper)
@@ -37,6 +37,13 @@ class ControllerConfig:
     heading_band: float = 0.5                 # smooth: cos β at which w reaches 1
     desired_velocity: str = "brake"           # eq. (12) rule: "brake" (paper) or "project"
     derivatives: str = "finite-difference"    # Algorithm 2: "finite-difference" (paper) or "exact"
+    # Baselines (docs/baselines.md); they replace Γẋ in f_d. Vehicle models set their own defaults.
+    apf_gain: float = 0.5                     # APF: k_rep of the FIRAS repulsion (control/apf.py, A1), N m³
+    apf_range: float = 1.5                    # APF: influence distance d₀, m (≤ detection_range)
+    cbf_alpha0: float = 0.25                  # CBF: α₀ of ḧ + α₁ḣ + α₀h ≥ 0 (control/cbf.py, C1), 1/s²
+    cbf_alpha1: float = 1.0                   # CBF: α₁, 1/s
+    cbf_margin: float = 0.1                   # CBF: d_safe of the barrier h = d − d_safe, m (≥ 0)
+    cbf_force_limit: float = 0.0              # CBF: bound ‖f‖ ≤ f_max on the filtered force, N (0: none)
 
     def with_overrides(self, **kwargs) -> "ControllerConfig":
         return replace(self, **kwargs).validated()
@@ -60,7 +67,7 @@ class ControllerConfig:
                 for x in v:
                     _check_positive(f"controller.{f.name}", x)
             elif isinstance(v, float) or isinstance(v, int) and not isinstance(v, bool):
-                if f.name in ("k_g", "gyro_force_limit"):
+                if f.name in ("k_g", "gyro_force_limit", "cbf_margin", "cbf_force_limit"):
                     if not math.isfinite(v) or v < 0.0:
                         raise ValueError(f"controller.{f.name}: must be a finite number >= 0, got {v!r}")
                 else:
@@ -68,6 +75,12 @@ class ControllerConfig:
         for name in ("distance_band", "heading_band"):
             if getattr(self, name) > 1.0:
                 raise ValueError(f"controller.{name}: must be in (0, 1], got {getattr(self, name)!r}")
+        if self.type == "apf" and self.apf_range > self.detection_range:
+            raise ValueError(f"controller.apf_range: must not exceed detection_range ({self.detection_range!r} m): "
+                             f"an obstacle is seen only within it, got {self.apf_range!r}")
+        if self.type == "cbf" and self.cbf_margin >= self.detection_range:
+            raise ValueError(f"controller.cbf_margin: must be below detection_range ({self.detection_range!r} m), "
+                             f"got {self.cbf_margin!r}")
         return self
 
 

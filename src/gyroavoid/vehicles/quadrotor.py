@@ -22,6 +22,14 @@ was the largest gain that never saturated a rotor, and a head-on approach to a t
 then slid into it (−3 cm); with the bound and k_g = 5 every placement cleared by ≥ 0.37 m,
 every head-on case by ≥ 0.10 m, rotors stayed within 349–565 rad/s in Fig. 4. With k_x = 1
 the vehicle reaches ≈ 3 m/s and the run diverges.
+
+Baselines (docs/baselines.md): APF k_rep = 0.02 N m³ within d₀ = 0.8 m (below the 1 m
+detection range; smooth fade over the outer half, as the activation): it balances the
+≈ 0.9 N goal pull of a 6 m approach at d ≈ 0.2 m and stops a 1 m/s head-on approach at
+≈ 0.13 m in a point-mass check; CBF α₀ = 1 1/s², α₁ = 2 1/s (double root 1 1/s, braking
+≈ 2 m/s² ≈ 1 N from 1 m/s, within the gyroscopic bound's scale), margin 0.1 m, and
+‖f_d‖ ≤ 9.81 N = 2 m g (total thrust, since ‖f‖ = u for this model; the rotors give up to
+≈ 50 N but the mixer needs headroom for torques).
 """
 from __future__ import annotations
 
@@ -80,7 +88,8 @@ class QuadrotorParams:
     def default_controller() -> ControllerConfig:
         return ControllerConfig(
             type="gyroscopic", k_x=0.15, k_v=0.5, k_eta=6.0, k_zeta=12.0,
-            k_g=5.0, v_max=1.0, gyro_force_limit=1.5, detection_range=1.0, activation="smooth")
+            k_g=5.0, v_max=1.0, gyro_force_limit=1.5, detection_range=1.0, activation="smooth",
+            apf_gain=0.02, apf_range=0.8, cbf_alpha0=1.0, cbf_alpha1=2.0, cbf_margin=0.1, cbf_force_limit=9.81)
 
     def pack(self, rec) -> None:
         """Fill the quadrotor fields of a VEHICLE_DTYPE record."""

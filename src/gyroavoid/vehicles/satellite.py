@@ -13,6 +13,12 @@ nowhere else:
   in Fig. 2 (NOTES.md, "The scale of k_g": the turn radius m‖ẋ‖d/(k_g v_max) must stay below
   d). In the Fig. 2 scene k_g = 2.5 grazes the sphere (9 cm), 5 passes at 23 cm, 10 at 63 cm
   and 25 at 1.27 m but takes twice as long to settle; detection range 2 m.
+- baselines (docs/baselines.md): APF k_rep = 0.5 N m³ within d₀ = 1.5 m: the repulsion
+  reaches k_x × 7 m (the Fig. 2 start distance) at d ≈ 0.4 m and stops a head-on approach
+  at ≈ 1 m/s at 0.17 m; CBF α₀ = 0.25 1/s², α₁ = 1 1/s (double root at 0.5 1/s, about the
+  position loop's 0.45 rad/s, so the barrier brakes no harder than the goal loop
+  accelerates: ≈ 1 m/s² from 1 m/s), margin 0.1 m, no force bound (this model has no
+  thrust limits).
 """
 from __future__ import annotations
 
@@ -77,7 +83,8 @@ class SatelliteParams:
     def default_controller() -> ControllerConfig:
         return ControllerConfig(
             type="gyroscopic", k_x=1.0, k_v=3.0, K_R=(0.2, 0.2, 0.2), K_omega=(0.3, 0.3, 0.3),
-            k_g=10.0, v_max=0.5, detection_range=2.0, activation="on-off")
+            k_g=10.0, v_max=0.5, detection_range=2.0, activation="on-off",
+            apf_gain=0.5, apf_range=1.5, cbf_alpha0=0.25, cbf_alpha1=1.0, cbf_margin=0.1, cbf_force_limit=0.0)
 
 
 def _pos(name, x):
