@@ -1,0 +1,332 @@
+"""The interactive replay page ``replay.html``: one self-contained file, plotly.js inline.
+
+Left, a 3-D scene that can be rotated and zoomed (equal axis scales): obstacles and vehicles
+as meshes of their shapes (:func:`~gyroavoid.visualization.meshes.shape_mesh`), each
+vehicle's whole path (faint) and its trail up to the current instant, the goals. Right, the
+clearance and the avoidance weight against time, with a cursor that follows the time
+slider. Below, a play/pause button and the time slider; the slider's label is the clock.
+
+The run is decimated to at most ``max_frames`` (default 200) animation frames; each frame
+updates the vehicles' mesh coordinates, the trails, the cursors and the opacity of
+obstacles that appear later. Coordinates are rounded to 0.1 mm to keep the file small.
+
+Every trace carries ``meta = {"role": ..., "name": ...}`` with role one of ``obstacle``,
+``vehicle``, ``trail``, ``path``, ``goal``, ``clearance``, ``detection``, ``weight``,
+``cursor``, so tests and scripts can find them in the page's ``gd.data``. The plot's
+element id is ``replay``; it gets the attribute ``data-ready="1"`` once the frames are
+loaded.
+"""
+from __future__ import annotations
+
+import html
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+from matplotlib.colors import to_hex
+
+from .figure import ACTIVE, AZIM, ELEV, INACTIVE, LATE_OBSTACLE, OBSTACLE, _sample_index, _scene, vehicle_colors
+from .meshes import shape_mesh
+
+__all__ = ["save_replay", "replay_html", "MAX_FRAMES"]
+
+MAX_FRAMES = 200
+_DECIMALS = 4            # coordinates rounded to 0.1 mm
+_SERIES_POINTS = 1500    # samples per time-series line, at most
+
+
+def _r(a, d: int = _DECIMALS) -> list:
+    a = np.round(np.asarray(a, dtype=float), d)
+    return np.where(np.isfinite(a), a, np.nan).tolist()
+
+
+def _js(obj) -> str:
+    """JSON for inlining in a <script> (NaN → null, no '</' sequences)."""
+    text = json.dumps(obj, separators=(",", ":"), allow_nan=True)
+    text = text.replace("NaN", "null").replace("Infinity", "null")
+    return text.replace("</", "<\\/").replace("<!--", "<\\!--")
+
+
+def _hex(c) -> str:
+    return to_hex(c, keep_alpha=False)
+
+
+def _mesh_trace(mesh, name, role, color, opacity, **extra) -> dict:
+    kw = mesh.plotly_kwargs()
+    return {"type": "mesh3d", "name": name, "meta": {"role": role, "name": name},
+            "x": _r(kw["x"]), "y": _r(kw["y"]), "z": _r(kw["z"]),
+            "i": kw["i"].tolist(), "j": kw["j"].tolist(), "k": kw["k"].tolist(),
+            "color": color, "opacity": opacity, "flatshading": True, "showlegend": True,
+            "lighting": {"ambient": 0.45, "diffuse": 0.9, "specular": 0.2, "roughness": 0.5,
+                         "facenormalsepsilon": 0},
+            "lightposition": {"x": -1e5, "y": -1.2e5, "z": 1.6e5}, "hoverinfo": "name", **extra}
+
+
+def replay_html(run, *, max_frames: int = MAX_FRAMES, speed: float = 1.0) -> str:
+    """The page as a string (see the module docstring)."""
+    from plotly.offline import get_plotlyjs
+
+    spec = _replay_spec(run, max_frames=max_frames, speed=speed)
+    title = html.escape(spec["title"])
+    return (
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n"
+        f"<title>{title} · gyroavoid replay</title>\n"
+        "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
+        "<style>html,body{margin:0;padding:0;background:#fff;font-family:sans-serif}"
+        "#replay{width:100vw;height:100vh;min-height:520px}</style>\n"
+        "</head><body>\n<div id=\"replay\"></div>\n"
+        f"<script type=\"text/javascript\">{get_plotlyjs()}</script>\n"
+        "<script type=\"text/javascript\">\n"
+        f"var data = {_js(spec['data'])};\n"
+        f"var layout = {_js(spec['layout'])};\n"
+        f"var frames = {_js(spec['frames'])};\n"
+        "var gd = document.getElementById('replay');\n"
+        "Plotly.newPlot(gd, data, layout, {responsive: true, displaylogo: false, scrollZoom: true})\n"
+        "  .then(function () { return Plotly.addFrames(gd, frames); })\n"
+        "  .then(function () { gd.setAttribute('data-ready', '1'); });\n"
+        "</script>\n</body></html>\n")
+
+
+def save_replay(run, path, *, max_frames: int = MAX_FRAMES, speed: float = 1.0) -> Path:
+    """Write the replay page of ``run`` to ``path`` (atomically); return the path.
+
+    ``speed`` sets the play button's pace (1 = real time).
+    """
+    path = Path(path)
+    text = replay_html(run, max_frames=max_frames, speed=speed)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+# ----------------------------------------------------------------------------- the figure
+
+
+def _nearest(t: np.ndarray, times: np.ndarray) -> np.ndarray:
+    k = np.clip(np.searchsorted(t, times), 0, len(t) - 1)
+    prev = np.maximum(k - 1, 0)
+    return np.where(np.abs(t[prev] - times) <= np.abs(t[k] - times), prev, k)
+
+
+def _time_label(step: float):
+    d = 0 if step >= 1 else min(4, int(math.ceil(-math.log10(max(step, 1e-9)) - 1e-9)))
+    return lambda x: f"{x:.{d}f}"
+
+
+def _replay_spec(run, *, max_frames: int, speed: float) -> dict:
+    if not (math.isfinite(speed) and speed > 0):
+        raise ValueError(f"speed: must be a number > 0, got {speed!r}")
+    sc = _scene(run)
+    vehicles = list(sc.vehicles)
+    N = len(vehicles)
+    t = np.asarray(run.t, dtype=float)
+    T = len(t)
+    if T == 0:
+        raise ValueError("the run has no samples")
+    pos = np.asarray(run.position, dtype=float)
+    rot = np.asarray(run.rotation, dtype=float)
+    clr = np.asarray(run.clearance, dtype=float)
+    w = np.nan_to_num(np.asarray(run.avoidance_weight, dtype=float), nan=0.0)
+    colors = [_hex(c) for c in vehicle_colors(N)]
+    body = [colors[i] if N > 1 else "#3b5b8c" for i in range(N)]
+
+    F = int(max(2, min(max_frames, T)))
+    times = np.linspace(t[0], t[-1], F) if T > 1 else np.array([t[0]])
+    kf = _nearest(t, times)
+    label = _time_label((t[-1] - t[0]) / max(F - 1, 1))
+
+    data: list[dict] = []
+
+    # obstacles
+    late = []
+    for j, o in enumerate(sc.obstacles):
+        m = shape_mesh(o.shape, o.position, o.attitude, resolution=24 if len(sc.obstacles) <= 20 else 12)
+        name = o.name or f"obstacle {j + 1}"
+        if o.appears_at > 0:
+            name += f" (appears at t={o.appears_at:g} s)"
+        tr = _mesh_trace(m, name, "obstacle", OBSTACLE if o.appears_at <= 0 else LATE_OBSTACLE,
+                         0.5 if o.appears_at <= t[0] else 0.12, legendgroup="obstacles",
+                         showlegend=j == 0 or o.appears_at > 0)
+        tr["meta"]["appears_at"] = float(o.appears_at)
+        if o.appears_at > 0:
+            late.append((len(data), float(o.appears_at)))
+        else:
+            tr["name"] = "obstacles" if j == 0 else name
+            tr["hovertext"] = name
+        data.append(tr)
+
+    # whole paths (faint), goals
+    idx = _sample_index(T, 1500 if N <= 8 else max(150, 1500 * 8 // N))
+    for i, v in enumerate(vehicles):
+        p = pos[idx, i]
+        data.append({"type": "scatter3d", "mode": "lines", "name": f"{v.name} path",
+                     "meta": {"role": "path", "name": v.name},
+                     "x": _r(p[:, 0], 3), "y": _r(p[:, 1], 3), "z": _r(p[:, 2], 3),
+                     "line": {"color": colors[i] if N > 1 else INACTIVE, "width": 2}, "opacity": 0.3,
+                     "hoverinfo": "skip", "showlegend": False, "legendgroup": v.name})
+    goals = np.array([v.goal.position for v in vehicles])
+    data.append({"type": "scatter3d", "mode": "markers", "name": "goal", "meta": {"role": "goal", "name": "goal"},
+                 "x": _r(goals[:, 0]), "y": _r(goals[:, 1]), "z": _r(goals[:, 2]),
+                 "marker": {"symbol": "diamond", "size": 5, "color": "gold", "line": {"color": "black", "width": 1}},
+                 "text": [v.name for v in vehicles], "hoverinfo": "text+x+y+z"})
+
+    # trails and vehicles (the animated traces)
+    trail_len = F if N <= 4 else 40
+    trail_idx, veh_idx = [], []
+    local = []
+    res = 14 if N <= 8 else 8
+    for i, v in enumerate(vehicles):
+        trail_idx.append(len(data))
+        p0 = pos[kf[:1], i]
+        data.append({"type": "scatter3d", "mode": "lines", "name": f"{v.name} trail",
+                     "meta": {"role": "trail", "name": v.name}, "x": _r(p0[:, 0]), "y": _r(p0[:, 1]),
+                     "z": _r(p0[:, 2]), "line": _trail_line(colors[i], N, w[kf[:1], i]),
+                     "hoverinfo": "skip", "showlegend": False, "legendgroup": v.name})
+    for i, v in enumerate(vehicles):
+        veh_idx.append(len(data))
+        m = shape_mesh(v.shape, np.zeros(3), np.eye(3), resolution=res)
+        local.append(m)
+        placed = m.transformed(pos[kf[0], i], _safe_rot(rot[kf[0], i]))
+        data.append(_mesh_trace(placed, v.name, "vehicle", body[i], 1.0, legendgroup=v.name,
+                                showlegend=N <= 12))
+
+    # time series: clearance and avoidance weight, with cursors
+    sidx = _sample_index(T, _SERIES_POINTS if N <= 8 else max(200, _SERIES_POINTS * 8 // N))
+    ts = _r(t[sidx], 4)
+    with np.errstate(invalid="ignore"):
+        cmin = np.minimum.reduceat(np.where(np.isfinite(clr), clr, np.inf), sidx, axis=0) if T > 1 else clr
+    cmin = np.where(np.isfinite(cmin), cmin, np.nan)
+    for i, v in enumerate(vehicles):
+        data.append({"type": "scatter", "mode": "lines", "name": f"{v.name} clearance",
+                     "meta": {"role": "clearance", "name": v.name}, "x": ts, "y": _r(cmin[:, i]),
+                     "xaxis": "x", "yaxis": "y", "line": {"color": colors[i] if N > 1 else "#1f3b66", "width": 1.5},
+                     "showlegend": False, "hovertemplate": f"{html.escape(v.name)}: %{{y:.3f}} m at t=%{{x:.2f}} s"
+                     "<extra></extra>"})
+    det = sorted({float(v.detection_range) for v in vehicles})
+    finite = cmin[np.isfinite(cmin)]
+    c_hi = float(min(finite.max(), 4 * max(det))) if finite.size else 1.0
+    c_lo = float(min(finite.min(), 0.0)) if finite.size else 0.0
+    c_hi = max(c_hi, 1.1 * max(det))
+    pad = 0.06 * (c_hi - c_lo)
+    c_range = [c_lo - pad, c_hi + pad]
+    for d in det:
+        data.append({"type": "scatter", "mode": "lines", "name": "detection range",
+                     "meta": {"role": "detection", "name": "detection range"},
+                     "x": [float(t[0]), float(t[-1])], "y": [d, d], "xaxis": "x", "yaxis": "y",
+                     "line": {"color": "#555", "width": 1, "dash": "dash"}, "hoverinfo": "name", "showlegend": False})
+    wmax = np.maximum.reduceat(w, sidx, axis=0) if T > 1 else w
+    for i, v in enumerate(vehicles):
+        data.append({"type": "scatter", "mode": "lines", "name": f"{v.name} avoidance weight",
+                     "meta": {"role": "weight", "name": v.name}, "x": ts, "y": _r(wmax[:, i], 3),
+                     "xaxis": "x2", "yaxis": "y2", "line": {"color": colors[i] if N > 1 else ACTIVE, "width": 1.5,
+                                                            "shape": "hv"},
+                     "showlegend": False, "hoverinfo": "skip"})
+    cur1, cur2 = len(data), len(data) + 1
+    data.append(_cursor(times[0], c_range, "x", "y"))
+    data.append(_cursor(times[0], [-0.05, 1.1], "x2", "y2"))
+    mark = len(data)
+    data.append({"type": "scatter", "mode": "markers", "name": "clearance now",
+                 "meta": {"role": "cursor", "name": "clearance now"},
+                 "x": [float(times[0])] * N, "y": _r(np.nan_to_num(clr[kf[0]], nan=np.nan, posinf=np.nan)),
+                 "xaxis": "x", "yaxis": "y", "marker": {"color": colors if N > 1 else "#d62728", "size": 7},
+                 "showlegend": False, "hoverinfo": "skip"})
+
+    # frames
+    frames = []
+    animated = trail_idx + veh_idx + [cur1, cur2, mark] + [j for j, _ in late]
+    for f, (tf, k) in enumerate(zip(times, kf)):
+        upd = []
+        lo = max(0, f + 1 - trail_len)
+        for i in range(N):
+            p = pos[kf[lo:f + 1], i]
+            tr = {"x": _r(p[:, 0], 3), "y": _r(p[:, 1], 3), "z": _r(p[:, 2], 3)}
+            if N == 1:
+                tr["line"] = _trail_line(colors[i], N, w[kf[lo:f + 1], i])
+            upd.append(tr)
+        for i in range(N):
+            vv = local[i].vertices @ _safe_rot(rot[k, i]).T + pos[k, i]
+            upd.append({"x": _r(vv[:, 0]), "y": _r(vv[:, 1]), "z": _r(vv[:, 2])})
+        upd.append({"x": [float(tf), float(tf)]})
+        upd.append({"x": [float(tf), float(tf)]})
+        c_now = clr[k]
+        upd.append({"x": [float(tf)] * N, "y": _r(np.where(np.isfinite(c_now), c_now, np.nan))})
+        for _, appears in late:
+            upd.append({"opacity": 0.5 if tf >= appears else 0.12})
+        frames.append({"name": f"f{f}", "data": upd, "traces": animated})
+
+    # layout
+    ms_per_frame = 1000.0 * (times[-1] - times[0]) / max(F - 1, 1) / speed
+    play = {"frame": {"duration": max(ms_per_frame, 20.0), "redraw": True}, "fromcurrent": True,
+            "transition": {"duration": 0}, "mode": "immediate"}
+    steps = [{"method": "animate", "label": label(tf),
+              "args": [[f"f{f}"], {"mode": "immediate", "frame": {"duration": 0, "redraw": True},
+                                   "transition": {"duration": 0}}]} for f, tf in enumerate(times)]
+    el, az = math.radians(ELEV), math.radians(AZIM)
+    eye = 1.9 * np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+    title = sc.name
+    summary = _summary(run)
+    axis3 = {"showbackground": True, "backgroundcolor": "#f6f6f6", "gridcolor": "#dcdcdc", "zeroline": False}
+    layout = {
+        "title": {"text": f"<b>{html.escape(title)}</b>" + (f"<br><sup>{html.escape(summary)}</sup>" if summary
+                                                              else ""), "x": 0.01, "xanchor": "left"},
+        "margin": {"l": 10, "r": 20, "t": 70, "b": 10},
+        "paper_bgcolor": "white", "plot_bgcolor": "white",
+        "legend": {"x": 0.01, "y": 0.98, "bgcolor": "rgba(255,255,255,0.7)", "font": {"size": 11}},
+        "scene": {"domain": {"x": [0.0, 0.64], "y": [0.12, 1.0]}, "aspectmode": "data",
+                  "xaxis": {**axis3, "title": {"text": "x [m]"}}, "yaxis": {**axis3, "title": {"text": "y [m]"}},
+                  "zaxis": {**axis3, "title": {"text": "z [m]"}},
+                  "camera": {"eye": {"x": float(eye[0]), "y": float(eye[1]), "z": float(eye[2])},
+                             "projection": {"type": "orthographic"}}},
+        "xaxis": {"domain": [0.71, 0.99], "anchor": "y", "range": [float(t[0]), float(t[-1])],
+                  "showticklabels": False, "gridcolor": "#e6e6e6"},
+        "yaxis": {"domain": [0.58, 0.95], "anchor": "x", "title": {"text": "clearance [m]"}, "range": c_range,
+                  "gridcolor": "#e6e6e6", "zeroline": True, "zerolinecolor": "#222"},
+        "xaxis2": {"domain": [0.71, 0.99], "anchor": "y2", "range": [float(t[0]), float(t[-1])],
+                   "title": {"text": "time [s]"}, "gridcolor": "#e6e6e6", "matches": "x"},
+        "yaxis2": {"domain": [0.2, 0.5], "anchor": "x2", "title": {"text": "avoidance weight"},
+                   "range": [-0.05, 1.1], "gridcolor": "#e6e6e6"},
+        "updatemenus": [{"type": "buttons", "direction": "left", "showactive": False, "x": 0.0, "y": 0.02,
+                         "xanchor": "left", "yanchor": "bottom", "pad": {"r": 8, "t": 0},
+                         "buttons": [{"label": "▶ play", "method": "animate", "args": [None, play]},
+                                     {"label": "❚❚ pause", "method": "animate",
+                                      "args": [[None], {"mode": "immediate", "frame": {"duration": 0, "redraw": False},
+                                                        "transition": {"duration": 0}}]}]}],
+        "sliders": [{"active": 0, "steps": steps, "x": 0.14, "len": 0.85, "y": 0.02, "yanchor": "bottom",
+                     "pad": {"t": 0, "b": 0}, "transition": {"duration": 0}, "ticklen": 0, "minorticklen": 0,
+                     "font": {"size": 1, "color": "rgba(0,0,0,0)"},
+                     "currentvalue": {"prefix": "t = ", "suffix": " s", "visible": True, "xanchor": "left",
+                                      "font": {"size": 14, "color": "#222"}}}],
+    }
+    return {"title": title, "data": data, "layout": layout, "frames": frames}
+
+
+def _trail_line(color, N, weight) -> dict:
+    """A fleet's trails in the vehicles' colours; a single vehicle's blue, orange where avoiding."""
+    if N > 1:
+        return {"color": color, "width": 5}
+    return {"color": (np.asarray(weight) > 0).astype(int).tolist(), "cmin": 0, "cmax": 1, "width": 6,
+            "colorscale": [[0.0, INACTIVE], [0.5, INACTIVE], [0.5, ACTIVE], [1.0, ACTIVE]]}
+
+
+def _cursor(t0, yrange, xa, ya) -> dict:
+    return {"type": "scatter", "mode": "lines", "name": "now", "meta": {"role": "cursor", "name": "now"},
+            "x": [float(t0), float(t0)], "y": [float(yrange[0]), float(yrange[1])], "xaxis": xa, "yaxis": ya,
+            "line": {"color": "#d62728", "width": 1.5}, "hoverinfo": "skip", "showlegend": False}
+
+
+def _safe_rot(R) -> np.ndarray:
+    R = np.asarray(R, dtype=float)
+    return R if np.all(np.isfinite(R)) else np.eye(3)
+
+
+def _summary(run) -> str:
+    from .figure import _summary as fig_summary
+
+    return fig_summary(run).replace("  ·  ", " · ")
