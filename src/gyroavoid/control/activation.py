@@ -21,7 +21,7 @@ ACTIVATION_ON_OFF = 0
 ACTIVATION_SMOOTH = 1
 
 
-@jit
+@jit(inline="always")
 def smoothstep5(s):
     """Quintic smoothstep: 0 for s ≤ 0, 1 for s ≥ 1, 6s⁵ − 15s⁴ + 10s³ between (C²)."""
     if s <= 0.0:
@@ -31,7 +31,7 @@ def smoothstep5(s):
     return s * s * s * (s * (6.0 * s - 15.0) + 10.0)
 
 
-@jit
+@jit(inline="always")
 def activation_weight(kind, distance, cos_beta, detection_range, distance_band, heading_band):
     """Weight of the gyroscopic term for one obstacle, in [0, 1].
 

@@ -7,12 +7,37 @@ e_R = ½(ΔR − ΔRᵀ)ˇ). K_R and K_ω are diagonal here (3 gains each).
 """
 from __future__ import annotations
 
-import numpy as np
-
 from .._jit import jit
-from ..geometry.so3 import cross3, matTvec3
+from ..geometry.vec3 import as_array, cross, mul
 
 __all__ = ["attitude_torque"]
+
+
+@jit(inline="always")
+def _attitude(K_R, K_w, J, R, w, Rd, wd, dwd):
+    """Eq. (14) as a 3-tuple."""
+    # ΔR = R_dᵀ R
+    d00 = Rd[0, 0] * R[0, 0] + Rd[1, 0] * R[1, 0] + Rd[2, 0] * R[2, 0]
+    d01 = Rd[0, 0] * R[0, 1] + Rd[1, 0] * R[1, 1] + Rd[2, 0] * R[2, 1]
+    d02 = Rd[0, 0] * R[0, 2] + Rd[1, 0] * R[1, 2] + Rd[2, 0] * R[2, 2]
+    d10 = Rd[0, 1] * R[0, 0] + Rd[1, 1] * R[1, 0] + Rd[2, 1] * R[2, 0]
+    d11 = Rd[0, 1] * R[0, 1] + Rd[1, 1] * R[1, 1] + Rd[2, 1] * R[2, 1]
+    d12 = Rd[0, 1] * R[0, 2] + Rd[1, 1] * R[1, 2] + Rd[2, 1] * R[2, 2]
+    d20 = Rd[0, 2] * R[0, 0] + Rd[1, 2] * R[1, 0] + Rd[2, 2] * R[2, 0]
+    d21 = Rd[0, 2] * R[0, 1] + Rd[1, 2] * R[1, 1] + Rd[2, 2] * R[2, 1]
+    d22 = Rd[0, 2] * R[0, 2] + Rd[1, 2] * R[1, 2] + Rd[2, 2] * R[2, 2]
+    # (skew(K_R ΔR))ˇ with skew(A) = A − Aᵀ
+    e = (K_R[2] * d21 - K_R[1] * d12, K_R[0] * d02 - K_R[2] * d20, K_R[1] * d10 - K_R[0] * d01)
+    # ΔRᵀ ω_d and ΔRᵀ ω̇_d
+    wr = (d00 * wd[0] + d10 * wd[1] + d20 * wd[2], d01 * wd[0] + d11 * wd[1] + d21 * wd[2],
+          d02 * wd[0] + d12 * wd[1] + d22 * wd[2])
+    ar = (d00 * dwd[0] + d10 * dwd[1] + d20 * dwd[2], d01 * dwd[0] + d11 * dwd[1] + d21 * dwd[2],
+          d02 * dwd[0] + d12 * dwd[1] + d22 * dwd[2])
+    g = cross(w, mul(J, wr))
+    Ja = mul(J, ar)
+    return (-e[0] - K_w[0] * (w[0] - wr[0]) + g[0] + Ja[0],
+            -e[1] - K_w[1] * (w[1] - wr[1]) + g[1] + Ja[1],
+            -e[2] - K_w[2] * (w[2] - wr[2]) + g[2] + Ja[2])
 
 
 @jit
@@ -21,19 +46,4 @@ def attitude_torque(K_R, K_w, J, R, w, Rd, wd, dwd):
 
     Returns τ_d (3,), N m, body frame.
     """
-    dR = Rd.T @ R
-    # (skew(K_R ΔR))ˇ with skew(A) = A − Aᵀ
-    e = np.empty(3)
-    e[0] = K_R[2] * dR[2, 1] - K_R[1] * dR[1, 2]
-    e[1] = K_R[0] * dR[0, 2] - K_R[2] * dR[2, 0]
-    e[2] = K_R[1] * dR[1, 0] - K_R[0] * dR[0, 1]
-    wr = matTvec3(dR, wd)
-    ar = matTvec3(dR, dwd)
-    Jwr = np.empty(3)
-    for i in range(3):
-        Jwr[i] = J[i] * wr[i]
-    g = cross3(w, Jwr)
-    tau = np.empty(3)
-    for i in range(3):
-        tau[i] = -e[i] - K_w[i] * (w[i] - wr[i]) + g[i] + J[i] * ar[i]
-    return tau
+    return as_array(_attitude(K_R, K_w, J, R, w, Rd, wd, dwd))

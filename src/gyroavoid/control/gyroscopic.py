@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from .._jit import jit
+from ..geometry.vec3 import as_array, axpy, dot, scale
 from .activation import ACTIVATION_ON_OFF, activation_weight, smoothstep5
 
 __all__ = [
@@ -40,18 +41,12 @@ VD_PROJECT = 1  # remove from ẋ_d only the part that would violate (12)
 W_ENGAGE = 0.1  # activation weight above which condition (12) is enforced in full
 
 
-@jit
-def gyroscopic_term(v, n, d, k_g, v_max, weight):
-    """Γ(s)ẋ of eqs. (7)–(8) scaled by an activation weight, N. Shape (3,).
-
-    v: (3,) velocity ẋ (m/s); n: (3,) unit vector towards the obstacle; d: distance (m);
-    k_g (N s/m per m/s... i.e. kg/s when multiplied by v_max/d); v_max (m/s); weight in [0, 1].
-    The caller decides the weight (activation); this function only builds the term.
-    """
-    out = np.zeros(3)
+@jit(inline="always")
+def _gyro(v, n, d, k_g, v_max, weight):
+    """Γ(s)ẋ as a 3-tuple: the one implementation behind every entry point below."""
     speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     if speed < _SPEED_EPS or weight <= 0.0:
-        return out
+        return 0.0, 0.0, 0.0
     # c' = n × ẋ / ‖ẋ‖ (eq. 8)
     cx = (n[1] * v[2] - n[2] * v[1]) / speed
     cy = (n[2] * v[0] - n[0] * v[2]) / speed
@@ -73,10 +68,18 @@ def gyroscopic_term(v, n, d, k_g, v_max, weight):
         cz /= m
     gain = weight * k_g * v_max / max(d, D_MIN)  # eq. (7)
     # Γẋ = gain · c × ẋ
-    out[0] = gain * (cy * v[2] - cz * v[1])
-    out[1] = gain * (cz * v[0] - cx * v[2])
-    out[2] = gain * (cx * v[1] - cy * v[0])
-    return out
+    return (gain * (cy * v[2] - cz * v[1]), gain * (cz * v[0] - cx * v[2]), gain * (cx * v[1] - cy * v[0]))
+
+
+@jit
+def gyroscopic_term(v, n, d, k_g, v_max, weight):
+    """Γ(s)ẋ of eqs. (7)–(8) scaled by an activation weight, N. Shape (3,).
+
+    v: (3,) velocity ẋ (m/s); n: (3,) unit vector towards the obstacle; d: distance (m);
+    k_g (kg: Γ = k_g v_max / d has units kg/s); v_max (m/s); weight in [0, 1]. The caller
+    decides the weight (activation); this function only builds the term.
+    """
+    return as_array(_gyro(v, n, d, k_g, v_max, weight))
 
 
 @jit
@@ -89,28 +92,34 @@ def total_gyroscopic_force(v, normals, distances, visible, count, k_g, v_max, de
     (a C^∞ scalar factor, so the result is still ⟂ ẋ and does no work); 0 means no bound.
     Returns (force (3,) N, max weight in [0, 1]).
     """
-    f = np.zeros(3)
+    fx = 0.0
+    fy = 0.0
+    fz = 0.0
     wmax = 0.0
     speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-    if speed < _SPEED_EPS:
-        return f, wmax
-    for k in range(count):
-        if not visible[k]:
-            continue
-        n = normals[k]
-        cosb = (n[0] * v[0] + n[1] * v[1] + n[2] * v[2]) / speed
-        wk = activation_weight(activation, distances[k], cosb, detection_range, distance_band, heading_band)
-        if wk > 0.0:
-            f += gyroscopic_term(v, n, distances[k], k_g, v_max, wk)
-            if wk > wmax:
-                wmax = wk
+    if speed >= _SPEED_EPS:
+        for k in range(count):
+            if not visible[k]:
+                continue
+            n = normals[k]
+            cosb = (n[0] * v[0] + n[1] * v[1] + n[2] * v[2]) / speed
+            wk = activation_weight(activation, distances[k], cosb, detection_range, distance_band, heading_band)
+            if wk > 0.0:
+                gx, gy, gz = _gyro(v, n, distances[k], k_g, v_max, wk)
+                fx += gx
+                fy += gy
+                fz += gz
+                if wk > wmax:
+                    wmax = wk
     if force_limit > 0.0:
-        f2 = f[0] * f[0] + f[1] * f[1] + f[2] * f[2]
-        f /= math.sqrt(1.0 + f2 / (force_limit * force_limit))
-    return f, wmax
+        q = 1.0 / math.sqrt(1.0 + (fx * fx + fy * fy + fz * fz) / (force_limit * force_limit))
+        fx *= q
+        fy *= q
+        fz *= q
+    return as_array((fx, fy, fz)), wmax
 
 
-@jit
+@jit(inline="always")
 def engagement(weight):
     """σ(w) = S(w / W_ENGAGE): how much of the eq. (12) correction of ẋ_d is applied, 0…1.
 
@@ -129,18 +138,22 @@ def admissible_desired_velocity(vd, f_gyro, weight, rule):
     VD_BRAKE: ẋ_d ← (1 − σ) ẋ_d (the paper's braking, ẋ_d = 0, once σ = 1);
     VD_PROJECT: the component of ẋ_d against Γẋ is removed (scaled by σ).
     """
-    out = vd.copy()
+    return as_array(_admissible(vd, f_gyro, weight, rule))
+
+
+@jit(inline="always")
+def _admissible(vd, f_gyro, weight, rule):
+    """:func:`admissible_desired_velocity` as a 3-tuple."""
     if weight <= 0.0:
-        return out
+        return (vd[0], vd[1], vd[2])
     sig = engagement(weight)
     if rule == VD_BRAKE:
-        out *= 1.0 - sig
-        return out
-    dot = vd[0] * f_gyro[0] + vd[1] * f_gyro[1] + vd[2] * f_gyro[2]
-    g2 = f_gyro[0] ** 2 + f_gyro[1] ** 2 + f_gyro[2] ** 2
-    if dot < 0.0 and g2 > 0.0:
-        out -= (sig * dot / g2) * f_gyro
-    return out
+        return scale(vd, 1.0 - sig)
+    d = dot(vd, f_gyro)
+    g2 = dot(f_gyro, f_gyro)
+    if d < 0.0 and g2 > 0.0:
+        return axpy(vd, -sig * d / g2, f_gyro)
+    return (vd[0], vd[1], vd[2])
 
 
 def gyroscopic_force(velocity, normal, distance, k_g, v_max) -> np.ndarray:

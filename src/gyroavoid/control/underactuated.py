@@ -32,10 +32,8 @@ exact hover this returns exactly the hover thrust and zero torque.
 """
 from __future__ import annotations
 
-import numpy as np
-
 from .._jit import jit
-from ..geometry.so3 import cross3, matTvec3, matvec3
+from ..geometry.vec3 import ZERO3, add, as_array, axpy, cross, dot, lin2, matTvec, matvec, mul, scale, sub
 
 __all__ = ["CS_FD", "CS_C", "CS_U", "CS_UDOT", "CS_INIT", "CS_G", "CS_GDOT", "algorithm2",
            "DERIV_FINITE_DIFFERENCE", "DERIV_EXACT"]
@@ -64,14 +62,14 @@ def algorithm2(mass, J, e, k_x, k_v, k_eta, k_zeta, k_yaw, u_floor, derivatives,
     period); state x, v (3,), R (3, 3), w (3,) body; reference x_d, ẋ_d, ẍ_d, x⃛_d, x⁗_d
     (3,); f_ext, ḟ_ext, f_gyro = Γẋ (3,) N world; cst (16,) controller memory.
     """
+    first = cst[CS_INIT] == 0.0
     # line 1: desired force (eq. 19)
-    dx = x - xd
-    dv = v - vd
-    f_d = mass * ad - k_x * dx - k_v * dv - f_ext + f_gyro
-    Re = matvec3(R, e)
-    if cst[CS_INIT] == 0.0:
-        u0 = Re[0] * f_d[0] + Re[1] * f_d[1] + Re[2] * f_d[2]
-        cst[CS_U] = max(u0, u_floor)
+    dx = sub(x, xd)
+    dv = sub(v, vd)
+    f_d = add(sub(lin2(mass, ad, -k_x, dx), lin2(k_v, dv, 1.0, f_ext)), f_gyro)
+    Re = matvec(R, e)
+    if first:
+        cst[CS_U] = max(dot(Re, f_d), u_floor)
         cst[CS_UDOT] = 0.0
         for i in range(3):
             cst[CS_FD + i] = f_d[i]
@@ -79,63 +77,58 @@ def algorithm2(mass, J, e, k_x, k_v, k_eta, k_zeta, k_yaw, u_floor, derivatives,
             cst[CS_GDOT + i] = 0.0
     u = cst[CS_U]
     udot = cst[CS_UDOT]
-    eta = Re * u - f_d                                   # line 4 (eq. 21)
+    eta = sub(scale(Re, u), f_d)                                   # line 4 (eq. 21)
+    wxe = cross(w, e)
     if derivatives == DERIV_EXACT:
-        acc = (f_ext + Re * u) / mass                    # ẍ from eq. (3)
-        wxe = cross3(w, e)
-        Rdot_e = matvec3(R, wxe)                         # d/dt (R e) = R (ω × e)
-        jerk = (f_ext_dot + Rdot_e * u + Re * udot) / mass
-        dacc = acc - ad
-        djerk = jerk - jd
-        if cst[CS_INIT] == 0.0:
-            g_dot = np.zeros(3)
-            g_ddot = np.zeros(3)
+        acc = scale(axpy(f_ext, u, Re), 1.0 / mass)                # ẍ from eq. (3)
+        Rdot_e = matvec(R, wxe)                                    # d/dt (R e) = R (ω × e)
+        jerk = scale(add(f_ext_dot, lin2(u, Rdot_e, udot, Re)), 1.0 / mass)
+        dacc = sub(acc, ad)
+        djerk = sub(jerk, jd)
+        if first:
+            g_dot = ZERO3
+            g_ddot = ZERO3
         else:
-            g_dot = (f_gyro - cst[CS_G:CS_G + 3]) / h
-            g_ddot = (g_dot - cst[CS_GDOT:CS_GDOT + 3]) / h
-        fd_dot = mass * jd - k_x * dv - k_v * dacc - f_ext_dot + g_dot
-        fd_ddot = mass * sd - k_x * dacc - k_v * djerk + g_ddot
-        eta_dot = Rdot_e * u + Re * udot - fd_dot
-        c = matTvec3(R, -k_eta * eta + fd_dot - dv)      # eq. (25)
-        c_dot = -cross3(w, c) + matTvec3(R, -k_eta * eta_dot + fd_ddot - dacc)
+            g_prev = (cst[CS_G], cst[CS_G + 1], cst[CS_G + 2])
+            gdot_prev = (cst[CS_GDOT], cst[CS_GDOT + 1], cst[CS_GDOT + 2])
+            g_dot = scale(sub(f_gyro, g_prev), 1.0 / h)
+            g_ddot = scale(sub(g_dot, gdot_prev), 1.0 / h)
+        # ḟ_d and f̈_d of eq. (19) along the model
+        fd_dot = add(sub(lin2(mass, jd, -k_x, dv), lin2(k_v, dacc, 1.0, f_ext_dot)), g_dot)
+        fd_ddot = add(lin2(mass, sd, -k_x, dacc), lin2(-k_v, djerk, 1.0, g_ddot))
+        eta_dot = sub(lin2(u, Rdot_e, udot, Re), fd_dot)
+        c = matTvec(R, sub(lin2(-k_eta, eta, 1.0, fd_dot), dv))    # eq. (25)
+        c_dot = sub(matTvec(R, sub(lin2(-k_eta, eta_dot, 1.0, fd_ddot), dacc)), cross(w, c))
         for i in range(3):
             cst[CS_G + i] = f_gyro[i]
             cst[CS_GDOT + i] = g_dot[i]
     else:
-        if cst[CS_INIT] == 0.0:
-            fd_dot = np.zeros(3)
+        if first:
+            fd_dot = ZERO3
         else:
-            fd_dot = (f_d - cst[CS_FD:CS_FD + 3]) / h     # line 2
-        c = matTvec3(R, -k_eta * eta + fd_dot - dv)      # line 5 (eq. 25)
-        if cst[CS_INIT] == 0.0:
-            c_dot = np.zeros(3)
+            fd_dot = scale(sub(f_d, (cst[CS_FD], cst[CS_FD + 1], cst[CS_FD + 2])), 1.0 / h)   # line 2
+        c = matTvec(R, sub(lin2(-k_eta, eta, 1.0, fd_dot), dv))    # line 5 (eq. 25)
+        if first:
+            c_dot = ZERO3
         else:
-            c_dot = (c - cst[CS_C:CS_C + 3]) / h         # line 6
+            c_dot = scale(sub(c, (cst[CS_C], cst[CS_C + 1], cst[CS_C + 2])), 1.0 / h)         # line 6
     for i in range(3):
-        cst[CS_FD + i] = f_d[i]                          # line 3: store f_d
-        cst[CS_C + i] = c[i]                             # line 7: store c
+        cst[CS_FD + i] = f_d[i]                                    # line 3: store f_d
+        cst[CS_C + i] = c[i]                                       # line 7: store c
     cst[CS_INIT] = 1.0
-    # line 8: ζ = ω × e u + e u̇ − c
-    wxe = cross3(w, e)
-    zeta = wxe * u + e * udot - c
-    # line 9 (eq. 30 with erratum 3)
-    d = -k_zeta * zeta - matTvec3(R, eta) - wxe * udot + c_dot
-    # line 10 (eq. 32): τ = J(e × d / u) − Jω × ω − τ_ext, with yaw-rate damping
+    zeta = sub(lin2(u, wxe, udot, e), c)                           # line 8: ζ = ω × e u + e u̇ − c
+    # line 9 (eq. 30 with erratum 3): d = −k_ζ ζ − Rᵀη − ω × e u̇ + ċ
+    d = add(sub(scale(zeta, -k_zeta), add(matTvec(R, eta), scale(wxe, udot))), c_dot)
+    # line 10 (eq. 32): τ = J(e × d / u) − Jω × ω − τ_ext, with yaw-rate damping along e
     u_div = max(u, u_floor)
     cst[CS_FLAG] = 1.0 if u < u_floor else 0.0
-    wdot = cross3(e, d) / u_div
-    we = w[0] * e[0] + w[1] * e[1] + w[2] * e[2]
-    wdot -= k_yaw * we * e
-    Jw = J * w
-    tau = J * wdot - cross3(Jw, w)
-    # line 11–13: ü = eᵀd, then the discrete dynamic extension
-    uddot = e[0] * d[0] + e[1] * d[1] + e[2] * d[2]
-    udot = udot + h * uddot
+    wdot = axpy(scale(cross(e, d), 1.0 / u_div), -k_yaw * dot(w, e), e)
+    tau = sub(mul(J, wdot), cross(mul(J, w), w))
+    # lines 11–13: ü = eᵀd, then the discrete dynamic extension
+    udot = udot + h * dot(e, d)
     u = u + h * udot
     cst[CS_UDOT] = udot
     cst[CS_U] = u
     # V₂ (eq. 26), evaluated before the update
-    V2 = 0.0
-    for i in range(3):
-        V2 += 0.5 * k_x * dx[i] ** 2 + 0.5 * mass * dv[i] ** 2 + 0.5 * eta[i] ** 2 + 0.5 * zeta[i] ** 2
-    return u, tau, V2
+    V2 = 0.5 * (k_x * dot(dx, dx) + mass * dot(dv, dv) + dot(eta, eta) + dot(zeta, zeta))
+    return u, as_array(tau), V2

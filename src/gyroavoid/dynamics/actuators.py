@@ -39,14 +39,12 @@ def allocation_pseudo_inverse(B: np.ndarray, name: str = "allocation") -> np.nda
     return np.linalg.pinv(B)
 
 
-@jit
+@jit(inline="always")
 def allocate_pinv(B_pinv, n_act, tau_body, f_body, u):
-    """u = B⁺ [τ; f_body] (eq. 13) into ``u`` (first n_act entries)."""
+    """u = B⁺ [τ; f_body] (eq. 13) into ``u`` (first n_act entries); τ, f: (3,) arrays or tuples."""
     for i in range(n_act):
-        s = 0.0
-        for j in range(3):
-            s += B_pinv[i, j] * tau_body[j] + B_pinv[i, 3 + j] * f_body[j]
-        u[i] = s
+        u[i] = (B_pinv[i, 0] * tau_body[0] + B_pinv[i, 1] * tau_body[1] + B_pinv[i, 2] * tau_body[2]
+                + B_pinv[i, 3] * f_body[0] + B_pinv[i, 4] * f_body[1] + B_pinv[i, 5] * f_body[2])
 
 
 @jit
