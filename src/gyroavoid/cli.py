@@ -2,7 +2,9 @@
 
 ::
 
-    gyroavoid run SCENARIO [--out DIR] [--no-figure] [--set KEY=VALUE ...]
+    gyroavoid run SCENARIO [--out DIR] [--no-figure] [--no-replay] [--animate] [--set KEY=VALUE ...]
+    gyroavoid show DIR [--animate] [--no-figure] [--no-replay]   # re-render a saved run
+    gyroavoid animate DIR [--speed X] [--fps N] [--format mp4|gif]
     gyroavoid compare SCENARIO --vary KEY=V1,V2[,...] [--vary ...] [--markdown FILE]
     gyroavoid list                                       # built-in scenarios
     gyroavoid --version
@@ -108,19 +110,129 @@ def _write_figure(result, figure: Path, enabled: bool) -> None:
     save_run_figure(result, figure)
 
 
+ANIMATION_FILES = ("animation.mp4", "animation.gif")
+
+
+def _check_animation_args(args) -> None:
+    import math
+    for key in ("speed", "fps"):
+        val = getattr(args, key, None)
+        if val is not None and not (math.isfinite(val) and val > 0):
+            raise UsageError(f"--{key}: must be a number > 0, got {val:g}")
+    if getattr(args, "fps", None) is not None and args.fps > 240:
+        raise UsageError(f"--fps: at most 240, got {args.fps:g}")
+
+
+def _optional_viz(what: str):
+    """Import gyroavoid.visualization.<what>; None (with a warning) when it or a library is missing."""
+    import importlib
+    try:
+        return importlib.import_module(f".visualization.{what}", __package__)
+    except ModuleNotFoundError as err:
+        known = ("gyroavoid.visualization", f"gyroavoid.visualization.{what}", "gyroavoid.visualization.figure",
+                 "matplotlib", "plotly", "imageio_ffmpeg", "PIL")
+        if err.name not in known and not str(err.name).startswith(known):
+            raise
+        print(f"{PROG}: warning: {what} not written ({err.name} is not available)", file=sys.stderr)
+        return None
+
+
+def _write_views(run, out: Path, *, figure: bool, replay: bool, animate: str | None,
+                 speed: float = 1.0, fps: float = 20.0) -> list[str]:
+    """Figure, replay page and animation of ``run`` into ``out``; stale ones are removed.
+    Returns lines describing what was written. Raises OSError on write errors."""
+    lines = []
+    _write_figure(run, out / "figure.png", figure)
+    (out / "replay.html").unlink(missing_ok=True)
+    if replay:
+        mod = _optional_viz("replay")
+        if mod is not None:
+            path = mod.save_replay(run, out / "replay.html")
+            lines.append(f"replay: {path} ({path.stat().st_size / 1e6:.1f} MB)")
+    for name in ANIMATION_FILES:
+        (out / name).unlink(missing_ok=True)
+    if animate:
+        mod = _optional_viz("animation")
+        if mod is not None:
+            info = mod.save_animation(run, out / f"animation.{animate}", fps=fps, speed=speed, fmt=animate)
+            lines.append(f"animation: {info.path} ({info.frames} frames at {info.fps:g} fps, "
+                         f"x{info.speed:g} speed, {info.render_seconds:.1f} s to render)")
+    return lines
+
+
+def _saved_views(result, out: Path):
+    """The saved run read back (so that 'show' later draws exactly the same pictures)."""
+    from .simulation.scene_io import load_run
+    return load_run(out)
+
+
 def _cmd_run(args) -> int:
+    _check_animation_args(args)
     scenario, out = _setup_run(args)
     from .simulation import simulate
 
     result = simulate(scenario)
     try:
         result.save(out)
-        _write_figure(result, out / "figure.png", not args.no_figure)
+        views = _write_views(_saved_views(result, out), out, figure=not args.no_figure, replay=not args.no_replay,
+                             animate=args.animation_format if args.animate else None, speed=args.speed,
+                             fps=args.fps)
     except OSError as err:
         print(f"{PROG}: error: cannot write results to {out}: {_one_line(err)}", file=sys.stderr)
         return EXIT_FAILURE
-    for line in _summary_lines(result, out):
+    lines = _summary_lines(result, out)
+    for line in lines[:-1] + views + lines[-1:]:
         print(line)
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- show / animate
+
+def _load_saved(directory: str):
+    from .simulation.scene_io import RunLoadError, load_run
+    try:
+        return load_run(directory)
+    except RunLoadError as err:
+        raise UsageError(str(err)) from err
+
+
+def _cmd_show(args) -> int:
+    _check_animation_args(args)
+    run = _load_saved(args.dir)
+    out = Path(args.dir)
+    animate = args.format if args.animate else None
+    if animate is None:   # re-render an animation the directory already has, in its format
+        animate = next((n.rsplit(".", 1)[1] for n in ANIMATION_FILES if (out / n).exists()), None)
+    try:
+        views = _write_views(run, out, figure=not args.no_figure, replay=not args.no_replay, animate=animate,
+                             speed=args.speed, fps=args.fps)
+    except OSError as err:
+        print(f"{PROG}: error: cannot write to {out}: {_one_line(err)}", file=sys.stderr)
+        return EXIT_FAILURE
+    if not args.no_figure and (out / "figure.png").exists():
+        print(f"figure: {out / 'figure.png'}")
+    for line in views:
+        print(line)
+    return EXIT_OK
+
+
+def _cmd_animate(args) -> int:
+    _check_animation_args(args)
+    run = _load_saved(args.dir)
+    out = Path(args.dir)
+    mod = _optional_viz("animation")
+    if mod is None:
+        return EXIT_FAILURE
+    try:
+        for name in ANIMATION_FILES:
+            (out / name).unlink(missing_ok=True)
+        info = mod.save_animation(run, out / f"animation.{args.format}", fps=args.fps, speed=args.speed,
+                                  fmt=args.format)
+    except OSError as err:
+        print(f"{PROG}: error: cannot write to {out}: {_one_line(err)}", file=sys.stderr)
+        return EXIT_FAILURE
+    print(f"animation: {info.path} ({info.frames} frames at {info.fps:g} fps, x{info.speed:g} speed, "
+          f"{info.render_seconds:.1f} s to render)")
     return EXIT_OK
 
 
@@ -223,6 +335,12 @@ def _cmd_list(args) -> int:
 
 # --------------------------------------------------------------------------- parser
 
+def _animation_options(p) -> None:
+    p.add_argument("--speed", type=float, default=1.0, metavar="X",
+                   help="animation speed-up: 1 = real time (default), 4 = four times faster")
+    p.add_argument("--fps", type=float, default=20.0, metavar="N", help="animation frames per second (default 20)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser; each subparser sets ``func`` to its ``_cmd_*`` function."""
     parser = argparse.ArgumentParser(
@@ -235,6 +353,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", metavar="SCENARIO", help="a built-in scenario name (see 'gyroavoid list') or a .toml file")
     p.add_argument("--out", metavar="DIR", default=None, help="output directory (default: runs/<scenario name>)")
     p.add_argument("--no-figure", action="store_true", help="do not draw figure.png (removes one left in DIR by an earlier run)")
+    p.add_argument("--no-replay", action="store_true", help="do not write the interactive replay.html")
+    p.add_argument("--animate", action="store_true", help="also write animation.mp4 (or .gif, see --animation-format)")
+    p.add_argument("--animation-format", choices=("mp4", "gif"), default="mp4", help="format of --animate (default mp4)")
+    _animation_options(p)
     p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
                    help="override a scenario field, e.g. controller.k_g=5 or vehicles[0].position=[0,0,1] (repeatable)")
     p.set_defaults(func=_cmd_run)
@@ -250,6 +372,24 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("list", help="list the built-in scenarios", description="List the built-in scenarios.")
     p.set_defaults(func=_cmd_list)
+
+    p = sub.add_parser("show", help="re-render the figure, replay page (and animation) of a saved run",
+                       description="Re-render figure.png, replay.html and, when asked or already present, the "
+                                   "animation of a saved run directory, without simulating again.")
+    p.add_argument("dir", metavar="DIR", help="a run directory written by 'gyroavoid run'")
+    p.add_argument("--no-figure", action="store_true", help="do not draw figure.png")
+    p.add_argument("--no-replay", action="store_true", help="do not write replay.html")
+    p.add_argument("--animate", action="store_true", help="also write the animation (re-rendered anyway if DIR has one)")
+    p.add_argument("--format", choices=("mp4", "gif"), default="mp4", help="animation format (default mp4)")
+    _animation_options(p)
+    p.set_defaults(func=_cmd_show)
+
+    p = sub.add_parser("animate", help="write the animation of a saved run",
+                       description="Write DIR/animation.mp4 (or .gif) from a saved run directory.")
+    p.add_argument("dir", metavar="DIR", help="a run directory written by 'gyroavoid run'")
+    p.add_argument("--format", choices=("mp4", "gif"), default="mp4", help="mp4 (H.264) or gif (default mp4)")
+    _animation_options(p)
+    p.set_defaults(func=_cmd_animate)
     return parser
 
 
