@@ -306,3 +306,83 @@ def test_config_accepts_baselines_and_validates_their_fields():
     with pytest.raises(ValueError, match="controller.apf_range: must not exceed detection_range"):
         ControllerConfig(type="apf", apf_range=3.0, detection_range=2.0).validated()
     assert ControllerConfig(cbf_margin=0.0).validated().cbf_margin == 0.0
+
+
+# ----------------------------------------------------------------------------- the trap scene
+
+def point_mass_run(scene, method, dt=0.01, duration=None):
+    """Algorithm 1's translational loop on a point mass: m ẍ = −k_x Δx − k_v ẋ + f_avoid
+    (f_ext cancelled by f_d), the vehicle as its bounding sphere, closed-form distances.
+
+    Stands in for the kernel until the baselines are wired into ``vehicle_control``.
+    Returns (min clearance m, final position error m, final speed m/s, CBF infeasible steps).
+    """
+    from gyroavoid.control.activation import ACTIVATION_ON_OFF, ACTIVATION_SMOOTH
+    from gyroavoid.control.gyroscopic import total_gyroscopic_force
+    from gyroavoid.geometry.distance_kernels import pair_signed_distance
+    from gyroavoid.geometry.shapes import SHAPE_SPHERE
+
+    sc = scene.scenario
+    veh = sc.vehicles[0]
+    cfg, m = veh.controller, veh.params.mass
+    obs = sc.obstacles
+    K = len(obs)
+    x, v, g = veh.position.copy(), np.zeros(3), veh.goal.position
+    N, D, vis = np.zeros((K, 3)), np.zeros(K), np.zeros(K, bool)
+    pa, pb, n = np.zeros(3), np.zeros(3), np.zeros(3)
+    prm = np.array([veh.shape.bounding_radius, 0.0, 0.0, 0.0])
+    smooth = cfg.activation == "smooth"
+    min_clear, n_infeasible = np.inf, 0
+    for _ in range(int(round((duration or sc.duration) / dt))):
+        for k, o in enumerate(obs):
+            D[k] = pair_signed_distance(SHAPE_SPHERE, prm, x, np.eye(3), o.shape.kind, o.shape.params(),
+                                        o.position, o.attitude, pa, pb, n)
+            N[k] = n
+            vis[k] = D[k] < cfg.detection_range
+        min_clear = min(min_clear, D.min())
+        f_nom = -cfg.k_x * (x - g) - cfg.k_v * v
+        if method == "gyroscopic":
+            fa, _ = total_gyroscopic_force(v, N, D, vis, K, cfg.k_g, cfg.v_max, cfg.detection_range,
+                                           ACTIVATION_SMOOTH if smooth else ACTIVATION_ON_OFF,
+                                           cfg.distance_band, cfg.heading_band, cfg.gyro_force_limit)
+        elif method == "apf":
+            fa, _ = apf_force(N, D, vis, K, cfg.apf_gain, cfg.apf_range, cfg.distance_band if smooth else 0.0)
+        else:
+            fa, bad, _ = cbf_filter(m, f_nom, np.zeros(3), v, N, D, vis, K, cfg.cbf_alpha0, cfg.cbf_alpha1,
+                                    cfg.cbf_margin, cfg.cbf_force_limit)
+            n_infeasible += bool(bad)
+        v = v + dt * (f_nom + fa) / m      # semi-implicit Euler
+        x = x + dt * v
+    return min_clear, float(np.linalg.norm(x - g)), float(np.linalg.norm(v)), n_infeasible
+
+
+@pytest.mark.parametrize("model", ["quadrotor", "satellite"])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_trap_apf_gets_stuck_and_gyroscopic_does_not_point_mass(model, seed):
+    from gyroavoid.scenarios.generators import generate
+    scene = generate("trap", seed, model)
+    clear, err, speed, _ = point_mass_run(scene, "apf")
+    assert clear > 0.0                      # APF does not collide ...
+    assert err > 1.0 and speed < 0.01       # ... it stops in front of the wall: a local minimum
+    clear, err, speed, _ = point_mass_run(scene, "gyroscopic")
+    assert clear > 0.0 and err < scene.scenario.vehicles[0].goal.tolerance
+
+
+@pytest.mark.parametrize("model", ["quadrotor", "satellite"])
+def test_trap_gyroscopic_reaches_the_goal_in_the_simulator(model):
+    from gyroavoid.scenarios.generators import generate
+    from gyroavoid.simulation import simulate
+    m = simulate(generate("trap", 0, model).scenario).metrics["vehicles"][0]
+    assert not m["collided"] and m["time_to_goal_s"] is not None
+
+
+@pytest.mark.xfail(reason="baseline not wired into the kernel yet", strict=False)
+@pytest.mark.parametrize("model", ["quadrotor", "satellite"])
+def test_trap_apf_gets_stuck_in_the_simulator(model):
+    from gyroavoid.scenarios.generators import generate
+    from gyroavoid.simulation import simulate
+    from gyroavoid.simulation import world
+    assert hasattr(world, "CTRL_APF"), "APF is not wired into the kernel"
+    m = simulate(generate("trap", 0, model, controller={"type": "apf"}).scenario).metrics["vehicles"][0]
+    assert not m["collided"] and m["time_to_goal_s"] is None
+    assert m["final_position_error_m"] > 1.0 and m["final_speed_m_s"] < 0.01

@@ -1,0 +1,501 @@
+"""Seeded random scenes: sphere fields, cylinder forests, boxes, mixed convex shapes, pop-up
+obstacles on a reference path, and "trap" scenes where potential fields have a local minimum.
+
+>>> from gyroavoid.scenarios.generators import generate
+>>> scene = generate("sphere-field", seed=3, model="quadrotor", count=10)
+>>> scene.scenario, scene.density          # a Scenario, and its obstacle volume fraction
+
+Every scene is a corridor along x: the vehicle starts near x = −L/2 and its goal is near
+x = +L/2 (both jittered sideways), obstacles are placed in the corridor box
+[−L/2 + end_gap, L/2 − end_gap] × [−W/2, W/2] × [z_c − H/2, z_c + H/2] (centres), a fraction
+``on_path`` of them near the straight start–goal line. The assumptions each scene respects
+(checked with the true signed distance through coal, tests/test_generators.py):
+
+- obstacles are pairwise separated by at least ``separation`` m (default: the vehicle's
+  diameter + 0.1 m, so a path always exists between any two of them);
+- the vehicle at its start and at its goal is at least ``free_margin`` m from every obstacle;
+- with ``detect_in_time = true``, the start is outside the detection range of every
+  obstacle (clearance ≥ detection_range + free_margin), so avoidance begins in free flight;
+- pop-up obstacles appear when the reference point is ``appear_distance`` m before them.
+
+An obstacle that cannot be placed within ``max_tries`` attempts is left out;
+``GeneratedScene.params["placed"]`` says how many were. The same (kind, seed, model,
+parameters) always gives the same scene. The obstacle density of each scene is reported
+as the obstacle volume fraction of the corridor box (Monte-Carlo estimate with 20,000
+seeded points, ±1 % relative for fractions above 0.05) and as obstacles per m³.
+
+Model settings (corridor size, durations, environment) are this module's choices, in
+:data:`MODEL_SETTINGS`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from ..control.config import ControllerConfig
+from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, Pose, Shape, Sphere
+from ..geometry.so3 import quat_to_matrix
+from ..simulation.spec import Environment, Goal, ObstacleSpec, Reference, Scenario, VehicleSpec
+from ..vehicles import QuadrotorParams, SatelliteParams
+
+__all__ = ["MODEL_SETTINGS", "GENERATORS", "GeneratedScene", "generate", "generator_names",
+           "sphere_field", "cylinder_forest", "boxes", "mixed", "popup", "trap", "obstacle_volume_fraction"]
+
+
+@dataclass(frozen=True)
+class ModelSettings:
+    """Per-model corridor and run settings (SI units)."""
+
+    params: Callable[[], Any]
+    environment: Callable[[], Environment]
+    dt: float                  # controller period, s
+    duration: float            # s
+    length: float              # corridor length along x (start to goal), m
+    width: float               # corridor width along y, m
+    height: float              # corridor height along z, m
+    z_center: float            # m
+    tolerance: float           # goal tolerance, m
+    attitude_goal: bool        # the goal includes an attitude (identity)
+    radius: tuple[float, float]  # default obstacle size range (radius / half size), m
+    ref_speed: float           # peak speed of the pop-up scenes' reference, m/s
+
+
+#: quadrotor: the Fig. 4 scale (6 m at ≈ 1 m/s, goal 1.5 m up, gravity);
+#: satellite: the Fig. 2 scale (8 m, orbital f_ext with ω_c = 0.0011 rad/s, attitude goal);
+#: 90 s because an obstacle within the 2 m detection range of the goal keeps the gyroscopic
+#: term on during the final approach, which then settles with a ≈ 25 s time constant.
+MODEL_SETTINGS: dict[str, ModelSettings] = {
+    "quadrotor": ModelSettings(QuadrotorParams, lambda: Environment(gravity=[0.0, 0.0, -9.81]), dt=0.002,
+                               duration=40.0, length=6.0, width=3.0, height=2.0, z_center=1.5, tolerance=0.05,
+                               attitude_goal=False, radius=(0.15, 0.4), ref_speed=1.0),
+    "satellite": ModelSettings(SatelliteParams, lambda: Environment(orbit_rate=0.0011), dt=0.01,
+                               duration=90.0, length=8.0, width=4.0, height=4.0, z_center=0.0, tolerance=0.05,
+                               attitude_goal=True, radius=(0.3, 0.7), ref_speed=0.5),
+}
+
+
+@dataclass(frozen=True, eq=False)
+class GeneratedScene:
+    """A generated scenario and what the campaign reports about it."""
+
+    scenario: Scenario
+    kind: str
+    seed: int | None
+    params: dict                       # the generator parameters used (JSON-able), incl. "placed"
+    corridor_lo: np.ndarray            # (3,) m, corner of the corridor box
+    corridor_hi: np.ndarray            # (3,) m
+    density: float                     # obstacle volume fraction of the corridor box
+    obstacles_per_m3: float            # obstacles (present at any time) per m³ of corridor
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.scenario.vehicles[0].position
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self.scenario.vehicles[0].goal.position
+
+
+# --------------------------------------------------------------------------- helpers
+
+def _random_rotation(rng: np.random.Generator) -> np.ndarray:
+    q = rng.normal(size=4)
+    return quat_to_matrix(q / np.linalg.norm(q))
+
+
+def _yaw(rng: np.random.Generator) -> np.ndarray:
+    a = rng.uniform(0, 2 * math.pi)
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _distance(a: Shape, pa: Pose, b: Shape, pb: Pose) -> float:
+    """Signed distance; bounding spheres first, coal only when they are close."""
+    gap = float(np.linalg.norm(pa.position - pb.position)) - a.bounding_radius - b.bounding_radius
+    if gap > 0.0:
+        return gap if gap > 1.0 else _exact(a, pa, b, pb)
+    return _exact(a, pa, b, pb)
+
+
+def _exact(a, pa, b, pb) -> float:
+    from ..geometry.proximity import proximity
+    return float(proximity(a, pa, b, pb).distance)
+
+
+class _Builder:
+    """Shared corridor, vehicle and placement logic of every generator."""
+
+    def __init__(self, rng, model, kind, params, controller):
+        if model not in MODEL_SETTINGS:
+            raise ValueError(f"model: must be one of {', '.join(MODEL_SETTINGS)}, got {model!r}")
+        self.rng = rng
+        self.kind = kind
+        self.model = model
+        ms = self.ms = MODEL_SETTINGS[model]
+        self.vparams = ms.params()
+        self.vshape = self.vparams.default_shape()
+        base = self.vparams.default_controller()
+        self.controller = base.with_overrides(**dict(controller or {}))
+        p = dict(params)
+        vr = self.vshape.bounding_radius
+        self.used: dict[str, Any] = {}
+        self.length = self._num(p, "length", ms.length)
+        self.width = self._num(p, "width", ms.width)
+        self.height = self._num(p, "height", ms.height)
+        self.duration = self._num(p, "duration", ms.duration)
+        self.dt = self._num(p, "dt", ms.dt)
+        self.separation = self._num(p, "separation", round(2 * vr + 0.1, 3), minimum=0.0)
+        self.free_margin = self._num(p, "free_margin", 0.3, minimum=0.0)
+        self.detect_in_time = bool(p.pop("detect_in_time", False))
+        self.used["detect_in_time"] = self.detect_in_time
+        self.jitter = self._num(p, "jitter", 0.2, minimum=0.0)
+        self.end_gap = self._num(p, "end_gap", 1.0, minimum=0.0)
+        self.tolerance = self._num(p, "tolerance", ms.tolerance)
+        self.max_tries = int(self._num(p, "max_tries", 200))
+        self.extra = p
+        zc = ms.z_center
+        self.lo = np.array([-0.5 * self.length, -0.5 * self.width, zc - 0.5 * self.height])
+        self.hi = np.array([0.5 * self.length, 0.5 * self.width, zc + 0.5 * self.height])
+        self.start = np.array([-0.5 * self.length, 0.0, zc])
+        self.goal = np.array([0.5 * self.length, 0.0, zc])
+        self.obstacles: list[ObstacleSpec] = []
+        self.reference: Reference | None = None
+
+    def _num(self, p, key, default, minimum=None):
+        v = p.pop(key, default)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ValueError(f"{key}: must be a finite number, got {v!r}")
+        if (minimum is None and v <= 0) or (minimum is not None and v < minimum):
+            raise ValueError(f"{key}: must be a number {'> 0' if minimum is None else f'>= {minimum}'}, got {v!r}")
+        self.used[key] = v
+        return float(v)
+
+    def param(self, key, default, minimum=None):
+        return self._num(self.extra, key, default, minimum)
+
+    def range_param(self, key, default):
+        v = self.extra.pop(key, list(default))
+        if (not isinstance(v, (list, tuple)) or len(v) != 2 or
+                not all(isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0 for x in v) or v[0] > v[1]):
+            raise ValueError(f"{key}: must be [min, max] with 0 < min <= max, got {v!r}")
+        self.used[key] = [float(v[0]), float(v[1])]
+        return float(v[0]), float(v[1])
+
+    def finish_params(self):
+        if self.extra:
+            raise ValueError(f"{sorted(self.extra)[0]}: unknown parameter of the {self.kind!r} generator")
+
+    def jitter_ends(self, same=False):
+        """Sideways jitter of start and goal (the same offset for both when ``same``)."""
+        j = self.jitter
+        off = self.rng.uniform(-j, j, size=2)
+        self.start = self.start + [0.0, off[0], off[1]]
+        if not same:
+            off = self.rng.uniform(-j, j, size=2)
+        self.goal = self.goal + [0.0, off[0], off[1]]
+
+    def centre(self, on_path: bool) -> np.ndarray:
+        lo, hi = self.lo.copy(), self.hi.copy()
+        lo[0] += self.end_gap
+        hi[0] -= self.end_gap
+        if on_path:
+            s = self.rng.uniform(0.0, 1.0)
+            x = self.start + s * (self.goal - self.start)
+            x[0] = self.rng.uniform(lo[0], hi[0])
+            t = (x[0] - self.start[0]) / (self.goal[0] - self.start[0])
+            x[1:] = self.start[1:] + t * (self.goal[1:] - self.start[1:]) + self.rng.normal(0.0, 0.15, size=2)
+            return x
+        return self.rng.uniform(lo, hi)
+
+    def fits(self, shape, pose: Pose) -> bool:
+        start_need = self.free_margin + (self.controller.detection_range if self.detect_in_time else 0.0)
+        vs = Pose(self.start)
+        if _distance(self.vshape, vs, shape, pose) < start_need:
+            return False
+        if _distance(self.vshape, Pose(self.goal), shape, pose) < self.free_margin:
+            return False
+        for o in self.obstacles:
+            if _distance(o.shape, Pose(o.position, o.attitude), shape, pose) < self.separation:
+                return False
+        return True
+
+    def place(self, make: Callable[[], tuple[Shape, np.ndarray, np.ndarray]], appears_at: float = 0.0,
+              name: str = "") -> bool:
+        for _ in range(self.max_tries):
+            shape, pos, R = make()
+            if self.fits(shape, Pose(pos, R)):
+                self.obstacles.append(ObstacleSpec(shape, pos, R, appears_at=appears_at, name=name))
+                return True
+        return False
+
+    def build(self, seed, requested: int | None = None) -> GeneratedScene:
+        self.finish_params()
+        ms = self.ms
+        goal = Goal(self.goal, np.eye(3) if ms.attitude_goal else None, self.tolerance)
+        v = VehicleSpec(name=self.model, params=self.vparams, goal=goal, position=self.start,
+                        controller=self.controller, shape=self.vshape, reference=self.reference)
+        name = f"{self.kind}-{self.model}" + (f"-{seed}" if seed is not None else "")
+        sc = Scenario(name=name, vehicles=[v], obstacles=self.obstacles, duration=self.duration, dt=self.dt,
+                      environment=ms.environment(), description=f"generated {self.kind} scene ({self.model})")
+        vol = float(np.prod(self.hi - self.lo))
+        mc = np.random.default_rng(self.rng.integers(2**63))
+        frac = obstacle_volume_fraction(self.obstacles, self.lo, self.hi, mc)
+        params = dict(self.used)
+        params["placed"] = len(self.obstacles)
+        if requested is not None:
+            params["requested"] = requested
+        return GeneratedScene(sc, self.kind, seed, params, self.lo, self.hi, frac, len(self.obstacles) / vol)
+
+
+# --------------------------------------------------------------------------- generators
+
+def sphere_field(rng, model="quadrotor", controller=None, seed=None, **params) -> GeneratedScene:
+    """``count`` spheres (radius uniform in ``radius`` = [min, max], m), ``on_path`` near the line."""
+    b = _Builder(rng, model, "sphere-field", params, controller)
+    count = int(b.param("count", 8))
+    r_lo, r_hi = b.range_param("radius", b.ms.radius)
+    on_path = b.param("on_path", 0.5, minimum=0.0)
+    b.jitter_ends()
+    for i in range(count):
+        near = b.rng.random() < on_path
+        b.place(lambda: (Sphere(b.rng.uniform(r_lo, r_hi)), b.centre(near), np.eye(3)))
+    return b.build(seed, count)
+
+
+def cylinder_forest(rng, model="quadrotor", controller=None, seed=None, **params) -> GeneratedScene:
+    """``count`` cylinders: vertical, 1 m taller than the corridor, for the quadrotor (a forest);
+    randomly oriented with length in ``cyl_length`` for the satellite."""
+    b = _Builder(rng, model, "cylinder-forest", params, controller)
+    count = int(b.param("count", 8))
+    r_lo, r_hi = b.range_param("radius", (0.5 * b.ms.radius[0], 0.5 * b.ms.radius[1] + 0.1))
+    on_path = b.param("on_path", 0.5, minimum=0.0)
+    vertical = model == "quadrotor"
+    l_lo, l_hi = b.range_param("cyl_length", (1.0, 3.0))
+    b.jitter_ends()
+
+    def make(near):
+        r = b.rng.uniform(r_lo, r_hi)
+        c = b.centre(near)
+        if vertical:
+            c[2] = b.ms.z_center
+            return Cylinder(r, b.height + 1.0), c, np.eye(3)
+        return Cylinder(r, b.rng.uniform(l_lo, l_hi)), c, _random_rotation(b.rng)
+
+    for i in range(count):
+        near = b.rng.random() < on_path
+        b.place(lambda: make(near))
+    return b.build(seed, count)
+
+
+def boxes(rng, model="quadrotor", controller=None, seed=None, **params) -> GeneratedScene:
+    """``count`` boxes with half sizes uniform in ``radius`` = [min, max], m, randomly rotated."""
+    b = _Builder(rng, model, "boxes", params, controller)
+    count = int(b.param("count", 6))
+    r_lo, r_hi = b.range_param("radius", b.ms.radius)
+    on_path = b.param("on_path", 0.5, minimum=0.0)
+    b.jitter_ends()
+    for i in range(count):
+        near = b.rng.random() < on_path
+        b.place(lambda: (Box(2.0 * b.rng.uniform(r_lo, r_hi, size=3)), b.centre(near), _random_rotation(b.rng)))
+    return b.build(seed, count)
+
+
+def _random_convex(rng, r_lo, r_hi) -> Shape:
+    """A convex hull of 8–20 points on a random ellipsoid of semi-axes in [r_lo, r_hi]."""
+    n = int(rng.integers(8, 21))
+    axes = rng.uniform(r_lo, r_hi, size=3)
+    u = rng.normal(size=(n, 3))
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    pts = u * axes
+    return ConvexHull(pts - pts.mean(axis=0))
+
+
+def mixed(rng, model="quadrotor", controller=None, seed=None, **params) -> GeneratedScene:
+    """``count`` convex obstacles of mixed kinds: convex hulls of random points (half of them),
+    ellipsoids, capsules, boxes, cylinders, spheres; randomly rotated."""
+    b = _Builder(rng, model, "mixed", params, controller)
+    count = int(b.param("count", 6))
+    r_lo, r_hi = b.range_param("radius", b.ms.radius)
+    on_path = b.param("on_path", 0.5, minimum=0.0)
+    b.jitter_ends()
+
+    def make(near):
+        k = b.rng.integers(0, 10)
+        c = b.centre(near)
+        R = _random_rotation(b.rng)
+        if k < 5:
+            return _random_convex(b.rng, r_lo, r_hi), c, R
+        if k == 5:
+            return Ellipsoid(b.rng.uniform(r_lo, r_hi, size=3)), c, R
+        if k == 6:
+            return Capsule(b.rng.uniform(r_lo, r_hi) * 0.6, b.rng.uniform(2 * r_lo, 2 * r_hi)), c, R
+        if k == 7:
+            return Box(2.0 * b.rng.uniform(r_lo, r_hi, size=3)), c, R
+        if k == 8:
+            return Cylinder(b.rng.uniform(r_lo, r_hi) * 0.7, b.rng.uniform(2 * r_lo, 2 * r_hi)), c, R
+        return Sphere(b.rng.uniform(r_lo, r_hi)), c, np.eye(3)
+
+    for i in range(count):
+        near = b.rng.random() < on_path
+        b.place(lambda: make(near))
+    return b.build(seed, count)
+
+
+def popup(rng, model="quadrotor", controller=None, seed=None, **params) -> GeneratedScene:
+    """The vehicle tracks a straight quintic reference start → goal (peak speed ``ref_speed``
+    m/s); ``count`` obstacles (cylinders for the quadrotor, spheres for the satellite) pop up
+    on the path, each when the reference point is ``appear_distance`` m before its surface.
+    ẋ_d obeys condition (12) by projection (``desired_velocity = "project"``, as the built-in
+    quadrotor-popup scenario), unless the controller overrides say otherwise."""
+    ctrl = {"desired_velocity": "project"}
+    ctrl.update(dict(controller or {}))
+    b = _Builder(rng, model, "popup", params, ctrl)
+    count = int(b.param("count", 1))
+    r_lo, r_hi = b.range_param("radius", b.ms.radius)
+    ref_speed = b.param("ref_speed", b.ms.ref_speed)
+    appear = b.param("appear_distance", round(b.controller.detection_range + 0.5, 3))
+    lookahead = b.param("lookahead", 1.0, minimum=0.0)
+    b.jitter_ends()
+    L = float(np.linalg.norm(b.goal - b.start))
+    T = 1.875 * L / ref_speed                  # quintic rest-to-rest: peak speed 1.875 L / T
+    b.reference = Reference(kind="waypoints", times=[0.0, T], points=[b.start, b.goal], lookahead=lookahead)
+    direction = (b.goal - b.start) / L
+
+    def s_of_t(t):
+        u = min(max(t / T, 0.0), 1.0)
+        return L * u**3 * (10 - 15 * u + 6 * u * u)
+
+    def t_of_s(s):
+        lo, hi = 0.0, T
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if s_of_t(mid) < s:
+                lo = mid
+            else:
+                hi = mid
+        return 0.5 * (lo + hi)
+
+    def make():
+        r = b.rng.uniform(r_lo, r_hi)
+        s = b.rng.uniform(0.3, 0.8) * L
+        c = b.start + s * direction + np.concatenate([[0.0], b.rng.normal(0.0, 0.1, size=2)])
+        if model == "quadrotor":
+            c[2] = b.ms.z_center
+            shape = Cylinder(r, b.height + 1.0)
+        else:
+            shape = Sphere(r)
+        t_a = t_of_s(max(s - r - appear, 0.0))
+        return shape, c, np.eye(3), t_a
+
+    for i in range(count):
+        for _ in range(b.max_tries):
+            shape, c, R, t_a = make()
+            if b.fits(shape, Pose(c, R)):
+                b.obstacles.append(ObstacleSpec(shape, c, R, appears_at=t_a, name=f"pop-up {i}"))
+                break
+    b.used["reference_time"] = T
+    return b.build(seed, count)
+
+
+def trap(rng, model="quadrotor", controller=None, seed=None, **params) -> GeneratedScene:
+    """The goal straight behind a wide obstacle, start–obstacle–goal aligned.
+
+    ``shape = "wall"`` (default): a thin box (``thickness`` m) of ``wall_width`` × ``wall_height``
+    m across the corridor axis; start and goal have the same sideways offset (uniform within
+    ``jitter``), so the line between them meets the flat face at a right angle. A potential
+    field has a true local minimum in front of the face (the repulsion is along the normal and
+    the attraction's tangential part vanishes at the foot of the goal). ``shape = "sphere"``: a
+    sphere of radius ``trap_radius`` m centred on the line (a saddle for potential fields,
+    stuck when exactly aligned: jitter 0 there)."""
+    b = _Builder(rng, model, "trap", params, controller)
+    shape_kind = b.extra.pop("shape", "wall")
+    if shape_kind not in ("wall", "sphere"):
+        raise ValueError(f"shape: must be 'wall' or 'sphere', got {shape_kind!r}")
+    b.used["shape"] = shape_kind
+    big = model == "satellite"
+    if shape_kind == "wall":
+        thick = b.param("thickness", 0.2)
+        w = b.param("wall_width", 2.5 if big else 1.6)
+        h = b.param("wall_height", 2.5 if big else 1.6)
+        b.jitter_ends(same=True)
+        c = np.array([b.rng.uniform(-0.5, 0.5), 0.0, b.ms.z_center])
+        shape: Shape = Box([thick, w, h])
+    else:
+        r = b.param("trap_radius", 1.2 if big else 0.7)
+        b.jitter_ends(same=True)
+        c = np.array([b.rng.uniform(-0.5, 0.5), b.start[1], b.start[2]])
+        shape = Sphere(r)
+    if not b.fits(shape, Pose(c)):
+        raise ValueError("trap: the obstacle does not leave the start and goal free; shorten it or lengthen the corridor")
+    b.obstacles.append(ObstacleSpec(shape, c, np.eye(3), name=f"trap {shape_kind}"))
+    return b.build(seed, 1)
+
+
+GENERATORS: dict[str, Callable[..., GeneratedScene]] = {
+    "sphere-field": sphere_field,
+    "cylinder-forest": cylinder_forest,
+    "boxes": boxes,
+    "mixed": mixed,
+    "popup": popup,
+    "trap": trap,
+}
+
+
+def generator_names() -> list[str]:
+    return list(GENERATORS)
+
+
+def generate(kind: str, seed: int | np.random.Generator, model: str = "quadrotor",
+             controller: Mapping[str, Any] | None = None, **params) -> GeneratedScene:
+    """Build a scene of ``kind`` (a key of :data:`GENERATORS`) for ``model``.
+
+    ``seed``: an int (→ ``numpy.random.default_rng(seed)``) or a Generator; ``controller``:
+    ControllerConfig field overrides over the model's defaults (e.g. ``{"type": "apf"}``);
+    ``params``: generator parameters (see each generator). Raises ValueError naming the
+    parameter on bad input.
+    """
+    if kind not in GENERATORS:
+        raise ValueError(f"kind: must be one of {', '.join(GENERATORS)}, got {kind!r}")
+    if isinstance(seed, np.random.Generator):
+        rng, s = seed, None
+    else:
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed: must be an integer >= 0, got {seed!r}")
+        rng, s = np.random.default_rng(int(seed)), int(seed)
+    return GENERATORS[kind](rng, model=model, controller=controller, seed=s, **params)
+
+
+# --------------------------------------------------------------------------- density
+
+def _inside(shape: Shape, pos: np.ndarray, R: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    q = (pts - pos) @ R          # local coordinates: Rᵀ(p − c) for each row
+    if isinstance(shape, Sphere):
+        return np.einsum("ij,ij->i", q, q) <= shape.radius ** 2
+    if isinstance(shape, Box):
+        return np.all(np.abs(q) <= 0.5 * np.asarray(shape.size), axis=1)
+    if isinstance(shape, Cylinder):
+        return (q[:, 0] ** 2 + q[:, 1] ** 2 <= shape.radius ** 2) & (np.abs(q[:, 2]) <= 0.5 * shape.length)
+    if isinstance(shape, Capsule):
+        z = np.clip(q[:, 2], -0.5 * shape.length, 0.5 * shape.length)
+        return q[:, 0] ** 2 + q[:, 1] ** 2 + (q[:, 2] - z) ** 2 <= shape.radius ** 2
+    if isinstance(shape, Ellipsoid):
+        return np.sum((q / np.asarray(shape.radii)) ** 2, axis=1) <= 1.0
+    if isinstance(shape, ConvexHull):
+        from scipy.spatial import ConvexHull as QHull
+        eq = QHull(shape.points).equations
+        return np.all(q @ eq[:, :3].T + eq[:, 3] <= 1e-12, axis=1)
+    raise TypeError(f"no inside test for {type(shape).__name__}")
+
+
+def obstacle_volume_fraction(obstacles, lo, hi, rng: np.random.Generator, samples: int = 20000) -> float:
+    """Fraction of the box [lo, hi] inside any obstacle (Monte Carlo, ``samples`` points)."""
+    if not obstacles:
+        return 0.0
+    pts = rng.uniform(lo, hi, size=(samples, 3))
+    hit = np.zeros(samples, bool)
+    for o in obstacles:
+        hit |= _inside(o.shape, np.asarray(o.position), np.asarray(o.attitude), pts)
+    return float(hit.mean())
