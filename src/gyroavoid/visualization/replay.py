@@ -27,7 +27,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.colors import to_hex
 
-from .figure import ACTIVE, AZIM, ELEV, INACTIVE, LATE_OBSTACLE, OBSTACLE, _sample_index, _scene, vehicle_colors
+from .figure import (ACTIVE, AZIM, ELEV, INACTIVE, LATE_OBSTACLE, OBSTACLE, _sample_index, _scene, vehicle_colors,
+                     _summary as _fig_summary)
 from .meshes import shape_mesh
 
 __all__ = ["save_replay", "replay_html", "MAX_FRAMES"]
@@ -327,6 +328,4 @@ def _safe_rot(R) -> np.ndarray:
 
 
 def _summary(run) -> str:
-    from .figure import _summary as fig_summary
-
-    return fig_summary(run).replace("  ·  ", " · ")
+    return _fig_summary(run).replace("  ·  ", " · ")
