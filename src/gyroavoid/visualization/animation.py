@@ -113,7 +113,8 @@ def save_animation(run, path, *, fps: float = DEFAULT_FPS, speed: float = 1.0, f
 def _write_mp4(tmp: Path, scene, times, fps, size):
     import imageio_ffmpeg
 
-    gen = imageio_ffmpeg.write_frames(str(tmp), size, fps=fps, codec="libx264", pix_fmt_out="yuv420p",
+    gen = imageio_ffmpeg.write_frames(str(tmp), size, fps=fps, codec="libx264", pix_fmt_in="rgba",
+                                      pix_fmt_out="yuv420p",
                                       quality=7, macro_block_size=2, ffmpeg_log_level="error",
                                       output_params=["-movflags", "+faststart"])
     gen.send(None)
@@ -129,9 +130,9 @@ def _write_gif(tmp: Path, scene, times, fps):
 
     # one palette for every frame, from the first, middle and last frames side by side
     picks = [times[0], times[len(times) // 2], times[-1]]
-    mosaic = Image.fromarray(np.concatenate([scene.frame(tk) for tk in picks], axis=1))
+    mosaic = Image.fromarray(np.concatenate([scene.frame(tk)[:, :, :3] for tk in picks], axis=1))
     palette = mosaic.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
-    frames = [Image.fromarray(scene.frame(tk)).quantize(palette=palette, dither=Image.Dither.NONE)
+    frames = [Image.fromarray(scene.frame(tk)[:, :, :3]).quantize(palette=palette, dither=Image.Dither.NONE)
               for tk in times]
     duration = max(int(round(1000.0 / fps / 10.0)) * 10, 20)   # GIF delays are in 1/100 s
     frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:], duration=duration, loop=0,
@@ -295,28 +296,29 @@ class _AnimatedScene:
                                        linewidths=0.0, zorder=3, animated=True, antialiased=False)
         ax.add_collection3d(self.bodies, autolim=False)
 
-        # trails: precomputed segments on a decimated path per vehicle
+        # trails: a decimated path per vehicle, split into runs of constant avoidance state,
+        # each run one polyline (Line3D) that grows with time
         T = len(self.t)
         self.trail_idx = _sample_index(T, _TRAIL_POINTS if N <= 8 else max(100, _TRAIL_POINTS * 8 // N))
         idx = self.trail_idx
-        self.trail_segs, self.trail_cols, self.trail_lws = [], [], []
         lw = 1.8 if N == 1 else 1.3 if N <= 8 else 0.7
+        self.trail_runs = []        # (vehicle, first, last) indices into trail_idx, Line3D
         for i in range(N):
-            p = self.pos[idx, i]
-            sg = np.stack([p[:-1], p[1:]], axis=1)
-            act = np.logical_or.reduceat(self.active[:, i], idx)[:-1] if len(idx) > 1 else np.zeros(0, bool)
-            c = np.tile(np.asarray(to_rgba(INACTIVE) if N == 1 else to_rgba(self.colors[i])), (len(sg), 1))
-            lws = np.full(len(sg), lw)
-            if N == 1:
-                c[act] = to_rgba(ACTIVE)
-            else:
-                lws[act] = lw * 2.2
-            self.trail_segs.append(sg)
-            self.trail_cols.append(c)
-            self.trail_lws.append(lws)
-        self.trails = Line3DCollection(self.trail_segs[0][:1], linewidths=lw, capstyle="round", zorder=2,
-                                       animated=True)
-        ax.add_collection3d(self.trails, autolim=False)
+            act = self.active[idx, i]
+            if len(idx) > 1:        # a segment is 'active' when any sample in its window is
+                act = np.logical_or.reduceat(self.active[:, i], idx)
+            cuts = np.nonzero(np.diff(act.astype(np.int8)))[0] + 1
+            starts = np.concatenate([[0], cuts])
+            ends = np.concatenate([cuts, [len(idx) - 1]])
+            for a0, a1 in zip(starts, ends):
+                on = bool(act[a0])
+                if N == 1:
+                    color, width = (ACTIVE if on else INACTIVE), lw
+                else:
+                    color, width = self.colors[i], lw * (2.2 if on else 1.0)
+                (line,) = ax.plot([], [], [], color=color, lw=width, solid_capstyle="round", zorder=2,
+                                  animated=True)
+                self.trail_runs.append((i, int(a0), int(a1), line))
 
         # body axes (x red, y green, z blue): attitude stays visible for round shapes
         self.triad = None
@@ -338,7 +340,7 @@ class _AnimatedScene:
         self.cursor = self.ax2.axvline(float(self.t[0]), color="#d62728", lw=1.0, animated=True)
 
     def frame(self, tk: float) -> np.ndarray:
-        """RGB pixels (H, W, 3) uint8 of the scene at simulated time tk."""
+        """RGBA pixels (H, W, 4) uint8 of the scene at simulated time tk (a view of the canvas)."""
         t = self.t
         k = int(np.clip(np.searchsorted(t, tk), 0, len(t) - 1))
         if k > 0 and abs(t[k - 1] - tk) <= abs(t[k] - tk):
@@ -354,22 +356,15 @@ class _AnimatedScene:
 
         # trails up to sample k
         m = int(np.searchsorted(self.trail_idx, k, side="right"))   # samples of the decimated path ≤ k
-        segs, cols, lws = [], [], []
-        for i in range(self.N):
-            n = max(m - 1, 0)
-            segs.append(self.trail_segs[i][:n])
-            cols.append(self.trail_cols[i][:n])
-            lws.append(self.trail_lws[i][:n])
-            last = self.pos[self.trail_idx[m - 1] if m else 0, i]
-            segs.append(np.stack([last, self.pos[k, i]])[None])
-            cols.append(np.asarray([to_rgba(ACTIVE) if self.N == 1 and self.active[k, i]
-                                    else (to_rgba(INACTIVE) if self.N == 1 else self.colors[i])]))
-            lws.append(lws[-1][-1:] if len(lws[-1]) else np.array([self.trails.get_linewidths()[0]]))
-        self.trails.set_segments(np.concatenate(segs))
-        self.trails.set_color(np.concatenate(cols))
-        self.trails.set_linewidths(np.concatenate(lws))
-        self.trails.do_3d_projection()
-        self.trails.draw(renderer)
+        for i, a0, a1, line in self.trail_runs:
+            if a0 >= m:
+                continue
+            sel = self.trail_idx[a0:min(a1, m - 1) + 1]
+            p = self.pos[sel, i]
+            if a1 >= m - 1 and sel[-1] != k:          # the run in progress reaches the vehicle
+                p = np.concatenate([p, self.pos[k, i][None]])
+            line.set_data_3d(p[:, 0], p[:, 1], p[:, 2])
+            line.draw(renderer)
 
         if self.detect is not None and self.active[k, 0]:
             self.detect.set_segments(self.detect_local + self.pos[k, 0])
@@ -402,5 +397,4 @@ class _AnimatedScene:
         self.ax2.draw_artist(self.cursor)
         self.clock.set_text("t = " + self.clock_fmt.format(tk) + " s")
         self.fig.draw_artist(self.clock)
-        buf = np.asarray(self.canvas.buffer_rgba())
-        return np.ascontiguousarray(buf[:, :, :3])
+        return np.asarray(self.canvas.buffer_rgba())
