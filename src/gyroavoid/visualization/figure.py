@@ -443,9 +443,12 @@ def _draw_scene(ax, result, colors, active):
                 zorder=5)
 
     _equal_axes(ax, np.concatenate(bounds))
-    ax.set_xlabel("x [m]", labelpad=-2)
-    ax.set_ylabel("y [m]", labelpad=-2)
-    ax.set_zlabel("z [m]", labelpad=-2)
+    ax.set_xlabel("x [m]", labelpad=2)
+    ax.set_ylabel("y [m]", labelpad=2)
+    ax.set_zlabel("z [m]", labelpad=-3)
+    from matplotlib.ticker import MaxNLocator
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(nbins=6, steps=[1, 2, 2.5, 5, 10]))
     ax.tick_params(axis="both", which="major", pad=-1)
     ax.set_proj_type("ortho")
     ax.view_init(elev=ELEV, azim=AZIM)
@@ -501,7 +504,7 @@ def _equal_axes(ax, pts: np.ndarray):
     ax.set_xlim(c[0] - span[0] / 2, c[0] + span[0] / 2)
     ax.set_ylim(c[1] - span[1] / 2, c[1] + span[1] / 2)
     ax.set_zlim(c[2] - span[2] / 2, c[2] + span[2] / 2)
-    ax.set_box_aspect(tuple(span / big), zoom=0.94)
+    ax.set_box_aspect(tuple(span / big), zoom=0.96)
 
 
 # ----------------------------------------------------------------------------- time series
@@ -693,8 +696,8 @@ def _draw_series(axes, panels, result, colors, active):
             h = Patch(facecolor=to_rgba(ACTIVE, 0.25), label="avoidance on")
             top = ax_by["clearance"]
             hs, _ = top.get_legend_handles_labels()
-            top.legend(handles=[*hs, h], loc="upper right", fontsize=7, frameon=False, ncol=2,
-                       borderaxespad=0.1)
+            top.legend(handles=[*hs, h], loc="best", fontsize=7, frameon=True, framealpha=0.8, edgecolor="none",
+                       ncol=2, borderaxespad=0.1)
     elif 1 < N <= 8:
         hs = [Line2D([], [], color=colors[i], lw=1.4, label=v.name) for i, v in enumerate(vehicles)]
         top = ax_by["clearance"]
