@@ -1,5 +1,7 @@
-"""Visualisation: the per-run figure (matplotlib, headless) and shape meshes shared with
-the interactive views."""
+"""Visualisation: the per-run figure (matplotlib, headless), animations (MP4/GIF), the
+interactive replay page (plotly), and shape meshes shared by all of them.
+
+``animation`` and ``replay`` are imported on use (they need imageio-ffmpeg and plotly)."""
 from .figure import run_figure, save_run_figure
 from .meshes import Mesh, shape_mesh, sphere_wireframe
 
