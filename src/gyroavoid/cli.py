@@ -7,6 +7,8 @@
     gyroavoid animate DIR [--speed X] [--fps N] [--format mp4|gif]
     gyroavoid compare SCENARIO --vary KEY=V1,V2[,...] [--vary ...] [--markdown FILE]
     gyroavoid list                                       # built-in scenarios
+    gyroavoid campaign SPEC [--workers N | --scheduler tcp://HOST:PORT] [--db FILE]
+    gyroavoid report DB [--out DIR]                      # tables, plots, CSV of a campaign
     gyroavoid --version
 
 Exit codes: 0 when the command completed (a run that collides has completed: a collision
@@ -333,6 +335,97 @@ def _cmd_list(args) -> int:
     return EXIT_OK
 
 
+# --------------------------------------------------------------------------- campaign / report
+
+def _cmd_campaign(args) -> int:
+    from .errors import ScenarioError
+
+    if args.list:
+        from .campaign.spec import builtin_campaigns
+        import tomllib
+        items = []
+        for name, f in builtin_campaigns().items():
+            try:
+                desc = tomllib.loads(f.read_text(encoding="utf-8")).get("description", "")
+            except tomllib.TOMLDecodeError:
+                desc = "(invalid TOML)"
+            items.append((name, str(desc)))
+        width = max((len(n) for n, _ in items), default=0)
+        for name, desc in items:
+            print(f"{name:<{width}}  {_one_line(desc)}".rstrip())
+        return EXIT_OK
+    if args.spec is None:
+        raise UsageError("campaign: a SPEC (built-in campaign name or .toml file) is required")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers: must be >= 1, got {args.workers}")
+    if args.scheduler is not None:
+        if args.workers is not None:
+            raise UsageError("--workers: not used with --scheduler (the cluster's workers run the campaign)")
+        if not args.scheduler.startswith(("tcp://", "tls://")):
+            raise UsageError(f"--scheduler: expected tcp://HOST:PORT, got {args.scheduler!r}")
+        try:
+            import distributed  # noqa: F401
+        except ImportError as err:
+            raise UsageError("--scheduler needs dask distributed: pip install 'gyroavoid[campaign]'") from err
+    from .campaign import load_campaign, run_campaign
+
+    try:
+        spec = load_campaign(args.spec)
+    except ScenarioError as err:
+        prefix = f"{err.source}: " if err.source else ""
+        raise UsageError(f"{prefix}{err}") from err
+    db = Path(args.db) if args.db else Path("campaigns") / f"{spec.name}.sqlite"
+    if db.exists() and not db.is_file():
+        raise UsageError(f"--db: {db} exists and is not a file")
+    try:
+        db.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        print(f"{PROG}: error: cannot create {db.parent}: {_one_line(err)}", file=sys.stderr)
+        return EXIT_FAILURE
+    where = f"Dask cluster {args.scheduler}" if args.scheduler else f"{args.workers or 1} local worker(s)"
+    print(f"campaign {spec.name}: {len(spec.runs)} runs ({spec.n_scenes} scenes x {len(spec.methods)} methods"
+          f"{'' if len(spec.runs) == spec.n_scenes * len(spec.methods) else ' x parameters'}) on {where}; "
+          f"database {db}", file=sys.stderr)
+    try:
+        summary = run_campaign(spec, db, workers=args.workers or 1, scheduler=args.scheduler,
+                               progress=not args.no_progress)
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted; the rows written so far are in {db}: run the same command to resume",
+              file=sys.stderr)
+        return 130
+    except RuntimeError as err:
+        print(f"{PROG}: error: {_one_line(err)}", file=sys.stderr)
+        return EXIT_FAILURE
+    st = ", ".join(f"{k} {v}" for k, v in sorted(summary.statuses.items()))
+    rate = f" ({summary.runs_per_second:.2f} runs/s)" if summary.completed else ""
+    print(f"campaign {spec.name}: {summary.completed} runs done in {summary.wall_time_s:.1f} s{rate}, "
+          f"{summary.skipped} already in the database{'; ' + st if st else ''}")
+    print(f"results: {db} (gyroavoid report {db})")
+    return EXIT_OK
+
+
+def _cmd_report(args) -> int:
+    from .campaign.report import write_report
+    from .campaign.storage import is_campaign_db
+
+    db = Path(args.db)
+    if not db.is_file():
+        raise UsageError(f"{db}: no such database")
+    if not is_campaign_db(db):
+        raise UsageError(f"{db}: not a campaign database (no runs table)")
+    out = Path(args.out) if args.out else db.with_name(db.stem + "-report")
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out: {out} exists and is not a directory")
+    try:
+        md, files = write_report(db, out)
+    except OSError as err:
+        print(f"{PROG}: error: cannot write the report to {out}: {_one_line(err)}", file=sys.stderr)
+        return EXIT_FAILURE
+    print(md)
+    print(f"report: {', '.join(str(f) for f in files)}")
+    return EXIT_OK
+
+
 # --------------------------------------------------------------------------- parser
 
 def _animation_options(p) -> None:
@@ -390,6 +483,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", choices=("mp4", "gif"), default="mp4", help="mp4 (H.264) or gif (default mp4)")
     _animation_options(p)
     p.set_defaults(func=_cmd_animate)
+
+    p = sub.add_parser("campaign", help="run a campaign of generated scenes x methods x seeds into a SQLite database",
+                       description="Run every run of a campaign spec not yet in the database (resumable: "
+                                   "rerun the same command after an interruption).")
+    p.add_argument("spec", metavar="SPEC", nargs="?", default=None,
+                   help="a built-in campaign name (see --list) or a campaign .toml file")
+    p.add_argument("--workers", metavar="N", type=int, default=None, help="local worker processes (default 1)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
+                   help="run on this Dask distributed scheduler instead (the database stays here)")
+    p.add_argument("--db", metavar="FILE", default=None, help="results database (default campaigns/<name>.sqlite)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--list", action="store_true", help="list the built-in campaigns and exit")
+    p.set_defaults(func=_cmd_campaign)
+
+    p = sub.add_parser("report", help="tables, plots and CSV of a campaign database",
+                       description="Print and write (Markdown, CSV, PNG) the comparison of the methods in a "
+                                   "campaign database.")
+    p.add_argument("db", metavar="DB", help="a database written by 'gyroavoid campaign'")
+    p.add_argument("--out", metavar="DIR", default=None, help="output directory (default <DB stem>-report beside DB)")
+    p.set_defaults(func=_cmd_report)
     return parser
 
 

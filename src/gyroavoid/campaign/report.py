@@ -1,0 +1,175 @@
+"""Campaign reports: comparison tables per vehicle model and method, plots, CSV export.
+
+``gyroavoid report DB --out DIR`` writes
+
+- ``DIR/summary.md``: per (model, method): runs, success / collision / stuck / timeout /
+  error rates, median and 95th-percentile time to goal (successful runs), minimum clearance
+  (min, 5th percentile, median over runs that did not fail), median control effort
+  (thrust impulse, N s), mean CBF infeasible fraction (when recorded); then the same rates
+  per scene kind;
+- ``DIR/summary.csv``: the first table; ``DIR/runs.csv``: every row of the database;
+- ``DIR/success_vs_density.png``: success rate against obstacle volume fraction (density
+  quantile bins, per model, one line per method);
+- ``DIR/clearance_hist.png``: histograms of the minimum clearance per method and model.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .runner import STATUSES
+from .storage import COLUMNS, read_rows
+
+__all__ = ["summarize", "summary_markdown", "write_report"]
+
+
+def _pct(x, q):
+    x = [v for v in x if v is not None and math.isfinite(v)]
+    return float(np.percentile(x, q)) if x else None
+
+
+def _group(rows, keys):
+    out: dict[tuple, list[dict]] = {}
+    for r in rows:
+        out.setdefault(tuple(r[k] for k in keys), []).append(r)
+    return dict(sorted(out.items(), key=lambda kv: tuple(str(k) for k in kv[0])))
+
+
+def summarize(rows: list[dict], keys=("model", "method")) -> list[dict]:
+    """One dictionary of statistics per group of ``keys``."""
+    out = []
+    for key, rs in _group(rows, keys).items():
+        n = len(rs)
+        st = {s: sum(r["status"] == s for r in rs) for s in STATUSES}
+        ok = [r for r in rs if r["status"] != "error"]
+        ttg = [r["time_to_goal_s"] for r in rs if r["status"] == "success"]
+        clear = [r["min_clearance_m"] for r in ok]
+        cbf = [r["cbf_infeasible_fraction"] for r in ok if r.get("cbf_infeasible_fraction") is not None]
+        d = dict(zip(keys, key))
+        d.update({"runs": n, **{f"{s}_rate": st[s] / n for s in STATUSES},
+                  "time_to_goal_median_s": _pct(ttg, 50), "time_to_goal_p95_s": _pct(ttg, 95),
+                  "min_clearance_min_m": min((c for c in clear if c is not None), default=None),
+                  "min_clearance_p5_m": _pct(clear, 5), "min_clearance_median_m": _pct(clear, 50),
+                  "control_effort_median": _pct([r["control_effort"] for r in ok], 50),
+                  "cbf_infeasible_mean": float(np.mean(cbf)) if cbf else None})
+        out.append(d)
+    return out
+
+
+def _f(x, spec=".3g", pct=False):
+    if x is None:
+        return "n/a"
+    return f"{100 * x:.1f} %" if pct else f"{x:{spec}}"
+
+
+def summary_markdown(rows: list[dict]) -> str:
+    lines = ["| model | method | runs | success | collision | stuck | timeout | error | time to goal median [s] | "
+             "p95 [s] | clearance min [m] | p5 [m] | median [m] | effort median [N s] | CBF infeasible |",
+             "|" + "---|" * 15]
+    for s in summarize(rows):
+        lines.append(f"| {s['model']} | {s['method']} | {s['runs']} | {_f(s['success_rate'], pct=True)} | "
+                     f"{_f(s['collision_rate'], pct=True)} | {_f(s['stuck_rate'], pct=True)} | "
+                     f"{_f(s['timeout_rate'], pct=True)} | {_f(s['error_rate'], pct=True)} | "
+                     f"{_f(s['time_to_goal_median_s'], '.1f')} | {_f(s['time_to_goal_p95_s'], '.1f')} | "
+                     f"{_f(s['min_clearance_min_m'], '.3f')} | {_f(s['min_clearance_p5_m'], '.3f')} | "
+                     f"{_f(s['min_clearance_median_m'], '.3f')} | {_f(s['control_effort_median'], '.3g')} | "
+                     f"{_f(s['cbf_infeasible_mean'], pct=True)} |")
+    lines += ["", "| model | scene | method | runs | success | collision | stuck | timeout | error |",
+              "|" + "---|" * 9]
+    for s in summarize(rows, ("model", "scene_kind", "method")):
+        lines.append(f"| {s['model']} | {s['scene_kind']} | {s['method']} | {s['runs']} | "
+                     + " | ".join(_f(s[f"{st}_rate"], pct=True) for st in STATUSES) + " |")
+    return "\n".join(lines)
+
+
+def _write_csv(path: Path, rows: list[dict], fields) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(fields), extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in fields})
+    os.replace(tmp, path)
+
+
+def _plots(rows: list[dict], out: Path) -> list[Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    models = sorted({r["model"] for r in rows})
+    written = []
+    fig, axes = plt.subplots(1, len(models), figsize=(5.5 * len(models), 4), squeeze=False)
+    for ax, model in zip(axes[0], models):
+        rs = [r for r in rows if r["model"] == model and r["status"] != "error" and r["density"] is not None]
+        dens = np.array([r["density"] for r in rs])
+        if dens.size:
+            edges = np.unique(np.quantile(dens, np.linspace(0, 1, 7)))
+            if edges.size < 2:
+                edges = np.array([dens.min(), dens.min() + 1e-9])
+            for method in sorted({r["method"] for r in rs}):
+                d = np.array([r["density"] for r in rs if r["method"] == method])
+                s = np.array([r["status"] == "success" for r in rs if r["method"] == method])
+                idx = np.clip(np.searchsorted(edges, d, side="right") - 1, 0, edges.size - 2)
+                xs, ys = [], []
+                for b in range(edges.size - 1):
+                    sel = idx == b
+                    if sel.any():
+                        xs.append(float(np.median(d[sel])))
+                        ys.append(float(s[sel].mean()))
+                ax.plot(xs, ys, marker="o", label=method)
+        ax.set_title(model)
+        ax.set_xlabel("obstacle volume fraction of the corridor")
+        ax.set_ylabel("success rate")
+        ax.set_ylim(-0.03, 1.03)
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
+    p = out / "success_vs_density.png"
+    fig.savefig(p, dpi=120)
+    plt.close(fig)
+    written.append(p)
+
+    fig, axes = plt.subplots(1, len(models), figsize=(5.5 * len(models), 4), squeeze=False)
+    for ax, model in zip(axes[0], models):
+        rs = [r for r in rows if r["model"] == model and r["min_clearance_m"] is not None]
+        allc = np.array([r["min_clearance_m"] for r in rs])
+        if allc.size:
+            bins = np.linspace(min(allc.min(), 0.0), allc.max() + 1e-9, 40)
+            for method in sorted({r["method"] for r in rs}):
+                c = [r["min_clearance_m"] for r in rs if r["method"] == method]
+                ax.hist(c, bins=bins, histtype="step", linewidth=1.5, label=method)
+        ax.axvline(0.0, color="k", linewidth=0.8)
+        ax.set_title(model)
+        ax.set_xlabel("minimum clearance over the run [m]")
+        ax.set_ylabel("runs")
+        ax.legend()
+    fig.tight_layout()
+    p = out / "clearance_hist.png"
+    fig.savefig(p, dpi=120)
+    plt.close(fig)
+    written.append(p)
+    return written
+
+
+def write_report(db_path: str | os.PathLike, out_dir: str | os.PathLike) -> tuple[str, list[Path]]:
+    """Write the report files; returns (the Markdown tables, the files written)."""
+    rows = read_rows(db_path)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    md = summary_markdown(rows) if rows else "(no runs in the database)"
+    (out / "summary.md").write_text(f"# Campaign report: {Path(db_path).name}\n\n{md}\n")
+    files = [out / "summary.md"]
+    stats = summarize(rows)
+    if stats:
+        _write_csv(out / "summary.csv", stats, list(stats[0]))
+        files.append(out / "summary.csv")
+    _write_csv(out / "runs.csv", rows, COLUMNS)
+    files.append(out / "runs.csv")
+    if rows:
+        files += _plots(rows, out)
+    return md, files

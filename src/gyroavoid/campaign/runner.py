@@ -1,0 +1,104 @@
+"""One campaign run: generate the scene, simulate it, classify the outcome, return the row.
+
+Status of a run (first match wins):
+
+- ``error``: the scene could not be built or the simulation raised (message in ``error``);
+- ``collision``: the true clearance reached 0 at some time (``collided`` of metrics.json);
+- ``success``: no collision and the goal reached: the final position error is below the
+  goal tolerance and ``time_to_goal_s`` (the time after which it stays below) is set;
+- ``stuck``: no collision, goal not reached, and the speed stayed below ``stuck_speed``
+  (default 0.02 m/s) over the last ``stuck_window`` (default 20 %) of the run: at rest away
+  from the goal — a potential field's local minimum, a CBF deadlock;
+- ``timeout``: no collision, goal not reached, still moving at the end (slow convergence,
+  orbiting, oscillation).
+
+This function runs in worker processes (local pool or Dask); it never touches the database.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+import traceback
+
+import numpy as np
+
+from .spec import RunSpec, controller_overrides, gyroavoid_version
+
+__all__ = ["STATUSES", "execute_run", "classify", "METRIC_COLUMNS"]
+
+STATUSES = ("success", "collision", "stuck", "timeout", "error")
+
+#: metrics.json fields of the (first) vehicle copied into their own columns (None if absent)
+METRIC_COLUMNS = ("collided", "first_collision_time_s", "min_clearance_m", "final_position_error_m",
+                  "final_attitude_error_deg", "final_speed_m_s", "time_to_goal_s", "path_length_m",
+                  "control_effort", "avoidance_active_fraction", "saturated_fraction", "peak_torque_N_m",
+                  "peak_command_rate", "max_lyapunov_increase", "tracking_error_rms_m", "cbf_infeasible_fraction")
+
+_RECORD_HZ = 20.0   # the runner only needs the recorded velocity for the stuck test
+
+
+def classify(metrics: dict, end_speed_max: float, stuck_speed: float) -> str:
+    if metrics["collided"]:
+        return "collision"
+    if metrics["time_to_goal_s"] is not None:
+        return "success"
+    if end_speed_max < stuck_speed:
+        return "stuck"
+    return "timeout"
+
+
+def execute_run(run: RunSpec) -> dict:
+    """Simulate ``run`` and return its database row (see storage.COLUMNS)."""
+    t0 = time.perf_counter()
+    row = {"hash": run.hash, "campaign": run.campaign, "version": gyroavoid_version(), "model": run.model,
+           "method": run.method, "scene_kind": run.kind, "seed": run.seed,
+           "scene_params": json.dumps(dict(run.scene_params), sort_keys=True),
+           "params": json.dumps(dict(run.controller), sort_keys=True)}
+    try:
+        from ..scenarios.generators import generate
+        from ..simulation import simulate
+
+        scene = generate(run.kind, run.seed, run.model, controller=controller_overrides(run.controller),
+                         **dict(run.scene_params))
+        sc = scene.scenario
+        every = max(1, int(round(1.0 / (_RECORD_HZ * sc.dt))))
+        sc = dataclasses.replace(sc, record_every=every)
+        result = simulate(sc)
+        m = result.metrics["vehicles"][0]
+        t = result.t
+        speed = np.linalg.norm(result.velocity[:, 0, :], axis=1)
+        t_end = float(t[-1]) if t.size else 0.0
+        window = speed[t >= t_end - run.stuck_window * sc.duration] if t.size else np.zeros(1)
+        end_speed_max = float(window.max()) if window.size else float("nan")
+        row.update({
+            "density": scene.density, "obstacles_per_m3": scene.obstacles_per_m3,
+            "obstacle_count": len(sc.obstacles), "status": classify(m, end_speed_max, run.stuck_speed),
+            "end_speed_max_m_s": end_speed_max, "duration_s": float(result.metrics["duration_s"]),
+            "steps": int(result.metrics["steps"]), "metrics": json.dumps(_plain(m), sort_keys=True),
+            "error": None,
+        })
+        for k in METRIC_COLUMNS:
+            v = m.get(k)
+            row[k] = (int(v) if isinstance(v, bool) else v)
+    except Exception as err:   # a failed run is a result too (status "error"), not a crash of the campaign
+        row.update({"status": "error", "error": f"{type(err).__name__}: {' '.join(str(err).split())}"[:2000],
+                    "metrics": None})
+        row.setdefault("traceback", traceback.format_exc())
+    row.pop("traceback", None)
+    row["wall_time_s"] = time.perf_counter() - t0
+    return row
+
+
+def _plain(x):
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, (np.floating,)):
+        return float(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    return x

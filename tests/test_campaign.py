@@ -1,0 +1,254 @@
+"""Campaigns: spec validation, run identity, resumability after SIGKILL, local pool and Dask
+executors giving the same rows, reports. Small satellite campaigns (fast closed-form runs)."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from gyroavoid.campaign import load_campaign, loads_campaign, read_rows, run_campaign
+from gyroavoid.campaign.report import summarize, write_report
+from gyroavoid.campaign.storage import COLUMNS
+from gyroavoid.cli import main
+from gyroavoid.errors import ScenarioError
+
+GYRO = str(Path(sys.executable).with_name("gyroavoid"))
+
+SPEC = """
+name = "test-small"
+description = "a small campaign for the tests"
+model = "satellite"
+methods = ["gyroscopic", "none"]
+seeds = {seeds}
+[run]
+duration = {duration}
+[controller.gyroscopic]
+k_g = {{ grid = [5.0, 10.0] }}
+[[scenes]]
+kind = "sphere-field"
+count = {{ int_uniform = [2, 6] }}
+[[scenes]]
+kind = "trap"
+"""
+
+
+def _spec_file(tmp_path, seeds=3, duration=20.0, name="spec.toml"):
+    p = tmp_path / name
+    p.write_text(SPEC.format(seeds=seeds, duration=duration))
+    return p
+
+
+def _comparable(rows):
+    """Rows keyed by hash, without the wall time (the only non-deterministic column)."""
+    return {r["hash"]: {k: v for k, v in r.items() if k != "wall_time_s"} for r in rows}
+
+
+@pytest.fixture(scope="module")
+def reference_rows(tmp_path_factory):
+    """The rows of an uninterrupted in-process run of the 20-seed campaign."""
+    tmp = tmp_path_factory.mktemp("ref")
+    spec = load_campaign(_spec_file(tmp, seeds=20, duration=30.0))
+    run_campaign(spec, tmp / "ref.sqlite", workers=1, progress=False)
+    return _comparable(read_rows(tmp / "ref.sqlite"))
+
+
+# ----------------------------------------------------------------------------- spec
+
+def test_spec_expands_grid_seeds_methods(tmp_path):
+    spec = load_campaign(_spec_file(tmp_path))
+    # 2 scene entries × 3 seeds × (gyroscopic × 2 k_g + none)
+    assert len(spec.runs) == 2 * 3 * 3
+    assert spec.n_scenes == 6
+    assert len({r.hash for r in spec.runs}) == len(spec.runs)
+    # random draws are per seed and shared by every method: the same scene for each
+    counts = {(r.seed, r.method, r.controller.get("k_g")): r.scene_params["count"]
+              for r in spec.runs if r.kind == "sphere-field"}
+    for seed in range(3):
+        assert len({v for (s, *_), v in counts.items() if s == seed}) == 1
+    # the same spec gives the same hashes; a changed parameter another hash
+    again = load_campaign(_spec_file(tmp_path))
+    assert [r.hash for r in again.runs] == [r.hash for r in spec.runs]
+    other = load_campaign(_spec_file(tmp_path, duration=21.0))
+    assert not {r.hash for r in other.runs} & {r.hash for r in spec.runs}
+
+
+@pytest.mark.parametrize("patch, message", [
+    (("model = \"satellite\"", "model = \"boat\""), "model: must be one of"),
+    (("methods = [\"gyroscopic\", \"none\"]", "methods = [\"gyroscopic\", \"magic\"]"), "methods[1]: must be one of"),
+    (("kind = \"trap\"", "kind = \"maze\""), "scenes[1].kind: must be one of"),
+    (("kind = \"trap\"", "kind = \"trap\"\nwidth = -1.0"), "scenes[1].width: must be"),
+    (("kind = \"trap\"", "kind = \"trap\"\nfoo = 1"), "scenes[1].foo: unknown parameter"),
+    (("k_g = { grid = [5.0, 10.0] }", "k_g = { grid = [] }"), "controller.gyroscopic.k_g: grid"),
+    (("k_g = { grid = [5.0, 10.0] }", "k_gee = 1.0"), "controller.gyroscopic.k_gee: unknown controller field"),
+    (("k_g = { grid = [5.0, 10.0] }", "k_v = -1.0"), "controller.gyroscopic.k_v: must be"),
+    (("seeds = 3", "seeds = 0"), "seeds: must be >= 1"),
+    (("[run]", "[runs]"), "runs: unknown key"),
+])
+def test_spec_errors_are_one_line_with_the_field(tmp_path, patch, message):
+    text = SPEC.format(seeds=3, duration=20.0).replace(*patch)
+    with pytest.raises(ScenarioError) as err:
+        loads_campaign(text, "x.toml")
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_unwired_baseline_is_refused(tmp_path):
+    from gyroavoid.campaign import method_available
+    if method_available("apf"):
+        pytest.skip("APF is wired")
+    with pytest.raises(ScenarioError, match="'apf' is not wired into the simulation kernel"):
+        loads_campaign(SPEC.format(seeds=1, duration=5.0).replace('"none"]', '"apf"]'))
+    assert main(["campaign", "gyro-vs-apf-vs-cbf-quadrotor", "--db", str(tmp_path / "x.sqlite")]) == 2
+
+
+def test_builtin_campaigns_have_1000_scenes_per_method(monkeypatch):
+    import gyroavoid.campaign.spec as spec_mod
+    monkeypatch.setattr(spec_mod, "method_available", lambda m: True)
+    for model in ("quadrotor", "satellite"):
+        spec = spec_mod.load_campaign(f"gyro-vs-apf-vs-cbf-{model}")
+        assert spec.model == model and set(spec.methods) == {"gyroscopic", "apf", "cbf"}
+        for m in spec.methods:
+            assert sum(r.method == m for r in spec.runs) >= 1000
+        assert spec.n_scenes >= 1000
+        small = spec_mod.load_campaign(f"gyro-vs-apf-vs-cbf-{model}-small")
+        assert 0 < len(small.runs) <= 60
+
+
+# ----------------------------------------------------------------------------- storage and resume
+
+def test_rows_status_and_resume_in_process(tmp_path):
+    spec = load_campaign(_spec_file(tmp_path))
+    db = tmp_path / "c.sqlite"
+    s1 = run_campaign(spec, db, workers=1, progress=False)
+    assert s1.completed == len(spec.runs) and s1.skipped == 0
+    rows = read_rows(db)
+    assert len(rows) == len(spec.runs)
+    assert set(rows[0]) == set(COLUMNS)
+    for r in rows:
+        assert r["status"] in ("success", "collision", "stuck", "timeout")
+        m = json.loads(r["metrics"])
+        assert m["min_clearance_m"] == r["min_clearance_m"]
+        if r["method"] == "none":      # open loop from rest: hardly moves
+            assert r["status"] == "stuck" and r["end_speed_max_m_s"] < 1e-3   # orbital f_ext only
+        if r["status"] == "success":
+            assert r["time_to_goal_s"] is not None and not r["collided"]
+    assert any(r["status"] == "success" for r in rows)
+    s2 = run_campaign(spec, db, workers=1, progress=False)
+    assert s2.completed == 0 and s2.skipped == len(spec.runs)
+    assert len(read_rows(db)) == len(spec.runs)
+    with sqlite3.connect(db) as conn:
+        assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+
+
+def test_sigkill_part_way_then_resume_gives_the_uninterrupted_rows(tmp_path, reference_rows):
+    spec_file = _spec_file(tmp_path, seeds=20, duration=30.0)
+    db = tmp_path / "k.sqlite"
+    cmd = [GYRO, "campaign", str(spec_file), "--db", str(db), "--workers", "2", "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    n = 0
+    deadline = time.time() + 240
+    try:
+        while time.time() < deadline and proc.poll() is None:
+            time.sleep(0.05)
+            if db.exists():
+                try:
+                    with sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5) as c:
+                        n = c.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+                except sqlite3.OperationalError:
+                    continue
+                if n >= 8:
+                    break
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)     # the campaign and its workers, at once
+        proc.wait()
+    assert proc.returncode == -signal.SIGKILL, proc.stderr.read().decode()[-2000:]
+    partial = read_rows(db)
+    assert 8 <= len(partial) < len(reference_rows)
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert f"{len(partial)} already in the database" in r.stdout
+    rows = read_rows(db)
+    assert len(rows) == len(reference_rows)
+    assert _comparable(rows) == reference_rows
+
+
+def test_local_pool_gives_the_same_rows(tmp_path, reference_rows):
+    spec = load_campaign(_spec_file(tmp_path, seeds=20, duration=30.0))
+    db = tmp_path / "p.sqlite"
+    s = run_campaign(spec, db, workers=2, progress=False)
+    assert s.completed == len(reference_rows)
+    assert _comparable(read_rows(db)) == reference_rows
+
+
+def test_dask_cluster_gives_the_same_rows(tmp_path, reference_rows):
+    distributed = pytest.importorskip("distributed")
+    spec_file = _spec_file(tmp_path, seeds=20, duration=30.0)
+    db = tmp_path / "d.sqlite"
+    with distributed.LocalCluster(host="127.0.0.1", n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        addr = cluster.scheduler_address
+        assert addr.startswith("tcp://127.0.0.1:")
+        assert main(["campaign", str(spec_file), "--db", str(db), "--scheduler", addr, "--no-progress"]) == 0
+    assert _comparable(read_rows(db)) == reference_rows
+
+
+def test_cli_campaign_usage_errors(tmp_path, capsys):
+    spec = _spec_file(tmp_path)
+    assert main(["campaign", str(spec), "--workers", "0"]) == 2
+    assert main(["campaign", str(spec), "--scheduler", "localhost:8786"]) == 2
+    assert main(["campaign", str(spec), "--scheduler", "tcp://127.0.0.1:1", "--workers", "2"]) == 2
+    assert main(["campaign", str(tmp_path / "missing.toml")]) == 2
+    assert main(["report", str(tmp_path / "missing.sqlite")]) == 2
+    (tmp_path / "junk.sqlite").write_text("not a database")
+    assert main(["report", str(tmp_path / "junk.sqlite")]) == 2
+    err = capsys.readouterr().err
+    assert all(line.startswith("gyroavoid: error: ") for line in err.strip().splitlines())
+
+
+# ----------------------------------------------------------------------------- report
+
+def test_report_tables_plots_and_csv(tmp_path, capsys):
+    spec = load_campaign(_spec_file(tmp_path))
+    db = tmp_path / "r.sqlite"
+    run_campaign(spec, db, progress=False)
+    out = tmp_path / "rep"
+    assert main(["report", str(db), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "| satellite | gyroscopic |" in printed and "| satellite | none |" in printed
+    for f in ("summary.md", "summary.csv", "runs.csv", "success_vs_density.png", "clearance_hist.png"):
+        assert (out / f).stat().st_size > 0
+    assert (out / "success_vs_density.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    import csv
+    with open(out / "runs.csv") as fh:
+        assert len(list(csv.DictReader(fh))) == len(spec.runs)
+    rows = read_rows(db)
+    stats = {s["method"]: s for s in summarize(rows)}
+    assert stats["none"]["stuck_rate"] == 1.0
+    g = stats["gyroscopic"]
+    assert g["runs"] == sum(r["method"] == "gyroscopic" for r in rows)
+    assert abs(sum(g[f"{s}_rate"] for s in ("success", "collision", "stuck", "timeout", "error")) - 1) < 1e-12
+
+
+# ----------------------------------------------------------------------------- baselines (once wired)
+
+@pytest.mark.xfail(reason="baseline not wired into the kernel yet", strict=False)
+@pytest.mark.parametrize("model", ["quadrotor", "satellite"])
+def test_small_builtin_campaign_with_baselines(tmp_path, model):
+    spec = load_campaign(f"gyro-vs-apf-vs-cbf-{model}-small")
+    db = tmp_path / "b.sqlite"
+    run_campaign(spec, db, workers=2, progress=False)
+    rows = read_rows(db)
+    assert {r["method"] for r in rows} == {"gyroscopic", "apf", "cbf"}
+    assert all(r["status"] != "error" for r in rows)
+    trap = {r["method"]: r for r in rows if r["scene_kind"] == "trap" and r["seed"] == 0}
+    assert trap["apf"]["status"] == "stuck"
+    assert trap["gyroscopic"]["status"] == "success"
+    # CBF infeasibility is counted (the lead adds the metric when wiring the filter)
+    assert all(r["cbf_infeasible_fraction"] is not None for r in rows if r["method"] == "cbf")
