@@ -142,7 +142,8 @@ def _replay_spec(run, *, max_frames: int, speed: float) -> dict:
     colors = [_hex(c) for c in vehicle_colors(N)]
     body = [colors[i] if N > 1 else "#3b5b8c" for i in range(N)]
 
-    F = int(max(2, min(max_frames, T)))
+    # large fleets get fewer frames so the page stays a few tens of MB at most
+    F = int(max(2, min(max_frames, T, max(60, 6000 // max(N, 1)))))
     times = np.linspace(t[0], t[-1], F) if T > 1 else np.array([t[0]])
     kf = _nearest(t, times)
     label = _time_label((t[-1] - t[0]) / max(F - 1, 1))
