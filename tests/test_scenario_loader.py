@@ -73,13 +73,13 @@ def test_paper_satellite_fields():
     assert isinstance(s, Scenario)
     assert s.name == "paper-satellite"
     assert s.description.startswith("Fig. 2:")
-    assert s.duration == 80.0 and s.dt == 0.01 and s.n_steps == 8000
+    assert s.duration == 60.0 and s.dt == 0.01 and s.n_steps == 6000
     assert s.substeps == 1 and s.record_every == 1 and s.stop_on_collision is False
     assert s.environment.orbit_rate == pytest.approx(0.0011) and s.environment.gravity is None
     (v,) = s.vehicles
     assert v.name == "satellite"
     assert isinstance(v.params, SatelliteParams) and v.params == SatelliteParams()
-    np.testing.assert_array_equal(v.position, [-6.0, 0.5, 0.0])
+    np.testing.assert_array_equal(v.position, [-7.0, 0.5, 0.0])
     np.testing.assert_array_equal(v.velocity, np.zeros(3))
     np.testing.assert_array_equal(v.angular_velocity, np.zeros(3))
     q = np.array([0.8, 0.3, -0.4, 0.3])
@@ -91,7 +91,7 @@ def test_paper_satellite_fields():
     assert v.shape == SatelliteParams().default_shape()
     (o,) = s.obstacles
     assert o.shape == Sphere(1.0) and o.name == "sphere" and o.appears_at == 0.0
-    np.testing.assert_array_equal(o.position, [-3.0, 0.0, 0.0])
+    np.testing.assert_array_equal(o.position, [-3.5, 0.0, 0.0])
     np.testing.assert_array_equal(o.attitude, np.eye(3))
 
 
