@@ -21,14 +21,18 @@ def _drop_stale_caches() -> None:
 
     numba invalidates a cached function only when its own file changes, not when a function
     it calls (in another module) does; a stale kernel would silently run old code. A hash of
-    every source file of gyroavoid, kept beside the caches, catches that (about 1 ms).
+    every source file that defines compiled kernels (those importing this module), kept
+    beside the caches, catches that (about 1 ms).
     """
     root = Path(__file__).resolve().parent
     try:
         digest = hashlib.sha256()
         for path in sorted(root.rglob("*.py")):
+            text = path.read_bytes()
+            if b"_jit import" not in text and path.name != "_jit.py":
+                continue
             digest.update(path.relative_to(root).as_posix().encode())
-            digest.update(path.read_bytes())
+            digest.update(text)
         stamp = root / "__pycache__" / "numba-source.sha256"
         current = digest.hexdigest()
         if stamp.exists() and stamp.read_text() == current:
