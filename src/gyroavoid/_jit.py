@@ -21,16 +21,17 @@ def _drop_stale_caches() -> None:
 
     numba invalidates a cached function only when its own file changes, not when a function
     it calls (in another module) does; a stale kernel would silently run old code. A hash of
-    every source file that defines compiled kernels (those importing this module), kept
-    beside the caches, catches that (about 1 ms).
+    every source file of the layers kernels live in (geometry, dynamics, control, simulation:
+    kernels and the constants they compile in), kept beside the caches, catches that (~1 ms).
     """
     root = Path(__file__).resolve().parent
     try:
         digest = hashlib.sha256()
         for path in sorted(root.rglob("*.py")):
-            text = path.read_bytes()
-            if b"_jit import" not in text and path.name != "_jit.py":
+            rel = path.relative_to(root).parts
+            if rel[0] not in ("geometry", "dynamics", "control", "simulation", "_jit.py"):
                 continue
+            text = path.read_bytes()
             digest.update(path.relative_to(root).as_posix().encode())
             digest.update(text)
         stamp = root / "__pycache__" / "numba-source.sha256"
