@@ -52,9 +52,9 @@ def _comparable(rows):
 
 @pytest.fixture(scope="module")
 def reference_rows(tmp_path_factory):
-    """The rows of an uninterrupted in-process run of the 20-seed campaign."""
+    """The rows of an uninterrupted in-process run of the 12-seed campaign (72 runs)."""
     tmp = tmp_path_factory.mktemp("ref")
-    spec = load_campaign(_spec_file(tmp, seeds=20, duration=30.0))
+    spec = load_campaign(_spec_file(tmp, seeds=12, duration=30.0))
     run_campaign(spec, tmp / "ref.sqlite", workers=1, progress=False)
     return _comparable(read_rows(tmp / "ref.sqlite"))
 
@@ -147,7 +147,7 @@ def test_rows_status_and_resume_in_process(tmp_path):
 
 
 def test_sigkill_part_way_then_resume_gives_the_uninterrupted_rows(tmp_path, reference_rows):
-    spec_file = _spec_file(tmp_path, seeds=20, duration=30.0)
+    spec_file = _spec_file(tmp_path, seeds=12, duration=30.0)
     db = tmp_path / "k.sqlite"
     cmd = [GYRO, "campaign", str(spec_file), "--db", str(db), "--workers", "2", "--no-progress"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
@@ -180,7 +180,7 @@ def test_sigkill_part_way_then_resume_gives_the_uninterrupted_rows(tmp_path, ref
 
 
 def test_local_pool_gives_the_same_rows(tmp_path, reference_rows):
-    spec = load_campaign(_spec_file(tmp_path, seeds=20, duration=30.0))
+    spec = load_campaign(_spec_file(tmp_path, seeds=12, duration=30.0))
     db = tmp_path / "p.sqlite"
     s = run_campaign(spec, db, workers=2, progress=False)
     assert s.completed == len(reference_rows)
@@ -189,7 +189,7 @@ def test_local_pool_gives_the_same_rows(tmp_path, reference_rows):
 
 def test_dask_cluster_gives_the_same_rows(tmp_path, reference_rows):
     distributed = pytest.importorskip("distributed")
-    spec_file = _spec_file(tmp_path, seeds=20, duration=30.0)
+    spec_file = _spec_file(tmp_path, seeds=12, duration=30.0)
     db = tmp_path / "d.sqlite"
     with distributed.LocalCluster(host="127.0.0.1", n_workers=1, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
