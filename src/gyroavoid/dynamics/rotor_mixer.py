@@ -1,0 +1,161 @@
+"""Prioritised rotor mixer for the quadrotor of §VI-B: rotor speeds inside [ω_min, ω_max], always.
+
+Eqs. (15)–(16), rotors 1 and 3 on the body ±x axis, 2 and 4 on ±y, are linear in the squared
+speeds s_i = ω_i²:
+
+    u = k_t (s₁ + s₂ + s₃ + s₄),   τ_x = l k_t (s₄ − s₂),   τ_y = l k_t (s₃ − s₁),
+    τ_z = k_m (s₁ − s₂ + s₃ − s₄).
+
+With A = u/k_t, X = τ_x/(l k_t), Y = τ_y/(l k_t), Z = τ_z/k_m and p = (A + Z)/4,
+q = (A − Z)/4 = A/2 − p, the inverse is
+
+    s₁ = p − Y/2,  s₃ = p + Y/2,  s₂ = q − X/2,  s₄ = q + X/2.
+
+Every s_i must lie in [L, H] = [ω_min², ω_max²]. When the command (u, τ) cannot be met, it is
+degraded in a fixed order of priority — the "airmode-less" priority of flight-controller mixers,
+which keeps the thrust, then roll/pitch, and gives up yaw first:
+
+1. **yaw** (Z) is moved to the nearest value that keeps thrust and roll/pitch exact: p is
+   clamped to the interval allowed by the four bounds (exact roll, pitch and thrust);
+2. when no yaw value works, **roll and pitch** (X, Y) are scaled together by the largest
+   ρ ∈ [0, 1] for which some yaw works (the direction of the roll/pitch torque — where the
+   thrust vector is being tilted to — is kept), and yaw is then the nearest admissible value:
+
+       ρ_max = min(1, (H − L)/|X|, (H − L)/|Y|, (A − 4L)/(|X| + |Y|), (4H − A)/(|X| + |Y|));
+
+3. when even ρ = 0 fails, the **thrust** is outside [4 k_t L, 4 k_t H] and is clamped to it
+   (every rotor then at ω_min or at ω_max).
+
+Each step is exact arithmetic on the closed-form inverse above, so a reachable command is met
+to round-off, and the speeds are finally clamped to [ω_min, ω_max] so the limits hold exactly.
+Non-finite inputs: a NaN/inf thrust is treated as the smallest thrust 4 k_t L and a non-finite
+torque component as 0, with ``saturated`` set.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._jit import jit
+
+__all__ = ["MIX_EXACT", "MIX_YAW", "MIX_ROLL_PITCH", "MIX_THRUST", "mix_prioritised", "mix_prioritised_level",
+           "rotor_wrench"]
+
+MIX_EXACT = 0        # the command is met
+MIX_YAW = 1          # yaw was reduced (thrust, roll and pitch exact)
+MIX_ROLL_PITCH = 2   # roll/pitch scaled, yaw reduced (thrust exact)
+MIX_THRUST = 3       # thrust clamped to what four rotors can give
+
+
+@jit(inline="always")
+def _mix(k_t, k_m, arm, thrust, tau, speed_min, speed_max, speeds):
+    L = speed_min * speed_min
+    H = speed_max * speed_max
+    level = MIX_EXACT
+    bad = False
+    A = thrust / k_t
+    if not math.isfinite(A):
+        A = 4.0 * L
+        bad = True
+    X = tau[0] / (arm * k_t)
+    Y = tau[1] / (arm * k_t)
+    Z = tau[2] / k_m
+    if not math.isfinite(X):
+        X = 0.0
+        bad = True
+    if not math.isfinite(Y):
+        Y = 0.0
+        bad = True
+    if not math.isfinite(Z):
+        Z = 0.0
+        bad = True
+    # 3. thrust: only beyond what four rotors can give
+    if A > 4.0 * H:
+        A = 4.0 * H
+        level = MIX_THRUST
+    elif A < 4.0 * L:
+        A = 4.0 * L
+        level = MIX_THRUST
+    # 2. roll/pitch scaling ρ
+    ax = abs(X)
+    ay = abs(Y)
+    rho = 1.0
+    span = H - L
+    if ax * rho > span:
+        rho = span / ax
+    if ay * rho > span:
+        rho = span / ay
+    sxy = ax + ay
+    if sxy * rho > A - 4.0 * L:
+        rho = max(A - 4.0 * L, 0.0) / sxy
+    if sxy * rho > 4.0 * H - A:
+        rho = max(4.0 * H - A, 0.0) / sxy
+    if rho < 1.0:
+        X *= rho
+        Y *= rho
+        if level < MIX_ROLL_PITCH:
+            level = MIX_ROLL_PITCH
+    # 1. yaw: p = (A + Z)/4 clamped to the interval that keeps every s_i in [L, H]
+    p_lo = max(L + 0.5 * abs(Y), 0.5 * A - H + 0.5 * abs(X))
+    p_hi = min(H - 0.5 * abs(Y), 0.5 * A - L - 0.5 * abs(X))
+    p = 0.25 * (A + Z)
+    if p < p_lo:
+        p = p_lo
+        if level < MIX_YAW:
+            level = MIX_YAW
+    elif p > p_hi:
+        p = p_hi
+        if level < MIX_YAW:
+            level = MIX_YAW
+    if p_lo > p_hi:                 # round-off at the edge of the envelope
+        p = 0.5 * (p_lo + p_hi)
+    q = 0.5 * A - p
+    s1 = p - 0.5 * Y
+    s3 = p + 0.5 * Y
+    s2 = q - 0.5 * X
+    s4 = q + 0.5 * X
+    s1 = min(max(s1, L), H)
+    s2 = min(max(s2, L), H)
+    s3 = min(max(s3, L), H)
+    s4 = min(max(s4, L), H)
+    speeds[0] = min(max(math.sqrt(s1), speed_min), speed_max)
+    speeds[1] = min(max(math.sqrt(s2), speed_min), speed_max)
+    speeds[2] = min(max(math.sqrt(s3), speed_min), speed_max)
+    speeds[3] = min(max(math.sqrt(s4), speed_min), speed_max)
+    if bad and level == MIX_EXACT:
+        level = MIX_YAW
+    thrust_app = k_t * (s1 + s2 + s3 + s4)
+    tau_app = (arm * k_t * (s4 - s2), arm * k_t * (s3 - s1), k_m * (s1 - s2 + s3 - s4))
+    return level, thrust_app, tau_app
+
+
+@jit
+def mix_prioritised_level(k_t, k_m, arm, thrust, tau, speed_min, speed_max, speeds):
+    """:func:`mix_prioritised` returning the priority level reached (MIX_*) instead of a flag."""
+    return _mix(k_t, k_m, arm, thrust, tau, speed_min, speed_max, speeds)
+
+
+@jit
+def mix_prioritised(k_t, k_m, arm, thrust, tau, speed_min, speed_max, speeds):
+    """Rotor speeds for the command (u, τ) with priority thrust > roll/pitch > yaw.
+
+    k_t N/(rad/s)², k_m N m/(rad/s)², arm l (m); thrust u (N); tau (3,) array or tuple (N m,
+    body); speed_min ≥ 0, speed_max > speed_min (rad/s). Writes ω₁…ω₄ (rad/s) into
+    ``speeds`` (4,), each within [speed_min, speed_max] exactly. Returns (saturated,
+    thrust applied (N), torque applied (3-tuple, N m)): ``saturated`` is true when the
+    command could not be met (see the module text for what gives way first); the applied
+    wrench is what the rotors produce through eqs. (15)–(16).
+    """
+    level, thrust_app, tau_app = _mix(k_t, k_m, arm, thrust, tau, speed_min, speed_max, speeds)
+    return level != MIX_EXACT, thrust_app, tau_app
+
+
+@jit
+def rotor_wrench(k_t, k_m, arm, speeds):
+    """Eqs. (15)–(16): (thrust N, torque 3-tuple N m) produced by rotor speeds (4,) rad/s."""
+    s1 = speeds[0] * speeds[0]
+    s2 = speeds[1] * speeds[1]
+    s3 = speeds[2] * speeds[2]
+    s4 = speeds[3] * speeds[3]
+    return k_t * (s1 + s2 + s3 + s4), (arm * k_t * (s4 - s2), arm * k_t * (s3 - s1), k_m * (s1 - s2 + s3 - s4))
