@@ -44,7 +44,7 @@ class Proximity:
         self._cd = coal.ComputeDistance(self._ga, self._gb)
         self._req = coal.DistanceRequest()
         self._req.enable_signed_distance = True
-        self._req.enable_nearest_points = True
+        # nearest points are always computed by coal ≥ 3 (enable_nearest_points is deprecated)
         self._res = coal.DistanceResult()
         self._ta = coal.Transform3s()
         self._tb = coal.Transform3s()

@@ -102,29 +102,39 @@ def expm_so3(theta):
 
 @jit
 def logm_so3(R):
-    """Rotation vector θ (3,) with exp(θ̂) = R, |θ| ≤ π; robust near 0 and near π."""
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    c = min(1.0, max(-1.0, 0.5 * (tr - 1.0)))
-    angle = math.acos(c)
+    """Rotation vector θ (3,) with exp(θ̂) = R, |θ| ≤ π; robust near 0 and near π.
+
+    The angle is atan2(sin, cos) from the skew part and the trace (well conditioned
+    everywhere, unlike acos near π); the axis comes from the skew part below π/2 and from
+    the symmetric part above it, where the skew part (2 sin θ a) loses relative accuracy.
+    """
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
     w = np.empty(3)
     w[0] = R[2, 1] - R[1, 2]
     w[1] = R[0, 2] - R[2, 0]
     w[2] = R[1, 0] - R[0, 1]
+    s = 0.5 * math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])  # sin θ
+    angle = math.atan2(s, c)
     if angle < 1e-6:
-        return 0.5 * w
-    if angle < math.pi - 1e-4:
-        return (angle / (2.0 * math.sin(angle))) * w
-    # Near π: axis from the symmetric part, R + I = 2 a aᵀ (for angle = π).
-    B = 0.5 * (R + np.eye(3))
+        # θ / (2 sin θ) = 1/2 + θ²/12 + O(θ⁴)
+        return (0.5 + angle * angle / 12.0) * w
+    if angle < 0.5 * math.pi:
+        return (0.5 * angle / s) * w
+    # Symmetric part: (R + Rᵀ)/2 = cos θ I + (1 − cos θ) a aᵀ, with 1 − cos θ ≥ 1 here.
     k = 0
-    if B[1, 1] > B[k, k]:
+    if R[1, 1] > R[k, k]:
         k = 1
-    if B[2, 2] > B[k, k]:
+    if R[2, 2] > R[k, k]:
         k = 2
-    axis = B[:, k] / math.sqrt(max(B[k, k], 1e-300))
+    axis = np.empty(3)
+    for i in range(3):
+        axis[i] = 0.5 * (R[i, k] + R[k, i])
+    axis[k] -= c
+    # column k of (1 − cos θ) a aᵀ is (1 − cos θ) a_k a, with a_k² ≥ 1/3 for the largest diagonal
     if axis[0] * w[0] + axis[1] * w[1] + axis[2] * w[2] < 0.0:
         axis = -axis
-    return angle * axis / math.sqrt(axis[0] ** 2 + axis[1] ** 2 + axis[2] ** 2)
+    m = math.sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2])
+    return (angle / m) * axis
 
 
 @jit
@@ -171,5 +181,10 @@ def rotation_angle_deg(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
     """Geodesic angle between rotations, degrees: |log(R_aᵀ R_b)|; shapes (..., 3, 3) → (...)."""
     R_a = np.asarray(R_a, dtype=float)
     R_b = np.asarray(R_b, dtype=float)
-    tr = np.einsum("...ji,...ji->...", R_a, R_b)
-    return np.degrees(np.arccos(np.clip(0.5 * (tr - 1.0), -1.0, 1.0)))
+    M = np.einsum("...ji,...jk->...ik", R_a, R_b)  # R_aᵀ R_b
+    cos = 0.5 * (np.einsum("...ii->...", M) - 1.0)
+    skew = np.stack([M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0],
+                     M[..., 1, 0] - M[..., 0, 1]], axis=-1)
+    sin = 0.5 * np.linalg.norm(skew, axis=-1)
+    # atan2 keeps full precision near 0 and π, where arccos of the trace loses half the digits
+    return np.degrees(np.arctan2(sin, cos))
