@@ -377,10 +377,8 @@ def test_smooth_activation_range_and_limits(d, cosb, dband, hband):
     assert activation_weight(ACTIVATION_SMOOTH, d, min(1.0, cosb + 0.1), RANGE, dband, hband) >= w - 8 * EPS
 
 
-@pytest.mark.xfail(strict=True, reason="control/activation.py: smoothstep5(s) = s³(s(6s−15)+10) rounds to "
-                   "up to 1 + 1.3e-15 for s just below 1 (e.g. distance_band = 1, d = 1e-8): the documented "
-                   "range [0, 1] is exceeded by a few ulp; clamp with min(1.0, ...)")
 def test_smooth_activation_never_exceeds_one():
+    """s³(s(6s−15)+10) rounds to 1 + 1.3e-15 just below s = 1; the kernel clamps it."""
     ws = [activation_weight(ACTIVATION_SMOOTH, d, 1.0, RANGE, 1.0, 1.0) for d in (1e-8, 8.756274465196149e-13)]
     assert max(ws) <= 1.0
 

@@ -28,7 +28,7 @@ def smoothstep5(s):
         return 0.0
     if s >= 1.0:
         return 1.0
-    return s * s * s * (s * (6.0 * s - 15.0) + 10.0)
+    return min(1.0, s * s * s * (s * (6.0 * s - 15.0) + 10.0))   # the polynomial rounds to 1 + 1 ulp
 
 
 @jit(inline="always")
