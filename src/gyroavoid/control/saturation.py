@@ -24,9 +24,9 @@ eqs. (21)–(28) no longer holds. Three pieces keep the chain's commands reachab
    thrust envelope [u_lo, u_hi] of :func:`thrust_envelope` and u̇ is zeroed when it points out
    of it (:func:`clamp_thrust_state`), so the internal u is the thrust the rotors really give
    and line 10 (ω̇ = e × d/u) divides by the applied thrust.
-3. **A reserve for torques**: the envelope leaves a fraction of the squared-speed range at
-   each end, so at any thrust inside it the prioritised mixer can still give roll/pitch
-   torques up to l k_t · reserve · 4(ω_max² − ω_min²) (|τ_x| + |τ_y|) exactly.
+3. **A reserve for torques**: the envelope leaves a thrust margin τ_r / l at each end, so at
+   any thrust inside it the prioritised mixer still gives every roll/pitch torque with
+   |τ_x| + |τ_y| ≤ τ_r exactly (yaw comes last).
 
 :func:`bounded_goal_force` returns the bounded goal force and its first two time
 derivatives (for Algorithm 2's exact-derivative mode); in finite-difference mode only the
@@ -43,18 +43,22 @@ __all__ = ["thrust_envelope", "smooth_limit", "limited_spring_potential", "bound
 
 
 @jit(inline="always")
-def thrust_envelope(k_t, speed_min, speed_max, torque_reserve):
-    """(u_lo, u_hi) N: total thrust range of four rotors leaving ``torque_reserve`` for torques.
+def thrust_envelope(k_t, arm, speed_min, speed_max, torque_reserve):
+    """(u_lo, u_hi) N: the total thrust range of four rotors that leaves room for roll/pitch torque.
 
-    k_t N/(rad/s)²; speed_min, speed_max rad/s; torque_reserve ∈ [0, 0.5): the fraction of the
-    squared-speed span 4 (ω_max² − ω_min²) kept free at each end. At any thrust u in
-    [u_lo, u_hi] the prioritised mixer meets |τ_x| + |τ_y| ≤ l k_t · reserve · 4(ω_max² − ω_min²)
-    exactly (roll/pitch), yaw coming last.
+    k_t N/(rad/s)²; arm l (m); speed_min, speed_max rad/s; torque_reserve τ_r (N m, ≥ 0): at
+    any thrust u in [u_lo, u_hi] the prioritised mixer produces every roll/pitch torque with
+    |τ_x| + |τ_y| ≤ τ_r exactly (the mixer's ρ-conditions (A − 4L) ≥ |X| + |Y| and
+    (4H − A) ≥ |X| + |Y| need a thrust margin τ_r / l at each end). If the reserve does not
+    fit, both ends are the middle of the range.
     """
-    L = speed_min * speed_min
-    H = speed_max * speed_max
-    m = 4.0 * torque_reserve * (H - L)
-    return k_t * (4.0 * L + m), k_t * (4.0 * H - m)
+    lo = 4.0 * k_t * speed_min * speed_min
+    hi = 4.0 * k_t * speed_max * speed_max
+    m = torque_reserve / arm
+    if lo + m > hi - m:
+        mid = 0.5 * (lo + hi)
+        return mid, mid
+    return lo + m, hi - m
 
 
 @jit(inline="always")
