@@ -133,7 +133,7 @@ def detection_range_for(a_max: float, speed: float, d_safe: float, ramp_fraction
     k_g = _num("k_g", k_g, strict=True)
     v_max = _num("v_max", v_max, strict=True)
     w_req = _required_force(mass, float(a_max), force_limit) * d_star / (k_g * v_max * float(speed))
-    if w_req > 1.0:
+    if w_req > 1.0 + 1e-9:          # (round-off: the gain of gain_for gives w_req = 1)
         need = gain_for(mass, a_max, speed, d_safe, v_max, force_limit, delay, radius, vehicle_radius)
         raise ValueError(f"k_g: {k_g:g} cannot deliver a_max = {a_max:g} m/s² at {d_star:.4g} m; "
                          f"needs at least {need:.4g}")
@@ -208,16 +208,22 @@ def gain_for(mass: float, a_max: float, speed: float, d_safe: float, v_max: floa
     return F_req * d_star / (v_max * v)
 
 
-def backstepping_delay(k_eta: float, k_zeta: float, dt: float) -> float:
-    """Response delay of Algorithm 2's force, s: 1/k_η + 1/k_ζ + h.
+def backstepping_delay(k_eta: float, k_zeta: float, dt: float, smooth: bool = True) -> float:
+    """Response delay of Algorithm 2's applied force to a change of f_d, s.
 
-    The applied force follows f_d through two first-order lags (η̇ = −k_η η, ζ̇ = −k_ζ ζ in
-    eqs. 22, 27); a cascade of lags delays the displacement it produces by the sum of their
-    time constants, and the zero-order hold adds up to one controller period h.
+    With a smooth (C²) activation, f_d is smooth and Algorithm 2 carries ḟ_d and ċ as
+    feed-forward (lines 2 and 6): η and ζ stay near zero and the applied force tracks f_d up to
+    the lag of the two backward differences and the zero-order hold, about 2h (measured in
+    tests/test_guarantee.py: the quadrotor clears at the range derived with 2h). With the
+    on/off switch, f_d jumps and the jump is absorbed by the two loops η̇ = −k_η η (eq. 22) and
+    ζ̇ = −k_ζ ζ (eq. 27); a cascade of first-order lags delays the displacement it produces by
+    the sum of the time constants: 1/k_η + 1/k_ζ + h.
     """
     k_eta = _num("k_eta", k_eta, strict=True)
     k_zeta = _num("k_zeta", k_zeta, strict=True)
     dt = _num("dt", dt)
+    if smooth:
+        return 2.0 * dt
     return 1.0 / k_eta + 1.0 / k_zeta + dt
 
 
@@ -228,16 +234,18 @@ def guaranteed_config(config, *, mass: float, a_max: float, speed: float, d_safe
 
     ``solve_for="detection_range"``: raises ``k_g`` to :func:`gain_for` if it is lower (the
     term must be able to deliver a_max where the turn starts) and sets ``detection_range`` to
-    :func:`detection_range_for` with that gain (the activation ramp credited). ``solve_for="gain"``: keeps the detection range, checks it is
-    enough for ``speed`` (ValueError naming ``speed`` with the largest safe speed otherwise)
-    and sets ``k_g``. The ramp fraction is ``distance_band`` for the smooth activation and 0
+    :func:`detection_range_for` with that gain (the activation ramp credited). ``solve_for="gain"``: keeps the detection range and sets ``k_g``
+    to the smallest gain whose weighted term delivers m a_max at d* = D_turn + v δ, inside the
+    activation ramp (k_g = gain_for / S((1 − d*/R)/f); gain_for itself for on/off); ValueError
+    naming ``speed`` when R < d* (no gain is enough; the message gives the largest safe speed). The ramp fraction is ``distance_band`` for the smooth activation and 0
     for on/off; the delay is ``dt`` (fully actuated) or :func:`backstepping_delay`; the force
     bound is ``gyro_force_limit`` (0: none). mass kg, a_max m/s², speed m/s, d_safe m, dt s.
     """
     if solve_for not in ("detection_range", "gain"):
         raise ValueError(f"solve_for: must be 'detection_range' or 'gain', got {solve_for!r}")
     f = config.distance_band if config.activation == "smooth" else 0.0
-    delay = _num("dt", dt) if fully_actuated else backstepping_delay(config.k_eta, config.k_zeta, dt)
+    delay = _num("dt", dt) if fully_actuated else backstepping_delay(config.k_eta, config.k_zeta, dt,
+                                                                      config.activation == "smooth")
     F_lim = config.gyro_force_limit if config.gyro_force_limit > 0 else None
     k_g = gain_for(mass, a_max, speed, d_safe, config.v_max, F_lim, delay, radius, vehicle_radius)
     if solve_for == "detection_range":
@@ -245,8 +253,14 @@ def guaranteed_config(config, *, mass: float, a_max: float, speed: float, d_safe
         R = detection_range_for(a_max, speed, d_safe, f, delay, radius, vehicle_radius, mass=mass, k_g=k_g,
                                 v_max=config.v_max, force_limit=F_lim)
         return config.with_overrides(detection_range=R, k_g=k_g)
-    v_safe = max_speed_for(a_max, config.detection_range, d_safe, f, delay, radius, vehicle_radius)
-    if speed > v_safe:
-        raise ValueError(f"speed: detection_range {config.detection_range:g} m allows at most {v_safe:.4g} m/s "
-                         f"with a_max {a_max:g} m/s², got {speed!r}")
-    return config.with_overrides(k_g=k_g)
+    # "gain": the range is given; the weight must deliver m a_max by d* inside the ramp
+    R = config.detection_range
+    d_star = turn_distance(a_max, speed, d_safe, radius, vehicle_radius) + float(speed) * delay
+    if d_star > R * (1.0 + 1e-9):
+        v_safe = max_speed_for(a_max, R, d_safe, 0.0, delay, radius, vehicle_radius)
+        raise ValueError(f"speed: detection_range {R:g} m allows at most {v_safe:.4g} m/s with a_max {a_max:g} m/s² "
+                         f"(even with an unbounded gain), got {speed!r}")
+    w_allowed = _smoothstep5((1.0 - d_star / R) / f) if f > 0.0 else 1.0
+    if w_allowed <= 0.0:
+        raise ValueError(f"speed: detection_range {R:g} m leaves no room for the activation ramp at {speed!r} m/s")
+    return config.with_overrides(k_g=k_g / w_allowed)
