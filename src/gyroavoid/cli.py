@@ -125,11 +125,17 @@ def _check_animation_args(args) -> None:
         raise UsageError(f"--fps: at most 240, got {args.fps:g}")
 
 
+_VIEW_LIBRARIES = {"replay": ("plotly",), "animation": ("imageio_ffmpeg",)}
+
+
 def _optional_viz(what: str):
     """Import gyroavoid.visualization.<what>; None (with a warning) when it or a library is missing."""
     import importlib
     try:
-        return importlib.import_module(f".visualization.{what}", __package__)
+        mod = importlib.import_module(f".visualization.{what}", __package__)
+        for lib in _VIEW_LIBRARIES.get(what, ()):   # imported lazily by the module itself
+            importlib.import_module(lib)
+        return mod
     except ModuleNotFoundError as err:
         known = ("gyroavoid.visualization", f"gyroavoid.visualization.{what}", "gyroavoid.visualization.figure",
                  "matplotlib", "plotly", "imageio_ffmpeg", "PIL")
