@@ -190,3 +190,14 @@ def test_prioritised_keeps_the_avoidance_force_first():
             assert not reach(s0 * keep + s1 * torque + min(1.0, s2 + 2e-5) * goal)
         full = keep + torque + goal
         assert err == pytest.approx(np.linalg.norm(applied - full), abs=1e-12)
+
+
+def test_exactness_does_not_depend_on_the_size_of_the_box():
+    """Huge bounds (effectively one-sided thrusters) must not loosen the tolerances."""
+    rng = np.random.default_rng(14)
+    for hi in (1e3, 1e6, 1e9):
+        for ut in _reachable_thrusts(rng, 300, hi=3.0):
+            w = B_SAT @ ut
+            u, err, n_sat = _alloc(B_SAT, w, 0.0, hi)
+            assert np.linalg.norm(B_SAT @ u - w) <= 1e-12 * np.linalg.norm(w) and n_sat == 0
+            assert np.all(u >= 0.0) and np.all(u <= hi)

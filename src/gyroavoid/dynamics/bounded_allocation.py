@@ -196,7 +196,6 @@ def allocate_bounded_ws(B, n_act, wrench, u_min, u_max, weights, u, warm_start, 
     lam = LAMBDA_REL * trace / c if trace > 0.0 else 1.0
     gmax = 0.0
     amax2 = 0.0
-    umag = 0.0
     for j in range(c):
         s = 0.0
         s2 = 0.0
@@ -205,9 +204,6 @@ def allocate_bounded_ws(B, n_act, wrench, u_min, u_max, weights, u, warm_start, 
             s2 += A[r * c + j] * A[r * c + j]
         gmax = max(gmax, abs(s))
         amax2 = max(amax2, s2)
-        umag = max(umag, abs(u_min[j]), abs(u_max[j]))
-    gscale = gmax + (amax2 + lam) * umag + 1e-300
-    tol = 1e-11 * gscale                   # multiplier tolerance of the active-set loop
 
     # starting point, always inside the box
     if not warm_start:
@@ -229,6 +225,12 @@ def allocate_bounded_ws(B, n_act, wrench, u_min, u_max, weights, u, warm_start, 
             state[j] = 1.0
         else:
             state[j] = 0.0
+    # scale of the gradient −Aᵀ(b − A u) + λu near the start (not the bounds, which may be huge)
+    umag = 0.0
+    for j in range(c):
+        umag = max(umag, abs(u[j]))
+    gscale = gmax + (amax2 + lam) * umag + 1e-300
+    tol = 1e-11 * gscale                   # multiplier tolerance of the active-set loop
 
     nF = 0
     solved = False
@@ -397,9 +399,19 @@ def allocate_prioritised(B, n_act, wrench_keep, wrench_torque, wrench_goal, u_mi
     c = n_act
     wv = work[ALLOC_WORK_SIZE:ALLOC_WORK_SIZE + 6]
     ws = work[:ALLOC_WORK_SIZE]
-    scales = np.zeros(3)
+    scales = np.ones(3)
+    # the whole command first: when it is reachable (the common case) one allocation is all
+    nrm = 0.0
+    for r in range(6):
+        wv[r] = wrench_keep[r] + wrench_torque[r] + wrench_goal[r]
+        nrm += wv[r] * wv[r]
+    err, n_sat = allocate_bounded_ws(B, c, wv, u_min, u_max, weights, u, False, ws)
+    if err <= 1e-9 * (1.0 + math.sqrt(nrm)):
+        return 1.0, 1.0, 1.0, err, n_sat
+    warm = True
     for level in range(3):
-        # try the full scaling first (the common, unsaturated case costs one allocation)
+        scales[level] = 0.0
+    for level in range(3):
         lo_s = 0.0
         hi_s = 1.0
         for attempt in range(n_bisect + 1):
@@ -409,7 +421,7 @@ def allocate_prioritised(B, n_act, wrench_keep, wrench_torque, wrench_goal, u_mi
             for r in range(6):
                 wv[r] = scales[0] * wrench_keep[r] + scales[1] * wrench_torque[r] + scales[2] * wrench_goal[r]
                 nrm += wv[r] * wv[r]
-            err, _ = allocate_bounded_ws(B, c, wv, u_min, u_max, weights, u, attempt > 0, ws)
+            err, _ = allocate_bounded_ws(B, c, wv, u_min, u_max, weights, u, warm, ws)
             ok = err <= 1e-9 * (1.0 + math.sqrt(nrm))
             if attempt == 0:
                 if ok:
