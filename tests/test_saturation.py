@@ -66,20 +66,20 @@ def test_bounded_goal_force_bound_and_derivatives():
     rng = np.random.default_rng(4)
     for k in range(100):
         dx, dv, da, dj = (rng.normal(size=3) * s for s in (5.0, 3.0, 2.0, 1.0))
-        f, fd, fdd = (np.array(a) for a in bounded_goal_force(m, k_x, k_v, Fx, Fv, dx, dv, da, dj, z, z, z, z))
+        f, fd, fdd = (np.array(a) for a in bounded_goal_force(m, k_x, k_v, Fx, Fv, dx, dv, da, dj, z, z, z))
         assert np.linalg.norm(f) < Fx + Fv
         # along Δx(t) = dx + dv t + da t²/2 + dj t³/6 the derivatives match finite differences
         def at(t):
             x = dx + dv * t + da * t * t / 2 + dj * t ** 3 / 6
             v = dv + da * t + dj * t * t / 2
             a = da + dj * t
-            return bounded_goal_force(m, k_x, k_v, Fx, Fv, x, v, a, dj, z, z, z, z)
+            return bounded_goal_force(m, k_x, k_v, Fx, Fv, x, v, a, dj, z, z, z)
         h = 1e-5
         np.testing.assert_allclose(fd, (np.array(at(h)[0]) - np.array(at(-h)[0])) / (2 * h), atol=1e-6)
         np.testing.assert_allclose(fdd, (np.array(at(h)[1]) - np.array(at(-h)[1])) / (2 * h), atol=1e-5)
     # F = inf: the paper's linear law
     dx, dv = np.array([1.0, -2, 3]), np.array([0.5, 0, -1])
-    f = np.array(bounded_goal_force(m, k_x, k_v, math.inf, math.inf, dx, dv, z, z, z, z, z, z)[0])
+    f = np.array(bounded_goal_force(m, k_x, k_v, math.inf, math.inf, dx, dv, z, z, z, z, z)[0])
     np.testing.assert_allclose(f, -k_x * dx - k_v * dv)
 
 
@@ -95,7 +95,7 @@ def test_point_mass_lyapunov_with_bounded_goal_and_gyroscopic_terms():
         n = (c - x) / np.linalg.norm(c - x)
         fg, _ = total_gyroscopic_force(v, n[None, :], np.array([d]), np.array([True]), 1, 5.0, 1.0, 3.0, 1, 0.5,
                                        0.5, Fg)
-        fgoal = np.array(bounded_goal_force(m, k_x, k_v, Fx, Fv, x - np.array([10.0, 0, 0]), v, z, z, z, z, z, z)[0])
+        fgoal = np.array(bounded_goal_force(m, k_x, k_v, Fx, Fv, x - np.array([10.0, 0, 0]), v, z, z, z, z, z)[0])
         return (fgoal + fg) / m, np.linalg.norm(fgoal + fg)
 
     x, v = np.array([-10.0, 0.0, 0.0]), np.zeros(3)
@@ -174,7 +174,7 @@ def _closed_loop(bounded, mass, J, kt, km, arm, wmin, wmax, k_x, k_v, k_eta, k_z
         dx = x - xd
         inject = np.zeros(3)
         if bounded:
-            fb, _, _ = bounded_goal_force(mass, k_x, k_v, Fx, Fv, dx, v, z3, z3, z3, z3, z3, z3)
+            fb, _, _ = bounded_goal_force(mass, k_x, k_v, Fx, Fv, dx, v, z3, z3, z3, z3, z3)
             for i in range(3):
                 inject[i] = fb[i] + k_x * dx[i] + k_v * v[i]
         thrust, tau, V2 = algorithm2(mass, J, e, k_x, k_v, k_eta, k_zeta, 2.0, 0.05, DERIV_FINITE_DIFFERENCE, h,

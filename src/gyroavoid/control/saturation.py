@@ -103,12 +103,13 @@ def limited_spring_potential(k_x, dx, f_max):
 
 
 @jit(inline="always")
-def bounded_goal_force(mass, k_x, k_v, f_max_x, f_max_v, dx, dv, dacc, djerk, dsnap, ad, jd, sd):
+def bounded_goal_force(mass, k_x, k_v, f_max_x, f_max_v, dx, dv, dacc, djerk, ad, jd, sd):
     """Goal part of the bounded desired force, m ẍ_d − φ_{F_x}(k_x Δx) − φ_{F_v}(k_v Δẋ), N.
 
     mass kg; k_x N/m, k_v N s/m; f_max_x = F_x, f_max_v = F_v (N, > 0; +inf: the paper's linear
-    law); dx, dv, dacc, djerk, dsnap: Δx and its first four derivatives (m, m/s, …; the last
-    two only enter the derivatives); ad, jd, sd: ẍ_d, x⃛_d, x⁗_d. Returns (f, ḟ, f̈) as
+    law); dx, dv, dacc, djerk: Δx and its first three derivatives (m, m/s, m/s², m/s³; Δẍ
+    enters ḟ and f̈, Δx⃛ only f̈: zeros are fine when only the value is used); ad, jd, sd:
+    ẍ_d, x⃛_d, x⁗_d (the feed-forward m ẍ_d and its derivatives). Returns (f, ḟ, f̈) as
     3-tuples; the full f_d of Algorithm 2, line 1, is f − f_ext + Γẋ.
     """
     px, pxd, pxdd = smooth_limit((k_x * dx[0], k_x * dx[1], k_x * dx[2]),
