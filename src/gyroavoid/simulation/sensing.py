@@ -37,6 +37,7 @@ Sensor parameters are packed per vehicle into a float array (SP_SIZE,) by
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,6 +92,24 @@ def _hash4(seed, a, b, c, k):
     h = _mix64(h ^ (np.uint64(b) + _GOLDEN))
     h = _mix64(h ^ (np.uint64(c) + _GOLDEN))
     return _mix64(h ^ (np.uint64(k) + _GOLDEN))
+
+
+if os.environ.get("NUMBA_DISABLE_JIT"):
+    # uncompiled runs: the same words with Python integers (numpy scalars warn on the wrap-around)
+    _MASK = (1 << 64) - 1
+
+    def _mix64(z):  # noqa: F811
+        z = int(z)
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK
+        return z ^ (z >> 31)
+
+    def _hash4(seed, a, b, c, k):  # noqa: F811
+        g = 0x9E3779B97F4A7C15
+        h = _mix64((int(seed) + g) & _MASK)
+        for x in (a, b, c, k):
+            h = _mix64(h ^ ((int(x) + g) & _MASK))
+        return np.uint64(h)
 
 
 @jit(inline="always")
