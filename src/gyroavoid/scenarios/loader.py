@@ -53,12 +53,21 @@ MAX_RECORD_BYTES = 2 * 1024**3  # refuse runs whose recorded time series would e
 TOUCH_TOLERANCE = 1e-9        # m; a signed distance at or below this counts as contact
 
 _TOP_KEYS = ("name", "description", "duration", "dt", "substeps", "record_every", "stop_on_collision",
-             "environment", "vehicles", "obstacles")
+             "environment", "vehicles", "obstacles", "fleet", "latching")
 _ENV_KEYS = ("gravity", "orbit_rate")
 _VEHICLE_KEYS = ("name", "model", "position", "velocity", "attitude", "angular_velocity", "goal",
                  "controller", "params", "shape", "reference")
 _GOAL_KEYS = ("position", "attitude", "tolerance")
 _OBSTACLE_KEYS = ("type", "position", "attitude", "appears_at", "name")
+_FLEET_KEYS = ("count", "model", "name", "seed", "start", "formation", "assignment", "tolerance",
+               "controller", "params", "shape")
+_FLEET_START_KEYS = {"random_box": ("kind", "center", "size", "min_gap", "attitude"),
+                     "sphere_shell": ("kind", "center", "radius", "min_gap", "attitude"),
+                     "grid": ("kind", "center", "spacing", "dims", "min_gap", "attitude")}
+_FLEET_FORMATION_KEYS = {"hexagonal_mirror": ("kind", "center", "spacing", "normal"),
+                         "grid": ("kind", "center", "spacing", "dims"),
+                         "sphere_shell": ("kind", "center", "radius"),
+                         "antipodal": ("kind", "center")}
 _BROADCAST_GAINS = ("K_R", "K_omega")   # controller gains that accept one number for all axes
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 # Floats recorded per vehicle and sample by the simulator (position, velocity, rotation,
@@ -455,6 +464,182 @@ def _obstacle(v: Any, j: int):
         return ObstacleSpec(shape=shape, **kwargs)
 
 
+def _latching(v: Any, path: str = "latching"):
+    """``[latching]``: fields of :class:`~gyroavoid.simulation.latching.Latching`."""
+    from ..simulation.latching import Latching
+
+    tbl = _table(v, path)
+    names = _init_fields(Latching)
+    _check_keys(tbl, names, path)
+    kwargs = {k: _number(val, _join(path, k)) for k, val in tbl.items()}
+    with _reraise(None):
+        return Latching(**kwargs).validated()
+
+
+def _kind(tbl: Mapping, kinds: Iterable[str], path: str) -> str:
+    kinds = tuple(kinds)
+    kp = _join(path, "kind")
+    k = _string(_require(tbl, "kind", path, f"; one of {', '.join(kinds)}"), kp)
+    if k not in kinds:
+        close = difflib.get_close_matches(k, kinds, n=1, cutoff=0.6)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ScenarioError(f"unknown kind {k!r}{hint}; known kinds: {', '.join(kinds)}", kp)
+    return k
+
+
+def _dims(v: Any, path: str) -> tuple[int, int, int]:
+    if not isinstance(v, list) or len(v) != 3:
+        raise ScenarioError(f"must be an array of 3 integers [nx, ny, nz], got {_describe(v)}", path)
+    return tuple(_integer(x, f"{path}[{i}]", minimum=1) for i, x in enumerate(v))
+
+
+def _fleet_start(v: Any, count: int, path: str):
+    from .fleet import START_KINDS, FleetStart
+
+    tbl = _table(v, path)
+    kind = _kind(tbl, START_KINDS, path)
+    _check_keys(tbl, _FLEET_START_KEYS[kind], path, f" for a {kind} start")
+    kw: dict[str, Any] = {"kind": kind, "center": _vector(tbl.get("center", [0.0, 0.0, 0.0]), _join(path, "center"))}
+    if kind == "random_box":
+        size = _vector(_require(tbl, "size", path, " (a random_box needs size = [lx, ly, lz])"), _join(path, "size"))
+        for i, x in enumerate(size):
+            if x <= 0.0:
+                raise ScenarioError(f"must be a finite number > 0, got {x!r}", f"{path}.size[{i}]")
+        kw["size"] = size
+    elif kind == "sphere_shell":
+        kw["radius"] = _positive(_require(tbl, "radius", path, " (a sphere_shell needs radius)"), _join(path, "radius"))
+    else:
+        kw["spacing"] = _positive(_require(tbl, "spacing", path, " (a grid needs spacing)"), _join(path, "spacing"))
+        if "dims" in tbl:
+            dims = _dims(tbl["dims"], _join(path, "dims"))
+            if dims[0] * dims[1] * dims[2] < count:
+                raise ScenarioError(f"holds {dims[0] * dims[1] * dims[2]} points, fewer than count ({count})",
+                                    _join(path, "dims"))
+            kw["dims"] = dims
+    if "min_gap" in tbl:
+        gap = _number(tbl["min_gap"], _join(path, "min_gap"))
+        if gap < 0.0:
+            raise ScenarioError(f"must be a finite number >= 0, got {gap!r}", _join(path, "min_gap"))
+        kw["min_gap"] = gap
+    if "attitude" in tbl:
+        att = _string(tbl["attitude"], _join(path, "attitude"))
+        if att not in ("random", "identity"):
+            raise ScenarioError(f"must be \"random\" or \"identity\", got {att!r}", _join(path, "attitude"))
+        kw["attitude"] = att
+    return FleetStart(**kw)
+
+
+def _fleet_formation(v: Any, count: int, shape_tbl: Mapping | None, path: str):
+    from .fleet import FORMATION_KINDS, FleetFormation
+
+    tbl = {"kind": v} if isinstance(v, str) else _table(v, path)
+    kind = _kind(tbl, FORMATION_KINDS, path) if not isinstance(v, str) else None
+    if kind is None:
+        if v not in FORMATION_KINDS:
+            close = difflib.get_close_matches(v, FORMATION_KINDS, n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ScenarioError(f"unknown formation {v!r}{hint}; known formations: {', '.join(FORMATION_KINDS)}", path)
+        kind = v
+    _check_keys(tbl, _FLEET_FORMATION_KEYS[kind], path, f" for a {kind} formation")
+    kw: dict[str, Any] = {"kind": kind, "center": _vector(tbl.get("center", [0.0, 0.0, 0.0]), _join(path, "center"))}
+    if kind in ("hexagonal_mirror", "grid"):
+        if "spacing" in tbl:
+            kw["spacing"] = _positive(tbl["spacing"], _join(path, "spacing"))
+        elif kind == "hexagonal_mirror" and shape_tbl is not None and shape_tbl.get("type") == "hexagonal_prism":
+            kw["spacing"] = math.sqrt(3.0) * float(shape_tbl["circumradius"])
+        else:
+            hint = (" (needed unless the fleet's shape is a hexagonal_prism, whose edge-to-edge spacing is "
+                    "√3 × circumradius)") if kind == "hexagonal_mirror" else " (a grid formation needs spacing)"
+            raise ScenarioError(f"missing{hint}", _join(path, "spacing"))
+    if kind == "sphere_shell":
+        kw["radius"] = _positive(_require(tbl, "radius", path, " (a sphere_shell formation needs radius)"),
+                                 _join(path, "radius"))
+    if "normal" in tbl:
+        n = _vector(tbl["normal"], _join(path, "normal"))
+        if np.linalg.norm(n) < 1e-9:
+            raise ScenarioError("must be a non-zero vector", _join(path, "normal"))
+        kw["normal"] = n / np.linalg.norm(n)
+    if "dims" in tbl:
+        dims = _dims(tbl["dims"], _join(path, "dims"))
+        if dims[0] * dims[1] * dims[2] < count:
+            raise ScenarioError(f"holds {dims[0] * dims[1] * dims[2]} points, fewer than count ({count})",
+                                _join(path, "dims"))
+        kw["dims"] = dims
+    return FleetFormation(**kw)
+
+
+def _fleet(v: Any, obstacles, path: str = "fleet") -> list:
+    """``[fleet]``: a generated fleet of identical vehicles (see :mod:`gyroavoid.scenarios.fleet`)."""
+    from ..simulation.spec import Goal, VehicleSpec
+    from ..vehicles import MODELS
+    from . import fleet as F
+
+    tbl = _table(v, path)
+    _check_keys(tbl, _FLEET_KEYS, path)
+    count = _integer(_require(tbl, "count", path, " (how many vehicles to generate)"), _join(path, "count"), minimum=1)
+    mp = _join(path, "model")
+    model = _string(_require(tbl, "model", path, f"; one of {', '.join(sorted(MODELS))}"), mp)
+    if model not in MODELS:
+        raise ScenarioError(f"unknown model {model!r}; known models: {', '.join(sorted(MODELS))}", mp)
+    prefix = _name(tbl["name"], _join(path, "name")) if "name" in tbl else "v"
+    seed = _integer(tbl.get("seed", 0), _join(path, "seed"), minimum=0)
+    params = _params(MODELS[model], tbl.get("params", {}), path)
+    with _reraise(path, "controller"):
+        default_ctrl = params.default_controller()
+    controller = _controller(default_ctrl, tbl.get("controller", {}), path)
+    shape = None
+    shape_tbl = None
+    if "shape" in tbl:
+        sp = _join(path, "shape")
+        shape_tbl = _table(tbl["shape"], sp)
+        t = _shape_type(shape_tbl, sp)
+        _check_keys(shape_tbl, ("type",) + _SHAPE_KEYS[t], sp, f" for a {t}")
+        shape = _shape(shape_tbl, t, sp)
+    if shape is None:
+        shape = params.default_shape()
+    tolerance = _positive(tbl["tolerance"], _join(path, "tolerance")) if "tolerance" in tbl else None
+    start = _fleet_start(_require(tbl, "start", path, ", e.g. start = { kind = \"random_box\", size = [10, 10, 10] }"),
+                         count, _join(path, "start"))
+    formation = _fleet_formation(_require(tbl, "formation", path, ", e.g. formation = \"grid\""), count, shape_tbl,
+                                 _join(path, "formation"))
+    how = _string(tbl.get("assignment", "index" if formation.kind == "antipodal" else "optimal"),
+                  _join(path, "assignment"))
+    if how not in F.ASSIGNMENTS:
+        raise ScenarioError(f"must be one of {', '.join(F.ASSIGNMENTS)}, got {how!r}", _join(path, "assignment"))
+    rng = np.random.default_rng(seed)
+    r_b = shape.bounding_radius
+    starts = F.start_positions(start, count, r_b, obstacles, rng, _join(path, "start"))
+    atts = F.start_attitudes(start.attitude, count, rng)
+    goals, goal_atts = F.formation_slots(formation, count, starts)
+    _check_slots(shape, goals, goal_atts, _join(path, "formation"))
+    perm = F.assign(starts, goals, how)
+    width = len(str(count - 1))
+    out = []
+    with _reraise(path):
+        for k in range(count):
+            g = perm[k]
+            goal_kw = {"tolerance": tolerance} if tolerance is not None else {}
+            goal = Goal(position=goals[g], attitude=goal_atts[g] if params.fully_actuated else None, **goal_kw)
+            out.append(VehicleSpec(name=f"{prefix}{k:0{width}d}", params=params, goal=goal, position=starts[k],
+                                   attitude=atts[k], controller=controller, shape=shape))
+    return out
+
+
+def _check_slots(shape, goals, atts, path: str) -> None:
+    """Goal slots must not overlap (touching is fine: that is what latching is for)."""
+    if len(goals) < 2:
+        return
+    from ..geometry.proximity import Proximity
+    from ..simulation.broadphase import pairs_numpy
+
+    q = None
+    for a, b in pairs_numpy(goals, np.full(len(goals), shape.bounding_radius), 1e-6):
+        q = q or Proximity(shape, shape)
+        d, _, _, _ = q.query_arrays(atts[a], goals[a], atts[b], goals[b])
+        if d < -1e-6:
+            raise ScenarioError(f"goal slots {a} and {b} overlap by {-d:.3g} m; increase spacing or radius", path)
+
+
 def _array_of_tables(v: Any, key: str) -> list:
     if isinstance(v, dict):
         raise ScenarioError(f"must be an array of tables (write [[{key}]], not [{key}]), got a table", key)
@@ -477,6 +662,14 @@ def check_initial_clearance(scenario) -> None:
     def contact(d: float) -> str:
         return "touching" if d >= -TOUCH_TOLERANCE else "inside"
 
+    from ..simulation.broadphase import pairs_numpy
+
+    earlier: list[list[int]] = [[] for _ in vs]   # vehicles k < i whose bounding spheres touch i's
+    if len(vs) > 1:
+        centres = np.array([v.position for v in vs], float)
+        radii = np.array([v.shape.bounding_radius for v in vs], float)
+        for a, b in pairs_numpy(centres, radii, 1e-6).tolist():
+            earlier[b].append(a)
     for i, v in enumerate(vs):
         for j, o in enumerate(scenario.obstacles):
             if o.appears_at > 0.0:
@@ -489,11 +682,8 @@ def check_initial_clearance(scenario) -> None:
                 label = f" ({o.name!r})" if o.name else ""
                 raise ScenarioError(f"the vehicle starts {contact(d)} obstacle obstacles[{j}]{label} "
                                     f"(signed distance {d:.3g} m)", f"vehicles[{i}].position")
-        for k in range(i):
+        for k in earlier[i]:
             w = vs[k]
-            gap = float(np.linalg.norm(v.position - w.position))
-            if gap > v.shape.bounding_radius + w.shape.bounding_radius + 1e-6:
-                continue
             d = proximity(v.shape, poses[i], w.shape, poses[k]).distance
             if d <= TOUCH_TOLERANCE:
                 what = "overlapping" if d < -TOUCH_TOLERANCE else "touching"
@@ -506,7 +696,10 @@ def scenario_from_dict(data: Mapping[str, Any], *, source: str | None = None):
 
     Top-level keys: ``name`` (required), ``description``, ``duration`` (s), ``dt`` (s),
     ``substeps``, ``record_every``, ``stop_on_collision``, ``[environment]`` (``gravity``
-    or ``orbit_rate``), ``[[vehicles]]`` (at least one) and ``[[obstacles]]``.
+    or ``orbit_rate``), ``[[vehicles]]`` and ``[[obstacles]]``, ``[fleet]`` (a generated
+    fleet, see :mod:`gyroavoid.scenarios.fleet`; at least one vehicle in all) and
+    ``[latching]`` (fields of :class:`~gyroavoid.simulation.latching.Latching`: every vehicle
+    latches into its goal slot, see docs/fleet.md).
 
     A vehicle: ``name``, ``model`` (a key of :data:`gyroavoid.vehicles.MODELS`), ``position``,
     ``velocity``, ``attitude`` (unit quaternion w, x, y, z), ``angular_velocity`` (body),
@@ -553,10 +746,13 @@ def _scenario(data: Mapping[str, Any]):
         kwargs["stop_on_collision"] = _boolean(tbl["stop_on_collision"], "stop_on_collision")
     env = _environment(tbl["environment"]) if "environment" in tbl else Environment()
 
-    raw_vehicles = _array_of_tables(_require(tbl, "vehicles", None, "; add at least one [[vehicles]] table"),
-                                    "vehicles")
-    if not raw_vehicles:
-        raise ScenarioError("at least one vehicle is needed", "vehicles")
+    if "vehicles" in tbl or "fleet" not in tbl:
+        raw_vehicles = _array_of_tables(_require(tbl, "vehicles", None, "; add at least one [[vehicles]] table "
+                                                 "(or a [fleet] table)"), "vehicles")
+        if not raw_vehicles and "fleet" not in tbl:
+            raise ScenarioError("at least one vehicle is needed", "vehicles")
+    else:
+        raw_vehicles = []
     vehicles = []
     seen: dict[str, int] = {}
     for i, rv in enumerate(raw_vehicles):
@@ -568,6 +764,14 @@ def _scenario(data: Mapping[str, Any]):
         vehicles.append(spec)
     raw_obstacles = _array_of_tables(tbl["obstacles"], "obstacles") if "obstacles" in tbl else []
     obstacles = [_obstacle(ro, j) for j, ro in enumerate(raw_obstacles)]
+    if "fleet" in tbl:
+        for spec in _fleet(tbl["fleet"], obstacles):
+            if spec.name in seen:
+                raise ScenarioError(f"generated vehicle name {spec.name!r} is also vehicles[{seen[spec.name]}].name; "
+                                    "choose another fleet name prefix", "fleet.name")
+            vehicles.append(spec)
+    if "latching" in tbl:
+        kwargs["latching"] = _latching(tbl["latching"])
 
     record_every = kwargs.get("record_every", 1)
     samples = int(round(duration / dt)) // record_every + 2

@@ -30,13 +30,15 @@ class SimulationResult:
     velocity: np.ndarray              # (T, N, 3)
     rotation: np.ndarray              # (T, N, 3, 3)
     angular_velocity: np.ndarray      # (T, N, 3), body frame
-    clearance: np.ndarray             # (T, N), true clearance to every obstacle and vehicle
+    clearance: np.ndarray             # (T, N), true clearance to every obstacle and vehicle measured (see
+                                      # docs/fleet.md: exact below the broad-phase margin; latching mates left out)
     controls: np.ndarray              # (T, N, C) actuator commands (padded with zeros)
     force: np.ndarray                 # (T, N, 3) applied control force, world frame
     torque: np.ndarray                # (T, N, 3) applied control torque, body frame
     avoidance_weight: np.ndarray      # (T, N) activation weight of the gyroscopic term, 0…1
     lyapunov: np.ndarray              # (T, N) V of eq. (9) (Algorithm 1) or V₂ of eq. (26)
     metrics: dict = field(default_factory=dict)
+    latch_phase: np.ndarray | None = None  # (T, N) int8 latching phase (0 free, 1 latching, 2 latched); None without latching
 
     @property
     def quaternion(self) -> np.ndarray:
@@ -61,7 +63,8 @@ class SimulationResult:
                 quaternion=self.quaternion, angular_velocity=self.angular_velocity,
                 clearance=self.clearance, controls=self.controls[:, :, :C], controls_count=n_act,
                 force=self.force, torque=self.torque, avoidance_weight=self.avoidance_weight,
-                lyapunov=self.lyapunov, vehicle_names=np.array(self.vehicle_names, dtype=str))
+                lyapunov=self.lyapunov, vehicle_names=np.array(self.vehicle_names, dtype=str),
+                **({"latch_phase": self.latch_phase} if self.latch_phase is not None else {}))
         os.replace(tmp, out / "trajectory.npz")
         tmp = out / "metrics.json.tmp"
         tmp.write_text(json.dumps(_jsonable(self.metrics), indent=2) + "\n")

@@ -1,19 +1,26 @@
 """Run a :class:`Scenario`: pack it, advance the compiled loop, collect the result.
 
-When every proximity pair has a closed form, the whole run is one call into the compiled
-kernel. Otherwise (e.g. box–box, convex hulls, ellipsoids) coal answers those pairs before
-each controller evaluation and the kernel is called once per evaluation.
+The compiled loop (:func:`gyroavoid.simulation.kernel.advance_world`) runs the broad phase
+and every closed-form proximity pair itself. When a period has pairs without a closed
+form (box–box, convex hulls such as the hexagonal mirror segments, ellipsoids …) it stops
+before that period, coal measures exactly those pairs (:class:`_CoalPairs`), and the loop
+resumes; a run whose pairs are all closed-form is a single call.
+
+Vehicles are simulated in a canonical order (sorted by name) and reported in the order
+the scenario lists them, so the listing order cannot change any number of the result.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
 
 from ..dynamics.actuators import MAX_ACTUATORS
-from ..geometry.proximity import Proximity
-from .kernel import advance_world, new_accumulators
-from .metrics import vehicle_metrics
+from .broadphase import BROAD_GRID
+from ..control.moving import AXIS_RELATIVE
+from .kernel import ST_COAL, ST_DONE, ST_GROW, ST_STOPPED, advance_world, new_accumulators
+from .metrics import fleet_metrics, vehicle_metrics
 from .result import SimulationResult
 from .spec import Scenario
 from .world import World, pack_world
@@ -22,35 +29,156 @@ __all__ = ["simulate"]
 
 
 class _CoalPairs:
-    """coal queries for the pairs the closed-form kernel does not handle."""
+    """coal signed-distance queries for the pairs listed by the kernel (about 3 µs each).
+
+    One ``coal.ComputeDistance`` per pair of distinct shapes (coal geometries are in their
+    own frames, so all vehicles with the same shape share one), one ``Transform3s`` per
+    vehicle and obstacle, updated only for the vehicles involved in a period.
+    """
 
     def __init__(self, world: World):
+        import coal
         self.world = world
-        self.idx = world.coal_pairs
-        self.queries = []
-        for p in self.idx:
-            a = world.vehicle_shapes[world.pair_a[p]]
-            b = (world.vehicle_shapes[world.pair_b[p]] if world.pair_bveh[p]
-                 else world.obstacle_shapes[world.pair_b[p]])
-            self.queries.append(Proximity(a, b))
+        self._req = coal.DistanceRequest()
+        self._req.enable_signed_distance = True
+        self._res = coal.DistanceResult()
+        self._geom: dict[int, object] = {}
+        self._shape_id: list[int] = []
+        for s in world.vehicle_shapes:
+            self._shape_id.append(self._geometry_of(s))
+        self._obs_id = [self._geometry_of(s) for s in world.obstacle_shapes]
+        self._cd: dict[tuple[int, int], object] = {}
+        self._tv = [coal.Transform3s() for _ in world.vehicle_shapes]
+        self._to = []
+        for j in range(world.n_obs):
+            o = world.obs[j]
+            self._to.append(coal.Transform3s(np.array(o["R"]), np.array(o["pos"])))
+        self._req_fine = coal.DistanceRequest()
+        self._req_fine.enable_signed_distance = True
+        self._req_fine.gjk_tolerance = 1e-9
+        self.queries = 0
+        self.retries = 0
+
+    def _geometry_of(self, shape) -> int:
+        key = id(shape)
+        for k, (s, g) in self._geom.items():
+            if s == shape:
+                return k
+        self._geom[key] = (shape, shape.to_coal())
+        return key
+
+    def _distance(self, ka: int, kb: int):
+        cd = self._cd.get((ka, kb))
+        if cd is None:
+            import coal
+            cd = self._cd[(ka, kb)] = coal.ComputeDistance(self._geom[ka][1], self._geom[kb][1])
+        return cd
+
+    def _retry(self, cd, Ta, Tb, bound):
+        """coal 3 sometimes fails on shapes a micrometre apart (touching hexagons): the distance
+        comes back as −DBL_MAX with a NaN normal. Query again with a tighter GJK tolerance,
+        then with B nudged by 0.1 µm; returns (distance, normal) or (0, NaN) if all fail."""
+        import coal
+        res = self._res
+        self.retries += 1
+        res.clear()
+        d = cd(Ta, Tb, self._req_fine, res)
+        n = np.array(res.normal, float)
+        if np.isfinite(d) and d > -bound and np.all(np.isfinite(n)):
+            return d, n
+        t = np.array(Tb.getTranslation(), float)
+        for nudge in ((1e-7, 0.0, 0.0), (0.0, 1e-7, 0.0), (0.0, 0.0, 1e-7)):
+            res.clear()
+            d = cd(Ta, coal.Transform3s(np.array(Tb.getRotation()), t + nudge), self._req_fine, res)
+            n = np.array(res.normal, float)
+            if np.isfinite(d) and d > -bound and np.all(np.isfinite(n)):
+                return d, n
+        return 0.0, np.full(3, np.nan)
 
     def update(self):
         w = self.world
-        for q, p in zip(self.queries, self.idx):
-            i, j = w.pair_a[p], w.pair_b[p]
-            if w.pair_bveh[p]:
-                d, n, _, _ = q.query_arrays(w.rot[i], w.pos[i], w.rot[j], w.pos[j])
+        n_ob, n_vv = int(w.counts[1]), int(w.counts[2])
+        if n_ob == 0 and n_vv == 0:
+            return
+        M = w.n_obs
+        ob = w.coal_ob[:n_ob]
+        vv = w.coal_vv[:n_vv]
+        va = w.vv_a[vv]
+        vb = w.vv_b[vv]
+        involved = np.unique(np.concatenate([ob // max(M, 1), va, vb]))
+        pos, rot = w.pos, w.rot
+        for i in involved.tolist():
+            T = self._tv[i]
+            T.setRotation(rot[i])
+            T.setTranslation(pos[i])
+        req, res = self._req, self._res
+        dist = np.empty(n_ob + n_vv)
+        nrm = np.empty((n_ob + n_vv, 3))
+        k = 0
+        radii, obs = w.radii, w.obs
+        for p in ob.tolist():
+            i, j = divmod(p, M)
+            cd = self._distance(self._shape_id[i], self._obs_id[j])
+            res.clear()   # a DistanceResult keeps the smallest distance of every query since its last clear
+            d = cd(self._tv[i], self._to[j], req, res)
+            bound = radii[i] + obs[j]["bound_r"]
+            if not d > -bound:
+                d, nrm[k] = self._retry(cd, self._tv[i], self._to[j], bound)
             else:
-                o = w.obs[j]
-                d, n, _, _ = q.query_arrays(w.rot[i], w.pos[i], o["R"], o["pos"])
-            w.pair_dist[p] = d
-            w.pair_normal[p] = n
+                nrm[k] = res.normal
+            dist[k] = d
+            k += 1
+        for a, b in zip(va.tolist(), vb.tolist()):
+            cd = self._distance(self._shape_id[a], self._shape_id[b])
+            res.clear()
+            d = cd(self._tv[a], self._tv[b], req, res)
+            bound = radii[a] + radii[b]
+            if not d > -bound:   # no penetration can be deeper than the bounding spheres allow
+                d, nrm[k] = self._retry(cd, self._tv[a], self._tv[b], bound)
+            else:
+                nrm[k] = res.normal
+            dist[k] = d
+            k += 1
+        # coal's normal points from object 1 (the vehicle, side A) to object 2; normalise it
+        nn = np.linalg.norm(nrm, axis=1)
+        bad = ~(np.isfinite(nn) & (nn > 1e-12))
+        if bad.any():
+            # coincident centres of smooth shapes, or a failed query: the centre line separates
+            ia = np.concatenate([ob // max(M, 1), va])[bad]
+            cb = np.concatenate([w.obs["pos"][ob % max(M, 1)] if n_ob else np.zeros((0, 3)), pos[vb]])[bad]
+            c = cb - pos[ia]
+            cn = np.linalg.norm(c, axis=1)
+            c[cn < 1e-12] = [1.0, 0.0, 0.0]
+            nrm[bad] = c / np.maximum(cn, 1e-12)[:, None] * (cn >= 1e-12)[:, None] + c * (cn < 1e-12)[:, None]
+            nn[bad] = 1.0
+        nrm /= nn[:, None]
+        w.ob_dist[ob] = dist[:n_ob]
+        w.ob_normal[ob] = nrm[:n_ob]
+        w.vv_dist[vv] = dist[n_ob:]
+        w.vv_normal[vv] = nrm[n_ob:]
+        self.queries += n_ob + n_vv
 
 
-def simulate(scenario: Scenario) -> SimulationResult:
-    """Simulate ``scenario`` and return its time series and metrics."""
+def _canonical(scenario: Scenario) -> tuple[Scenario, np.ndarray]:
+    """The scenario with its vehicles sorted by name, and the permutation (sorted → listed)."""
+    names = [v.name for v in scenario.vehicles]
+    order = np.array(sorted(range(len(names)), key=lambda i: names[i]), dtype=np.int64)
+    if np.array_equal(order, np.arange(len(names))):
+        return scenario, order
+    return dataclasses.replace(scenario, vehicles=tuple(scenario.vehicles[i] for i in order)), order
+
+
+def simulate(scenario: Scenario, *, broad_phase: int = BROAD_GRID, moving_axis: int = AXIS_RELATIVE) -> SimulationResult:
+    """Simulate ``scenario`` and return its time series and metrics.
+
+    ``broad_phase``: :data:`~gyroavoid.simulation.broadphase.BROAD_GRID` (default) or
+    ``BROAD_ALL`` (test every vehicle pair; same result, O(N²)); ``moving_axis``: the
+    rotation axis of the gyroscopic term for other vehicles (:mod:`gyroavoid.control.moving`).
+    """
     t_wall = time.perf_counter()
-    w = pack_world(scenario)
+    listed = scenario
+    scenario, order = _canonical(scenario)
+    w = pack_world(scenario, broad=broad_phase, axis=moving_axis)
     N = w.n_vehicles
     total = scenario.n_steps
     re = int(scenario.record_every)
@@ -67,47 +195,67 @@ def simulate(scenario: Scenario) -> SimulationResult:
     r_torque = np.zeros((T, N, 3))
     r_weight = np.zeros((T, N))
     r_lyap = np.zeros((T, N))
+    r_phase = np.zeros((T, N), np.int8)
     acc = new_accumulators(N)
     u_prev = np.zeros((N, MAX_ACTUATORS))
-    K = max(w.max_pairs_per_vehicle, 1)
-    sc_n = np.zeros((N, K, 3))
-    sc_d = np.zeros((N, K))
-    sc_vis = np.zeros((N, K), np.bool_)
 
-    def call(k0, n_eval):
+    def call(k0, n_eval, ready):
         return advance_world(
-            w.veh, w.obs, w.n_obs, w.pos, w.vel, w.rot, w.omg, w.cstate,
-            w.pair_a, w.pair_b, w.pair_bveh, w.pair_analytic, w.pair_dist, w.pair_normal,
-            w.vp_ptr, w.vp_idx, w.vp_sign, w.env_kind, w.gravity, w.orbit_rate,
+            w.veh, w.obs, w.n_obs, w.pos, w.vel, w.rot, w.omg, w.cstate, w.radii, float(w.margin), w.broad, w.axis,
+            w.ob_analytic, w.ob_dist, w.ob_normal, w.ob_meas,
+            w.vv_a, w.vv_b, w.vv_flag, w.vv_dist, w.vv_normal, w.vv_ptr, w.vv_idx, w.vv_sign,
+            w.adj_ptr, w.adj_idx, w.adj_n, w.adj_inner, w.coal_ob, w.coal_vv, w.counts, w.phase,
+            w.env_kind, w.gravity, w.orbit_rate,
             float(scenario.dt), int(scenario.substeps), k0, n_eval, total, re, bool(scenario.stop_on_collision),
-            r_count, r_t, r_pos, r_vel, r_rot, r_omg, r_clear, r_u, r_force, r_torque, r_weight, r_lyap,
-            acc, u_prev, sc_n, sc_d, sc_vis)
+            ready, r_count, r_t, r_pos, r_vel, r_rot, r_omg, r_clear, r_u, r_force, r_torque, r_weight, r_lyap,
+            r_phase, acc, u_prev)
 
-    coal_pairs = _CoalPairs(w) if w.coal_pairs.size else None
+    coal_pairs = _CoalPairs(w) if w.needs_coal else None
     stopped = False
-    if coal_pairs is None:
-        stopped = call(0, total + 1) < 0
-    else:
-        for k in range(total + 1):
+    k, ready, calls = 0, False, 0
+    while k <= total:
+        k, status = call(k, total + 1 - k, ready)
+        calls += 1
+        ready = False
+        if status == ST_COAL:
             coal_pairs.update()
-            if call(k, 1) < 0:
-                stopped = True
-                break
+            ready = True
+        elif status == ST_GROW:
+            w.grow(int(w.counts[3]))
+        elif status == ST_STOPPED:
+            stopped = True
+            break
+        elif status != ST_DONE:  # pragma: no cover
+            raise RuntimeError(f"advance_world: unknown status {status}")
     n = int(r_count[0])
     t_end = float(r_t[n - 1]) if n else 0.0
-    vm = vehicle_metrics(scenario, acc, w.pos, w.vel, w.rot, t_end)
+    # back to the listed order
+    inv = np.empty_like(order)
+    inv[order] = np.arange(N)
+    acc = acc[inv]
+    fpos, fvel, frot = w.pos[inv], w.vel[inv], w.rot[inv]
+    vm = vehicle_metrics(listed, acc, fpos, fvel, frot, t_end, latching=w.latching is not None)
+    if coal_pairs is None:
+        prox = "closed-form"
+    else:
+        prox = f"closed-form + coal ({coal_pairs.queries} queries" + (
+            f", {coal_pairs.retries} retried)" if coal_pairs.retries else ")")
     metrics = {
-        "scenario": scenario.name,
+        "scenario": listed.name,
         "duration_s": t_end,
         "dt_s": float(scenario.dt),
         "steps": int(round(t_end / scenario.dt)),
         "wall_time_s": time.perf_counter() - t_wall,
-        "proximity": "closed-form" if coal_pairs is None else f"closed-form + coal ({len(coal_pairs.idx)} pairs)",
+        "proximity": prox,
         "stopped_at_collision": stopped,
         "collided": any(v["collided"] for v in vm),
         "vehicles": vm,
     }
+    if N > 1 or w.latching is not None:
+        metrics["fleet"] = fleet_metrics(vm, w, latching=w.latching, kernel_calls=calls)
+    sel = (slice(None, n), inv)
     return SimulationResult(
-        scenario=scenario, t=r_t[:n].copy(), position=r_pos[:n], velocity=r_vel[:n], rotation=r_rot[:n],
-        angular_velocity=r_omg[:n], clearance=r_clear[:n], controls=r_u[:n], force=r_force[:n],
-        torque=r_torque[:n], avoidance_weight=r_weight[:n], lyapunov=r_lyap[:n], metrics=metrics)
+        scenario=listed, t=r_t[:n].copy(), position=r_pos[sel], velocity=r_vel[sel], rotation=r_rot[sel],
+        angular_velocity=r_omg[sel], clearance=r_clear[sel], controls=r_u[sel], force=r_force[sel],
+        torque=r_torque[sel], avoidance_weight=r_weight[sel], lyapunov=r_lyap[sel], metrics=metrics,
+        latch_phase=r_phase[sel] if w.latching is not None else None)

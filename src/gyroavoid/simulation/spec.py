@@ -130,6 +130,7 @@ class Scenario:
     description: str = ""
     stop_on_collision: bool = False  # stop the run at the first collision instead of flagging it
     record_every: int = 1            # record one sample every this many controller periods
+    latching: Any = None             # a simulation.latching.Latching: the vehicles latch into their slots
 
     def __post_init__(self):
         object.__setattr__(self, "vehicles", tuple(self.vehicles))
@@ -149,6 +150,8 @@ class Scenario:
             raise ValueError(f"substeps: must be an integer >= 1, got {self.substeps!r}")
         if int(self.record_every) != self.record_every or self.record_every < 1:
             raise ValueError(f"record_every: must be an integer >= 1, got {self.record_every!r}")
+        if self.latching is not None:
+            self.latching.validated()
 
     @property
     def n_steps(self) -> int:

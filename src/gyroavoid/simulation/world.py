@@ -1,21 +1,34 @@
 """Packing a :class:`Scenario` into the flat arrays the compiled kernels advance.
 
 One record per vehicle (:data:`VEHICLE_DTYPE`: model, inertia, shape, actuators, gains,
-goal) and per obstacle (:data:`OBSTACLE_DTYPE`); the proximity pairs (vehicle–obstacle and
-vehicle–vehicle) with, for each, whether the closed-form kernel handles it or coal must.
+goal, latching settings) and per obstacle (:data:`OBSTACLE_DTYPE`), and the proximity
+bookkeeping the compiled loop fills every controller period:
+
+- vehicle–obstacle pairs, dense: pair ``i * M + j`` for vehicle i and obstacle j, each
+  flagged closed-form (measured in the kernel) or coal (measured from Python);
+- vehicle–vehicle pairs, found anew each period by the broad phase
+  (:mod:`gyroavoid.simulation.broadphase`) into arrays of growing capacity, with a CSR
+  index (``vv_ptr``/``vv_idx``/``vv_sign``) listing each vehicle's pairs in the order of
+  the other vehicle's index;
+- the slot adjacency of latching fleets (``adj_ptr``/``adj_idx``, see
+  :mod:`gyroavoid.simulation.latching`).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..control.activation import ACTIVATION_ON_OFF, ACTIVATION_SMOOTH
 from ..control.gyroscopic import VD_BRAKE, VD_PROJECT
+from ..control.moving import AXIS_RELATIVE
 from ..dynamics.actuators import MAX_ACTUATORS, allocation_pseudo_inverse
 from ..dynamics.external import ENV_GRAVITY, ENV_NONE, ENV_ORBIT
 from ..geometry.distance_kernels import is_analytic_pair
 from ..geometry.shapes import Shape
+from .broadphase import BROAD_GRID
+from .latching import Latching, slot_adjacency, staging
 from .reference import pack_reference
 from .spec import MAX_WAYPOINTS, Scenario
 
@@ -29,12 +42,14 @@ MODEL_UNDERACTUATED = 1
 CTRL_NONE = 0
 CTRL_GYROSCOPIC = 1
 CSTATE_SIZE = 16   # per-vehicle controller memory (Algorithm 2: f_d, c, u, u̇, ...)
+VV_ANALYTIC = 1    # vv_flag bit: the closed-form kernel handles the pair
+VV_ADJACENT = 2    # vv_flag bit: the two vehicles' slots are adjacent (they may latch together)
 
 _U = MAX_ACTUATORS
 VEHICLE_DTYPE = np.dtype([
     ("model", np.int64), ("controller", np.int64),
     ("mass", np.float64), ("J", np.float64, 3),
-    ("shape_kind", np.int64), ("shape_prm", np.float64, 4),
+    ("shape_kind", np.int64), ("shape_prm", np.float64, 4), ("bound_r", np.float64),
     ("n_act", np.int64), ("B", np.float64, (6, _U)), ("B_pinv", np.float64, (_U, 6)),
     ("k_x", np.float64), ("k_v", np.float64), ("K_R", np.float64, 3), ("K_w", np.float64, 3),
     ("k_eta", np.float64), ("k_zeta", np.float64),
@@ -50,52 +65,86 @@ VEHICLE_DTYPE = np.dtype([
     # reference trajectory (see simulation/reference.py)
     ("ref_kind", np.int64), ("ref_prm", np.float64, 16), ("lookahead", np.float64),
     ("ref_n", np.int64), ("ref_t", np.float64, MAX_WAYPOINTS), ("ref_c", np.float64, (MAX_WAYPOINTS - 1, 6, 3)),
+    # latching (see simulation/latching.py); latch = 0: never latches
+    ("latch", np.int64), ("cap_dist", np.float64), ("cap_ang", np.float64),
+    ("latch_tol", np.float64), ("latch_ang", np.float64), ("app_speed", np.float64), ("cruise_speed", np.float64),
+    ("stage_pos", np.float64, 3),
 ], align=True)
 
 OBSTACLE_DTYPE = np.dtype([
     ("kind", np.int64), ("prm", np.float64, 4), ("pos", np.float64, 3), ("R", np.float64, (3, 3)),
-    ("appears_at", np.float64),
+    ("appears_at", np.float64), ("bound_r", np.float64),
 ], align=True)
+
+INITIAL_PAIR_CAPACITY = 64   # vehicle–vehicle candidate pairs; grown on demand
 
 
 @dataclass
 class World:
-    """Flat arrays of one scenario (N vehicles, M obstacles, P proximity pairs)."""
+    """Flat arrays of one scenario (N vehicles, M obstacles, C vehicle-pair capacity)."""
 
     veh: np.ndarray            # (N,) VEHICLE_DTYPE
-    obs: np.ndarray            # (M,) OBSTACLE_DTYPE (at least one dummy row, see n_obs)
+    obs: np.ndarray            # (max(M, 1),) OBSTACLE_DTYPE (a dummy row when M = 0, see n_obs)
     n_obs: int
     pos: np.ndarray            # (N, 3) m
     vel: np.ndarray            # (N, 3) m/s
     rot: np.ndarray            # (N, 3, 3)
     omg: np.ndarray            # (N, 3) rad/s, body
     cstate: np.ndarray         # (N, CSTATE_SIZE)
-    pair_a: np.ndarray         # (P,) vehicle index of side A
-    pair_b: np.ndarray         # (P,) obstacle index, or vehicle index when pair_bveh
-    pair_bveh: np.ndarray      # (P,) 1 when side B is a vehicle
-    pair_analytic: np.ndarray  # (P,) 1 when the closed-form kernel handles the pair
-    pair_dist: np.ndarray      # (P,) signed distance, m
-    pair_normal: np.ndarray    # (P, 3) unit normal from A to B
-    vp_ptr: np.ndarray         # (N + 1,) CSR rows: the pairs of each vehicle
-    vp_idx: np.ndarray         # pair index
-    vp_sign: np.ndarray        # +1 if the vehicle is side A of the pair, −1 if side B
+    radii: np.ndarray          # (N,) bounding radius of each vehicle's shape, m
+    margin: float              # broad-phase margin R_b = largest detection range, m
+    broad: int                 # BROAD_GRID or BROAD_ALL
+    axis: int                  # AXIS_OWN or AXIS_RELATIVE (control/moving.py)
+    # vehicle–obstacle pairs (N * M, dense)
+    ob_analytic: np.ndarray    # (N M,) 1: closed form; 0: coal
+    ob_dist: np.ndarray        # (N M,) signed distance, m
+    ob_normal: np.ndarray      # (N M, 3) unit normal from the vehicle towards the obstacle
+    ob_meas: np.ndarray        # (N M,) 1 when measured this period (present, and closed form or within R_b)
+    # vehicle–vehicle candidate pairs (capacity C; counts[0] in use)
+    vv_a: np.ndarray           # (C,) side A (the smaller index)
+    vv_b: np.ndarray           # (C,) side B
+    vv_flag: np.ndarray        # (C,) VV_ANALYTIC | VV_ADJACENT bits
+    vv_dist: np.ndarray        # (C,) signed distance, m
+    vv_normal: np.ndarray      # (C, 3) unit normal from A towards B
+    vv_ptr: np.ndarray         # (N + 1,) CSR rows: each vehicle's pairs
+    vv_idx: np.ndarray         # (2C,) pair index
+    vv_sign: np.ndarray        # (2C,) +1 if the vehicle is side A, −1 if side B
+    coal_ob: np.ndarray        # (N M,) vehicle–obstacle pairs coal must measure (counts[1] in use)
+    coal_vv: np.ndarray        # (C,) vehicle–vehicle pairs coal must measure (counts[2] in use)
+    counts: np.ndarray         # (4,) int64: pairs, coal obstacle pairs, coal vehicle pairs, pairs needed
+    adj_ptr: np.ndarray        # (N + 1,) CSR rows of the slot adjacency
+    adj_idx: np.ndarray        # adjacent vehicles
+    adj_inner: np.ndarray      # (E,) 1 when the adjacent slot is inner (latches first; latching.staging)
+    adj_n: np.ndarray          # (E, 3) unit normal of each adjacent pair's slot contact, towards the neighbour
+    phase: np.ndarray          # (N,) latching phase (latching.PHASE_*)
     env_kind: int
     gravity: np.ndarray        # (3,)
     orbit_rate: float
     vehicle_shapes: list[Shape]
     obstacle_shapes: list[Shape]
+    latching: Latching | None = None
+    needs_coal: bool = False   # some pair of shapes has no closed form
+    vehicle_coal_kinds: bool = field(default=False, repr=False)
 
     @property
     def n_vehicles(self) -> int:
         return self.veh.shape[0]
 
     @property
-    def coal_pairs(self) -> np.ndarray:
-        return np.flatnonzero(self.pair_analytic == 0)
+    def capacity(self) -> int:
+        return self.vv_a.shape[0]
 
-    @property
-    def max_pairs_per_vehicle(self) -> int:
-        return int(np.max(np.diff(self.vp_ptr))) if self.vp_ptr.size > 1 else 0
+    def grow(self, needed: int) -> None:
+        """Make room for at least ``needed`` vehicle–vehicle candidate pairs."""
+        cap = max(int(needed), 2 * self.capacity)
+        self.vv_a = np.zeros(cap, np.int64)
+        self.vv_b = np.zeros(cap, np.int64)
+        self.vv_flag = np.zeros(cap, np.int64)
+        self.vv_dist = np.zeros(cap)
+        self.vv_normal = np.zeros((cap, 3))
+        self.vv_idx = np.zeros(2 * cap, np.int64)
+        self.vv_sign = np.zeros(2 * cap)
+        self.coal_vv = np.zeros(cap, np.int64)
 
 
 def _pack_vehicle(rec, spec) -> None:
@@ -105,6 +154,7 @@ def _pack_vehicle(rec, spec) -> None:
     rec["J"] = p.inertia
     rec["shape_kind"] = spec.shape.kind
     rec["shape_prm"] = spec.shape.params()
+    rec["bound_r"] = spec.shape.bounding_radius
     if p.fully_actuated:
         rec["model"] = MODEL_FULLY_ACTUATED
         B = p.allocation_matrix()
@@ -136,13 +186,32 @@ def _pack_vehicle(rec, spec) -> None:
         rec["goal_R"] = np.eye(3)
 
 
-def pack_world(scenario: Scenario) -> World:
-    """Arrays for the kernels; validates allocation matrices (rank 6)."""
+def _pack_latching(rec, latching: Latching | None) -> None:
+    if latching is None:
+        rec["latch"] = 0
+        return
+    rec["latch"] = 1
+    rec["cap_dist"] = latching.capture_distance
+    rec["cap_ang"] = math.radians(latching.capture_angle_deg)
+    rec["latch_tol"] = latching.tolerance
+    rec["latch_ang"] = math.radians(latching.tolerance_deg)
+    rec["app_speed"] = latching.approach_speed
+    rec["cruise_speed"] = latching.cruise_speed
+
+
+def pack_world(scenario: Scenario, broad: int = BROAD_GRID, axis: int = AXIS_RELATIVE) -> World:
+    """Arrays for the kernels; validates allocation matrices (rank 6).
+
+    ``broad``: broad phase (BROAD_GRID, or BROAD_ALL to test every vehicle pair);
+    ``axis``: rotation axis of the gyroscopic term for moving obstacles (control/moving.py).
+    """
     vs = scenario.vehicles
     N = len(vs)
+    latching = getattr(scenario, "latching", None)
     veh = np.zeros(N, VEHICLE_DTYPE)
     for i, spec in enumerate(vs):
         _pack_vehicle(veh[i], spec)
+        _pack_latching(veh[i], latching)
     M = len(scenario.obstacles)
     obs = np.zeros(max(M, 1), OBSTACLE_DTYPE)
     for j, o in enumerate(scenario.obstacles):
@@ -151,24 +220,23 @@ def pack_world(scenario: Scenario) -> World:
         obs[j]["pos"] = o.position
         obs[j]["R"] = o.attitude
         obs[j]["appears_at"] = o.appears_at
-    pa, pb, pbv, pan = [], [], [], []
-    for i, spec in enumerate(vs):
-        for j, o in enumerate(scenario.obstacles):
-            pa.append(i), pb.append(j), pbv.append(0)
-            pan.append(1 if is_analytic_pair(spec.shape.kind, o.shape.kind) else 0)
+        obs[j]["bound_r"] = o.shape.bounding_radius
+    ob_analytic = np.array([1 if is_analytic_pair(v.shape.kind, o.shape.kind) else 0
+                            for v in vs for o in scenario.obstacles], dtype=np.int64).reshape(N * M)
+    kinds = sorted({v.shape.kind for v in vs})
+    vehicle_coal = N > 1 and any(not is_analytic_pair(a, b) for a in kinds for b in kinds)
+    if latching is not None:
+        adj, adj_nrm = slot_adjacency(vs, latching.adjacency_gap)
+    else:
+        adj, adj_nrm = [[] for _ in range(N)], [[] for _ in range(N)]
+    adj_ptr = np.zeros(N + 1, np.int64)
+    adj_ptr[1:] = np.cumsum([len(r) for r in adj])
+    adj_idx = np.array([j for r in adj for j in r], dtype=np.int64)
+    adj_n = np.array([n for r in adj_nrm for n in r], dtype=float).reshape(-1, 3)
+    inner, stage = staging(vs, adj, latching.staging_distance if latching is not None else 0.0)
+    adj_inner = np.array([f for r in inner for f in r], dtype=np.int64)
     for i in range(N):
-        for k in range(i + 1, N):
-            pa.append(i), pb.append(k), pbv.append(1)
-            pan.append(1 if is_analytic_pair(vs[i].shape.kind, vs[k].shape.kind) else 0)
-    P = len(pa)
-    rows: list[list[tuple[int, int]]] = [[] for _ in range(N)]
-    for p in range(P):
-        rows[pa[p]].append((p, 1))
-        if pbv[p]:
-            rows[pb[p]].append((p, -1))
-    vp_ptr = np.zeros(N + 1, np.int64)
-    vp_ptr[1:] = np.cumsum([len(r) for r in rows])
-    flat = [e for r in rows for e in r]
+        veh[i]["stage_pos"] = stage[i]
     env = scenario.environment
     if env.gravity is not None:
         env_kind, gravity, rate = ENV_GRAVITY, np.array(env.gravity, float), 0.0
@@ -176,18 +244,27 @@ def pack_world(scenario: Scenario) -> World:
         env_kind, gravity, rate = ENV_ORBIT, np.zeros(3), float(env.orbit_rate)
     else:
         env_kind, gravity, rate = ENV_NONE, np.zeros(3), 0.0
-    return World(
+    cap = INITIAL_PAIR_CAPACITY
+    w = World(
         veh=veh, obs=obs, n_obs=M,
         pos=np.array([v.position for v in vs], float).reshape(N, 3),
         vel=np.array([v.velocity for v in vs], float).reshape(N, 3),
         rot=np.array([v.attitude for v in vs], float).reshape(N, 3, 3),
         omg=np.array([v.angular_velocity for v in vs], float).reshape(N, 3),
         cstate=np.zeros((N, CSTATE_SIZE)),
-        pair_a=np.array(pa, np.int64), pair_b=np.array(pb, np.int64),
-        pair_bveh=np.array(pbv, np.int64), pair_analytic=np.array(pan, np.int64),
-        pair_dist=np.zeros(P), pair_normal=np.zeros((P, 3)),
-        vp_ptr=vp_ptr, vp_idx=np.array([e[0] for e in flat], np.int64),
-        vp_sign=np.array([e[1] for e in flat], np.float64),
+        radii=np.array([v.shape.bounding_radius for v in vs], float).reshape(N),
+        margin=max(float(v.controller.detection_range) for v in vs),
+        broad=int(broad), axis=int(axis),
+        ob_analytic=ob_analytic, ob_dist=np.zeros(N * M), ob_normal=np.zeros((N * M, 3)),
+        ob_meas=np.zeros(N * M, np.int64),
+        vv_a=np.zeros(cap, np.int64), vv_b=np.zeros(cap, np.int64), vv_flag=np.zeros(cap, np.int64),
+        vv_dist=np.zeros(cap), vv_normal=np.zeros((cap, 3)), vv_ptr=np.zeros(N + 1, np.int64),
+        vv_idx=np.zeros(2 * cap, np.int64), vv_sign=np.zeros(2 * cap),
+        coal_ob=np.zeros(max(N * M, 1), np.int64), coal_vv=np.zeros(cap, np.int64),
+        counts=np.zeros(4, np.int64), adj_ptr=adj_ptr, adj_idx=adj_idx, adj_n=adj_n, adj_inner=adj_inner, phase=np.zeros(N, np.int64),
         env_kind=env_kind, gravity=gravity, orbit_rate=rate,
         vehicle_shapes=[v.shape for v in vs], obstacle_shapes=[o.shape for o in scenario.obstacles],
+        latching=latching, needs_coal=bool(vehicle_coal or (ob_analytic == 0).any()),
+        vehicle_coal_kinds=vehicle_coal,
     )
+    return w
