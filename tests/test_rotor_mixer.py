@@ -118,12 +118,8 @@ def test_roll_pitch_scaled_together_before_the_thrust():
         rho = np.linalg.norm(tq[:2]) / np.linalg.norm(tau[:2])
         assert 0.0 <= rho < 1.0
         np.testing.assert_allclose(tq[:2], rho * tau[:2], atol=1e-9 * np.linalg.norm(tau[:2]))  # same direction
-        # maximal: 1 % more roll/pitch (with any yaw) is infeasible
-        more = rho * 1.01 * tau[:2]
-        best = min(np.max(np.maximum(W_MIN ** 2 - _feasible(thrust, np.r_[more, z])[0],
-                                     _feasible(thrust, np.r_[more, z])[0] - W_MAX ** 2))
-                   for z in np.linspace(-0.2, 0.2, 801))
-        assert best > 0.0
+        # maximal: 1 % more roll/pitch is infeasible whatever the yaw
+        assert not _some_yaw_works(thrust, rho * 1.01 * tau[:2])
     assert n > 500
 
 
