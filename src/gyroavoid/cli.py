@@ -84,15 +84,8 @@ def _summary_lines(result, out: Path) -> list[str]:
     m = result.metrics
     lines = [f"{m['scenario']}: simulated {m['duration_s']:.6g} s in {m['steps']} steps "
              f"({m['wall_time_s']:.2f} s wall time){', stopped at the first collision' if m.get('stopped_at_collision') else ''}"]
-    for v in m["vehicles"]:
-        if v["collided"]:
-            coll = f"collided yes (t = {_fmt(v['first_collision_time_s'], ' s')})"
-        else:
-            coll = "collided no"
-        ttg = _fmt(v["time_to_goal_s"], " s") if v["time_to_goal_s"] is not None else "not reached"
-        lines.append(f"  {v['name']}: {coll}, min clearance {_fmt(v['min_clearance_m'], ' m')}, "
-                     f"position error {_fmt(v['final_position_error_m'], ' m')}, "
-                     f"attitude error {_fmt(v['final_attitude_error_deg'], ' deg')}, time to goal {ttg}")
+    from .simulation.metrics import summary_lines   # one line per vehicle, or a fleet summary
+    lines += summary_lines(m)
     lines.append(f"results: {out}")
     return lines
 
