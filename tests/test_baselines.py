@@ -376,7 +376,6 @@ def test_trap_gyroscopic_reaches_the_goal_in_the_simulator(model):
     assert not m["collided"] and m["time_to_goal_s"] is not None
 
 
-@pytest.mark.xfail(reason="baseline not wired into the kernel yet", strict=False)
 @pytest.mark.parametrize("model", ["quadrotor", "satellite"])
 def test_trap_apf_gets_stuck_in_the_simulator(model):
     from gyroavoid.scenarios.generators import generate

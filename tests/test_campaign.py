@@ -238,7 +238,6 @@ def test_report_tables_plots_and_csv(tmp_path, capsys):
 
 # ----------------------------------------------------------------------------- baselines (once wired)
 
-@pytest.mark.xfail(reason="baseline not wired into the kernel yet", strict=False)
 @pytest.mark.parametrize("model", ["quadrotor", "satellite"])
 def test_small_builtin_campaign_with_baselines(tmp_path, model):
     spec = load_campaign(f"gyro-vs-apf-vs-cbf-{model}-small")

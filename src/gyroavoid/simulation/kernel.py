@@ -22,6 +22,9 @@ import math
 import numpy as np
 
 from .._jit import jit
+from ..control.activation import ACTIVATION_SMOOTH
+from ..control.apf import apf_force
+from ..control.cbf import cbf_filter
 from ..control.fully_actuated import algorithm1
 from ..control.gyroscopic import VD_BRAKE, admissible_desired_velocity, engagement, total_gyroscopic_force
 from ..control.moving import moving_gyroscopic_sum
@@ -34,13 +37,15 @@ from ..dynamics.integrator import rkmk4_step
 from ..geometry.distance_kernels import is_analytic_pair, pair_signed_distance
 from .broadphase import candidate_pairs
 from .latching import PHASE_FREE, PHASE_LATCHED, PHASE_LATCHING, latching_target, update_phase, waiting
-from .world import CTRL_NONE, MODEL_FULLY_ACTUATED, VV_ADJACENT, VV_ANALYTIC
+from .world import CTRL_APF, CTRL_GYROSCOPIC, CTRL_NONE, MODEL_FULLY_ACTUATED, VV_ADJACENT, VV_ANALYTIC
 
 __all__ = ["N_ACC", "A_MIN_CLEAR", "A_FIRST_COLL", "A_PATH", "A_EFFORT", "A_ACTIVE", "A_LAST_OUT",
            "A_SAT", "A_STEPS", "A_MIN_CLEAR_T", "A_TRACK_SQ", "A_TRACK_MAX", "A_PEAK_TORQUE", "A_PEAK_DU",
-           "A_V_PREV", "A_MAX_DV", "A_MIN_FREE", "A_MIN_FREE_T", "A_CONTACT", "A_CAPTURE_T", "A_LATCH_T",
+           "A_V_PREV", "A_MAX_DV", "A_CBF_INF", "CS_CBF_INFEASIBLE", "A_MIN_FREE", "A_MIN_FREE_T", "A_CONTACT", "A_CAPTURE_T", "A_LATCH_T",
            "A_LATCH_SPEED", "A_MAX_PAIRS", "ST_DONE", "ST_COAL", "ST_GROW", "ST_STOPPED",
            "new_accumulators", "prepare_pairs", "vehicle_control", "vehicle_control_fleet", "advance_world"]
+
+CS_CBF_INFEASIBLE = 16   # controller-memory slot: 1 when the last CBF programme was infeasible
 
 # Per-vehicle accumulators (columns of ``acc``)
 A_MIN_CLEAR = 0    # smallest true clearance so far, every measured pair (latching contact included), m
@@ -58,6 +63,7 @@ A_PEAK_TORQUE = 11  # max ‖τ‖ applied, N m
 A_PEAK_DU = 12     # max |u_i(k) − u_i(k−1)| / dt over actuators (N/s or rad/s²)
 A_V_PREV = 13      # Lyapunov value at the previous evaluation (NaN before the first)
 A_MAX_DV = 14      # largest increase of the Lyapunov function between two evaluations
+A_CBF_INF = 15     # controller periods in which the CBF quadratic programme was infeasible
 A_MIN_FREE = 16    # smallest clearance to everything the vehicle is not latching with, m
 A_MIN_FREE_T = 17  # its time, s
 A_CONTACT = 18     # smallest clearance to a latching mate, m (latching contact; +inf: never mated)
@@ -195,6 +201,82 @@ def vehicle_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count,
 
 
 @jit
+def _apply_model(rec, dt, x, v, R, w, cst, xd, vd, ad, jd, sd, f_ext, f_avoid, weight, env_kind, orbit_rate, u,
+                 f_body, tau_body):
+    """Algorithm 1 or 2 with the avoidance term ``f_avoid`` (activation ``weight``) and the
+    actuator model; writes the applied body wrench; returns (V, saturated, thrust impulse rate).
+    ẋ_d is made admissible for condition (12) here (identity when weight = 0)."""
+    saturated = False
+    thrust_sum = 0.0
+    vd_eff = admissible_desired_velocity(vd, f_avoid, weight, rec.vd_rule)
+    if rec.model == MODEL_FULLY_ACTUATED:
+        Rd = np.empty((3, 3))
+        for r in range(3):
+            for c in range(3):
+                Rd[r, c] = rec.goal_R[r, c] if rec.has_goal_att == 1 else R[r, c]
+        z = np.zeros(3)
+        algorithm1(rec.mass, rec.J, rec.k_x, rec.k_v, rec.K_R, rec.K_w, rec.vd_rule, rec.B_pinv, rec.n_act,
+                   x, v, R, w, xd, vd, ad, Rd, z, z, f_ext, f_avoid, weight, u)
+        for r in range(3):
+            s_t = 0.0
+            s_f = 0.0
+            for c in range(rec.n_act):
+                s_t += rec.B[r, c] * u[c]
+                s_f += rec.B[3 + r, c] * u[c]
+            tau_body[r] = s_t
+            f_body[r] = s_f
+        for c in range(rec.n_act):
+            thrust_sum += abs(u[c])
+        V = 0.0
+        for i in range(3):
+            V += 0.5 * rec.k_x * (x[i] - xd[i]) ** 2 + 0.5 * rec.mass * (v[i] - vd_eff[i]) ** 2
+    else:
+        if rec.vd_rule == VD_BRAKE and weight > 0.0:
+            keep = 1.0 - engagement(weight)
+            ad = ad * keep
+            jd = jd * keep
+            sd = sd * keep
+        Re = matvec3(R, rec.e)
+        acc = (f_ext + Re * cst[CS_U]) / rec.mass
+        f_ext_dot = external_force_rate(env_kind, orbit_rate, rec.mass, v, acc)
+        thrust, tau_cmd, V = algorithm2(rec.mass, rec.J, rec.e, rec.k_x, rec.k_v, rec.k_eta, rec.k_zeta,
+                                        rec.k_yaw, rec.u_floor, rec.derivatives, dt,
+                                        x, v, R, w, xd, vd_eff, ad, jd, sd, f_ext, f_ext_dot, f_avoid, cst)
+        sat, thrust_app, tau_app = quadrotor_mix(rec.k_t, rec.k_m, rec.arm, thrust, tau_cmd,
+                                                 rec.rotor_min, rec.rotor_max, u[:4])
+        saturated = sat or cst[CS_FLAG] > 0.0
+        for i in range(3):
+            f_body[i] = rec.e[i] * thrust_app
+            tau_body[i] = tau_app[i]
+        thrust_sum = thrust_app
+    return V, saturated, thrust_sum
+
+
+@jit
+def _baseline_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count, env_kind, orbit_rate, f_ext, u):
+    """The baselines behind the same interface: the avoidance term of eq. (6)/(19) is the
+    APF repulsion (control/apf.py) or the CBF correction (control/cbf.py) instead of Γẋ.
+    Condition (12) is the gyroscopic term's: the desired state is the plain one here."""
+    f_body = np.zeros(3)
+    tau_body = np.zeros(3)
+    xd, vd, ad, jd, sd = desired_state(rec, t, 0.0)
+    if rec.controller == CTRL_APF:
+        band = rec.distance_band if rec.activation == ACTIVATION_SMOOTH else 0.0
+        f_avoid, weight = apf_force(normals, dists, visible, count, rec.apf_gain, rec.apf_range, band)
+    else:
+        f_nom = np.empty(3)
+        for i in range(3):
+            f_nom[i] = rec.mass * ad[i] - rec.k_x * (x[i] - xd[i]) - rec.k_v * (v[i] - vd[i]) - f_ext[i]
+        f_avoid, infeasible, weight = cbf_filter(rec.mass, f_nom, f_ext, v, normals, dists, visible, count,
+                                                 rec.cbf_alpha0, rec.cbf_alpha1, rec.cbf_margin,
+                                                 rec.cbf_force_limit)
+        cst[CS_CBF_INFEASIBLE] = 1.0 if infeasible else 0.0
+    V, saturated, thrust_sum = _apply_model(rec, dt, x, v, R, w, cst, xd, vd, ad, jd, sd, f_ext, f_avoid, 0.0,
+                                            env_kind, orbit_rate, u, f_body, tau_body)
+    return f_body, tau_body, weight, V, saturated, thrust_sum
+
+
+@jit
 def vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count, n_static, velocities,
                           axis, phase, wait, env_kind, gravity, orbit_rate, u):
     """One controller evaluation for one vehicle of a fleet.
@@ -211,6 +293,7 @@ def vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, 
     tau_body = np.zeros(3)
     for i in range(u.shape[0]):
         u[i] = 0.0
+    cst[CS_CBF_INFEASIBLE] = 0.0
     if rec.controller == CTRL_NONE:
         xd, vd, ad, jd, sd = desired_state(rec, t, 0.0)
         V = 0.0
@@ -218,6 +301,9 @@ def vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, 
             V += 0.5 * rec.k_x * (x[i] - xd[i]) ** 2 + 0.5 * rec.mass * (v[i] - vd[i]) ** 2
         return f_body, tau_body, 0.0, V, False, 0.0
     f_ext = external_force(env_kind, gravity, orbit_rate, rec.mass, x, v)
+    if rec.controller != CTRL_GYROSCOPIC:
+        return _baseline_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count,
+                                 env_kind, orbit_rate, f_ext, u)
     n_mov = count - n_static
     if n_mov <= 0:
         f_gyro, weight = total_gyroscopic_force(v, normals, dists, visible, count, rec.k_g, rec.v_max,
@@ -258,57 +344,12 @@ def vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, 
         sd = np.zeros(3)
     else:
         xd, vd, ad, jd, sd = desired_state(rec, t, weight)
-
-    saturated = False
-    thrust_sum = 0.0
-    if rec.model == MODEL_FULLY_ACTUATED:
-        Rd = np.empty((3, 3))
-        for r in range(3):
-            for c in range(3):
-                Rd[r, c] = rec.goal_R[r, c] if rec.has_goal_att == 1 else R[r, c]
-        z = np.zeros(3)
-        algorithm1(rec.mass, rec.J, rec.k_x, rec.k_v, rec.K_R, rec.K_w, rec.vd_rule, rec.B_pinv, rec.n_act,
-                   x, v, R, w, xd, vd, ad, Rd, z, z, f_ext, f_gyro, weight, u)
-        # the wrench the thrusters actually produce: B u
-        for r in range(3):
-            s_t = 0.0
-            s_f = 0.0
-            for c in range(rec.n_act):
-                s_t += rec.B[r, c] * u[c]
-                s_f += rec.B[3 + r, c] * u[c]
-            tau_body[r] = s_t
-            f_body[r] = s_f
-        for c in range(rec.n_act):
-            thrust_sum += abs(u[c])
-        V = 0.0
-        vd_eff = admissible_desired_velocity(vd, f_gyro, weight, rec.vd_rule)
-        if latching:
-            V = H
-            for i in range(3):
-                V += 0.5 * rec.mass * v[i] ** 2
-        else:
-            for i in range(3):
-                V += 0.5 * rec.k_x * (x[i] - xd[i]) ** 2 + 0.5 * rec.mass * (v[i] - vd_eff[i]) ** 2
-    else:
-        vd_eff = admissible_desired_velocity(vd, f_gyro, weight, rec.vd_rule)
-        if rec.vd_rule == VD_BRAKE:
-            keep = 1.0 - engagement(weight)
-            ad = ad * keep
-            jd = jd * keep
-            sd = sd * keep
-        Re = matvec3(R, rec.e)
-        acc = (f_ext + Re * cst[CS_U]) / rec.mass
-        f_ext_dot = external_force_rate(env_kind, orbit_rate, rec.mass, v, acc)
-        thrust, tau_cmd, V = algorithm2(rec.mass, rec.J, rec.e, rec.k_x, rec.k_v, rec.k_eta, rec.k_zeta,
-                                        rec.k_yaw, rec.u_floor, rec.derivatives, dt,
-                                        x, v, R, w, xd, vd_eff, ad, jd, sd, f_ext, f_ext_dot, f_gyro, cst)
-        sat, thrust_app, tau_app = quadrotor_mix(rec.k_t, rec.k_m, rec.arm, thrust, tau_cmd,
-                                                 rec.rotor_min, rec.rotor_max, u[:4])
-        saturated = sat or cst[CS_FLAG] > 0.0
+    V, saturated, thrust_sum = _apply_model(rec, dt, x, v, R, w, cst, xd, vd, ad, jd, sd, f_ext, f_gyro, weight,
+                                            env_kind, orbit_rate, u, f_body, tau_body)
+    if latching and rec.model == MODEL_FULLY_ACTUATED:
+        V = H
         for i in range(3):
-            f_body[i] = rec.e[i] * thrust_app
-            tau_body[i] = tau_app[i]
-        thrust_sum = thrust_app
+            V += 0.5 * rec.mass * v[i] ** 2
     return f_body, tau_body, weight, V, saturated, thrust_sum
 
 
@@ -483,6 +524,8 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, br
                     acc[i, A_ACTIVE] += 1.0
                 if sat:
                     acc[i, A_SAT] += 1.0
+                if cstate[i, CS_CBF_INFEASIBLE] > 0.0:
+                    acc[i, A_CBF_INF] += 1.0
                 acc[i, A_EFFORT] += thr * dt
                 if rec.ref_kind != 0:
                     xr, _, _, _, _ = reference_state(rec, t)

@@ -14,7 +14,7 @@ import numpy as np
 from ..geometry.so3 import rotation_angle_deg
 from .kernel import (A_ACTIVE, A_CAPTURE_T, A_CONTACT, A_EFFORT, A_FIRST_COLL, A_LAST_OUT, A_LATCH_SPEED,
                      A_LATCH_T, A_MAX_DV, A_MAX_PAIRS, A_MIN_CLEAR, A_MIN_FREE, A_PATH, A_PEAK_DU,
-                     A_PEAK_TORQUE, A_SAT, A_STEPS, A_TRACK_MAX, A_TRACK_SQ)
+                     A_PEAK_TORQUE, A_SAT, A_STEPS, A_TRACK_MAX, A_TRACK_SQ, A_CBF_INF)
 
 __all__ = ["vehicle_metrics", "fleet_metrics", "summary_lines", "FLEET_LISTING_LIMIT"]
 
@@ -72,6 +72,7 @@ def vehicle_metrics(scenario, acc: np.ndarray, final_pos, final_vel, final_rot, 
             "control_effort": float(a[A_EFFORT]),
             "avoidance_active_fraction": float(a[A_ACTIVE] / steps),
             "saturated_fraction": float(a[A_SAT] / steps),
+            "cbf_infeasible_fraction": float(a[A_CBF_INF] / steps) if spec.controller.type == "cbf" else None,
             "peak_torque_N_m": float(a[A_PEAK_TORQUE]),
             "peak_command_rate": float(a[A_PEAK_DU]),
             "max_lyapunov_increase": _finite(a[A_MAX_DV]),

@@ -33,7 +33,7 @@ from .reference import pack_reference
 from .spec import MAX_WAYPOINTS, Scenario
 
 __all__ = [
-    "MODEL_FULLY_ACTUATED", "MODEL_UNDERACTUATED", "CTRL_NONE", "CTRL_GYROSCOPIC",
+    "MODEL_FULLY_ACTUATED", "MODEL_UNDERACTUATED", "CTRL_NONE", "CTRL_GYROSCOPIC", "CTRL_APF", "CTRL_CBF",
     "VEHICLE_DTYPE", "OBSTACLE_DTYPE", "World", "pack_world", "CSTATE_SIZE",
 ]
 
@@ -41,7 +41,10 @@ MODEL_FULLY_ACTUATED = 0
 MODEL_UNDERACTUATED = 1
 CTRL_NONE = 0
 CTRL_GYROSCOPIC = 1
-CSTATE_SIZE = 16   # per-vehicle controller memory (Algorithm 2: f_d, c, u, u̇, ...)
+CTRL_APF = 2       # baseline: artificial potential field (control/apf.py)
+CTRL_CBF = 3       # baseline: control barrier function safety filter (control/cbf.py)
+CSTATE_SIZE = 17   # per-vehicle controller memory (Algorithm 2: f_d, c, u, u̇, ...; 16: CBF infeasible flag)
+_CTRL_CODES = {"none": CTRL_NONE, "gyroscopic": CTRL_GYROSCOPIC, "apf": CTRL_APF, "cbf": CTRL_CBF}
 VV_ANALYTIC = 1    # vv_flag bit: the closed-form kernel handles the pair
 VV_ADJACENT = 2    # vv_flag bit: the two vehicles' slots are adjacent (they may latch together)
 
@@ -55,6 +58,8 @@ VEHICLE_DTYPE = np.dtype([
     ("k_eta", np.float64), ("k_zeta", np.float64),
     ("k_g", np.float64), ("v_max", np.float64), ("detection_range", np.float64), ("gyro_force_limit", np.float64),
     ("activation", np.int64), ("distance_band", np.float64), ("heading_band", np.float64),
+    ("apf_gain", np.float64), ("apf_range", np.float64), ("cbf_alpha0", np.float64), ("cbf_alpha1", np.float64),
+    ("cbf_margin", np.float64), ("cbf_force_limit", np.float64),
     ("vd_rule", np.int64), ("derivatives", np.int64),
     ("goal_pos", np.float64, 3), ("goal_R", np.float64, (3, 3)), ("has_goal_att", np.int64),
     ("goal_tol", np.float64),
@@ -165,7 +170,10 @@ def _pack_vehicle(rec, spec) -> None:
     else:
         rec["model"] = MODEL_UNDERACTUATED
         p.pack(rec)
-    rec["controller"] = CTRL_GYROSCOPIC if c.type == "gyroscopic" else CTRL_NONE
+    rec["controller"] = _CTRL_CODES[c.type]
+    rec["apf_gain"], rec["apf_range"] = c.apf_gain, c.apf_range
+    rec["cbf_alpha0"], rec["cbf_alpha1"] = c.cbf_alpha0, c.cbf_alpha1
+    rec["cbf_margin"], rec["cbf_force_limit"] = c.cbf_margin, c.cbf_force_limit
     rec["k_x"], rec["k_v"] = c.k_x, c.k_v
     rec["K_R"], rec["K_w"] = c.K_R, c.K_omega
     rec["k_eta"], rec["k_zeta"] = c.k_eta, c.k_zeta
