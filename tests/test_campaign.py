@@ -98,13 +98,11 @@ def test_spec_errors_are_one_line_with_the_field(tmp_path, patch, message):
     assert message in str(err.value) and "\n" not in str(err.value)
 
 
-def test_unwired_baseline_is_refused(tmp_path):
+def test_every_method_is_wired():
     from gyroavoid.campaign import method_available
-    if method_available("apf"):
-        pytest.skip("APF is wired")
-    with pytest.raises(ScenarioError, match="'apf' is not wired into the simulation kernel"):
-        loads_campaign(SPEC.format(seeds=1, duration=5.0).replace('"none"]', '"apf"]'))
-    assert main(["campaign", "gyro-vs-apf-vs-cbf-quadrotor", "--db", str(tmp_path / "x.sqlite")]) == 2
+    assert all(method_available(m) for m in ("none", "gyroscopic", "apf", "cbf"))
+    spec = loads_campaign(SPEC.format(seeds=1, duration=5.0).replace('"none"]', '"apf", "cbf"]'))
+    assert {"apf", "cbf"} <= set(spec.methods)
 
 
 def test_builtin_campaigns_have_1000_scenes_per_method(monkeypatch):
