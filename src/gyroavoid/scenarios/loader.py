@@ -625,6 +625,28 @@ def _fleet(v: Any, obstacles, path: str = "fleet") -> list:
     return out
 
 
+def _check_latching_slots(vehicles, n_explicit: int) -> None:
+    """With latching, goal slots (shapes at their goal poses) may touch but not overlap."""
+    from ..geometry.proximity import Proximity
+    from ..simulation.broadphase import pairs_numpy
+
+    if len(vehicles) < 2:
+        return
+    pos = np.array([v.goal.position for v in vehicles], float)
+    att = [v.goal.attitude if v.goal.attitude is not None else v.attitude for v in vehicles]
+    rad = np.array([v.shape.bounding_radius for v in vehicles], float)
+    queries: dict = {}
+    for a, b in pairs_numpy(pos, rad, 1e-6).tolist():
+        key = (id(vehicles[a].shape), id(vehicles[b].shape))
+        if key not in queries:
+            queries[key] = Proximity(vehicles[a].shape, vehicles[b].shape)
+        d = queries[key].query_arrays(att[a], pos[a], att[b], pos[b])[0]
+        if d < -1e-6:
+            raise ScenarioError(f"the slot of {vehicles[b].name!r} overlaps the slot of {vehicles[a].name!r} by "
+                                f"{-d:.3g} m; latching slots may touch but not overlap",
+                                f"vehicles[{b}].goal.position" if b < n_explicit else "fleet.formation")
+
+
 def _check_slots(shape, goals, atts, path: str) -> None:
     """Goal slots must not overlap (touching is fine: that is what latching is for)."""
     if len(goals) < 2:
@@ -772,6 +794,7 @@ def _scenario(data: Mapping[str, Any]):
             vehicles.append(spec)
     if "latching" in tbl:
         kwargs["latching"] = _latching(tbl["latching"])
+        _check_latching_slots(vehicles, len(raw_vehicles))
 
     record_every = kwargs.get("record_every", 1)
     samples = int(round(duration / dt)) // record_every + 2
