@@ -23,12 +23,17 @@ def machine() -> str:
 
 
 def main(argv=None) -> int:
-    from . import closed_loop
+    from . import closed_loop, fleet
     print(f"machine: {machine()}")
     rows = closed_loop.run()
     width = max(len(r[0]) for r in rows)
     for what, value, unit, target in rows:
         print(f"{what:<{width}}  {value:>12,.0f} {unit:<8} target {target}")
+    # fleet scaling (benchmarks/fleet.py): steps/s and cost per vehicle-step for 7 … 200 vehicles
+    rows = fleet.run()
+    width = max(len(r[0]) for r in rows)
+    for what, value, unit, note in rows:
+        print(f"{what:<{width}}  {value:>12,.0f} {unit:<8} {note}")
     return 0
 
 

@@ -25,10 +25,12 @@ import numpy as np
 
 from .._jit import jit
 
-__all__ = ["BROAD_GRID", "BROAD_ALL", "candidate_pairs", "grid_pairs", "brute_force_pairs", "pairs_numpy"]
+__all__ = ["BROAD_GRID", "BROAD_ALL", "BROAD_NONE", "candidate_pairs", "grid_pairs", "brute_force_pairs",
+           "pairs_numpy"]
 
 BROAD_GRID = 0   # uniform spatial hash grid (default)
-BROAD_ALL = 1    # every pair (reference, O(N²))
+BROAD_ALL = 1    # the same candidates, by testing every pair (reference, O(N²))
+BROAD_NONE = 2   # no broad phase: every pair is a candidate and gets a narrow-phase query (O(N²))
 
 _P1 = 73856093
 _P2 = 19349663
@@ -173,9 +175,13 @@ def grid_pairs(centers, radii, margin, out_a, out_b):
 
 @jit
 def candidate_pairs(kind, centers, radii, margin, out_a, out_b):
-    """Dispatch: BROAD_GRID → :func:`grid_pairs`, BROAD_ALL → :func:`brute_force_pairs`."""
+    """Dispatch: BROAD_GRID → :func:`grid_pairs`, BROAD_ALL → :func:`brute_force_pairs`,
+    BROAD_NONE → every pair (what the loop did before it had a broad phase; the controller
+    sees the same obstacles, only far pairs are measured for nothing)."""
     if kind == BROAD_ALL:
         return brute_force_pairs(centers, radii, margin, out_a, out_b)
+    if kind == BROAD_NONE:
+        return brute_force_pairs(centers, radii, math.inf, out_a, out_b)
     return grid_pairs(centers, radii, margin, out_a, out_b)
 
 
