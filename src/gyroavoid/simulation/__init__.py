@@ -8,3 +8,6 @@ from .spec import Reference
 from .standalone import AvoidanceController, ControlOutput
 
 __all__ += ["Reference", "AvoidanceController", "ControlOutput"]
+from .batch import BatchResult, simulate_batch
+
+__all__ += ["BatchResult", "simulate_batch"]

@@ -490,21 +490,33 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, br
             if math.sqrt(err) >= rec.goal_tol:
                 acc[i, A_LAST_OUT] = t
             if record or (collided and stop_on_collision):
+                # a recording array with no room along the vehicle axis is a field not recorded
                 r_t[ri] = t
                 for c in range(3):
-                    r_pos[ri, i, c] = pos[i, c]
-                    r_vel[ri, i, c] = vel[i, c]
-                    r_omg[ri, i, c] = omg[i, c]
-                    r_torque[ri, i, c] = t_b[c]
-                    r_force[ri, i, c] = (rot[i, c, 0] * f_b[0] + rot[i, c, 1] * f_b[1] + rot[i, c, 2] * f_b[2])
-                    for c2 in range(3):
-                        r_rot[ri, i, c, c2] = rot[i, c, c2]
-                for c in range(U):
-                    r_u[ri, i, c] = u_all[i, c]
-                r_clear[ri, i] = clear
-                r_weight[ri, i] = wgt
-                r_lyap[ri, i] = V
-                r_phase[ri, i] = phase[i]
+                    if r_pos.shape[1]:
+                        r_pos[ri, i, c] = pos[i, c]
+                    if r_vel.shape[1]:
+                        r_vel[ri, i, c] = vel[i, c]
+                    if r_omg.shape[1]:
+                        r_omg[ri, i, c] = omg[i, c]
+                    if r_torque.shape[1]:
+                        r_torque[ri, i, c] = t_b[c]
+                    if r_force.shape[1]:
+                        r_force[ri, i, c] = (rot[i, c, 0] * f_b[0] + rot[i, c, 1] * f_b[1] + rot[i, c, 2] * f_b[2])
+                    if r_rot.shape[1]:
+                        for c2 in range(3):
+                            r_rot[ri, i, c, c2] = rot[i, c, c2]
+                if r_u.shape[1]:
+                    for c in range(min(U, r_u.shape[2])):
+                        r_u[ri, i, c] = u_all[i, c]
+                if r_clear.shape[1]:
+                    r_clear[ri, i] = clear
+                if r_weight.shape[1]:
+                    r_weight[ri, i] = wgt
+                if r_lyap.shape[1]:
+                    r_lyap[ri, i] = V
+                if r_phase.shape[1]:
+                    r_phase[ri, i] = phase[i]
             tn = math.sqrt(t_b[0] ** 2 + t_b[1] ** 2 + t_b[2] ** 2)
             if tn > acc[i, A_PEAK_TORQUE]:
                 acc[i, A_PEAK_TORQUE] = tn

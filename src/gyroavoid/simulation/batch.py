@@ -1,0 +1,178 @@
+"""Many independent single-vehicle scenarios advanced together, in parallel (Monte Carlo).
+
+Each scenario is packed exactly as :func:`~gyroavoid.simulation.simulate` packs it, the packed
+arrays are concatenated, and one compiled ``prange`` loop advances every world with the same
+:func:`~gyroavoid.simulation.kernel.advance_world` the single-run path uses: there is no
+second implementation of any law, and the batch gives the single-run trajectories
+(``tests/test_batch.py`` checks them to 1e-9). Python overhead is paid once per batch, not per
+vehicle-step.
+
+Limits, by design: one vehicle per scenario (fleets interact and use :func:`simulate`), every
+proximity pair closed-form (sphere, box, cylinder and capsule obstacles with a sphere-shaped
+vehicle, or sphere obstacles with a box-shaped one: coal is not called from parallel code),
+and one ``dt``, ``duration`` and ``substeps`` for the whole batch. Recordings are decimated
+(``record_every``) and stored as float32 for the fields asked for, so 10,000 vehicles at
+100 Hz fit in memory.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._jit import jit_parallel, prange
+from ..dynamics.actuators import MAX_ACTUATORS
+from .kernel import ST_DONE, advance_world, new_accumulators
+from .metrics import vehicle_metrics
+from .spec import Scenario
+from .world import pack_world
+
+__all__ = ["BatchResult", "simulate_batch", "RECORD_FIELDS"]
+
+RECORD_FIELDS = ("position", "velocity", "rotation", "angular_velocity", "clearance", "controls",
+                 "force", "torque", "avoidance_weight", "lyapunov")
+_DEFAULT_FIELDS = ("position", "velocity", "rotation", "clearance", "controls", "avoidance_weight")
+
+# families of per-world array lengths (columns of the offset table)
+_F_VEH, _F_OBS, _F_OB, _F_VV, _F_PTR, _F_VVIDX, _F_CNT, _F_ADJ = range(8)
+
+
+@dataclass(eq=False)
+class BatchResult:
+    """W worlds of one vehicle each: recordings (W, T, …) float32 and per-world metrics."""
+
+    scenarios: list
+    t: np.ndarray                      # (T,) s
+    records: dict                      # field → (W, T, N=1, …) arrays, see RECORD_FIELDS
+    metrics: list = field(default_factory=list)   # one vehicle-metrics dict per world
+    wall_time_s: float = 0.0
+    vehicle_steps: int = 0
+
+    def __getattr__(self, name):
+        rec = self.__dict__.get("records", {})
+        if name in rec:
+            return rec[name]
+        raise AttributeError(name)
+
+
+def _world_loop(off, veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, broad, axis,
+                ob_analytic, ob_dist, ob_normal, ob_meas, vv_a, vv_b, vv_flag, vv_dist, vv_normal, vv_ptr, vv_idx,
+                vv_sign, adj_ptr, adj_idx, adj_n, adj_inner, coal_ob, coal_vv, counts, phase,
+                env_kind, gravity, orbit_rate, dt, substeps, total, rec_every,
+                r_count, r_t, r_pos, r_vel, r_rot, r_omg, r_clear, r_u, r_force, r_torque, r_weight, r_lyap,
+                r_phase, acc, u_prev, status):
+    """Advance every world w (rows off[w] … off[w + 1] of each array family) to the end."""
+    W = off.shape[0] - 1
+    for w in prange(W):
+        a = off[w]
+        b = off[w + 1]
+        v0, v1 = a[_F_VEH], b[_F_VEH]
+        k, st = advance_world(
+            veh[v0:v1], obs[a[_F_OBS]:b[_F_OBS]], n_obs[w], pos[v0:v1], vel[v0:v1], rot[v0:v1], omg[v0:v1],
+            cstate[v0:v1], radii[v0:v1], margin[w], broad[w], axis[w],
+            ob_analytic[a[_F_OB]:b[_F_OB]], ob_dist[a[_F_OB]:b[_F_OB]], ob_normal[a[_F_OB]:b[_F_OB]],
+            ob_meas[a[_F_OB]:b[_F_OB]],
+            vv_a[a[_F_VV]:b[_F_VV]], vv_b[a[_F_VV]:b[_F_VV]], vv_flag[a[_F_VV]:b[_F_VV]],
+            vv_dist[a[_F_VV]:b[_F_VV]], vv_normal[a[_F_VV]:b[_F_VV]], vv_ptr[a[_F_PTR]:b[_F_PTR]],
+            vv_idx[a[_F_VVIDX]:b[_F_VVIDX]], vv_sign[a[_F_VVIDX]:b[_F_VVIDX]],
+            adj_ptr[a[_F_PTR]:b[_F_PTR]], adj_idx[a[_F_ADJ]:b[_F_ADJ]], adj_n[a[_F_ADJ]:b[_F_ADJ]],
+            adj_inner[a[_F_ADJ]:b[_F_ADJ]], coal_ob[a[_F_OB]:b[_F_OB]], coal_vv[a[_F_VV]:b[_F_VV]],
+            counts[a[_F_CNT]:b[_F_CNT]], phase[v0:v1],
+            env_kind[w], gravity[w], orbit_rate[w], dt, substeps, 0, total + 1, total, rec_every, False, False,
+            r_count[w:w + 1], r_t[w], r_pos[w], r_vel[w], r_rot[w], r_omg[w], r_clear[w], r_u[w], r_force[w],
+            r_torque[w], r_weight[w], r_lyap[w], r_phase[w], acc[v0:v1], u_prev[v0:v1])
+        status[w] = st
+
+
+_world_loop_parallel = jit_parallel(_world_loop)
+
+
+def simulate_batch(scenarios: list[Scenario], *, record_every: int | None = None,
+                   record: tuple[str, ...] = _DEFAULT_FIELDS, dtype=np.float32) -> BatchResult:
+    """Simulate independent single-vehicle scenarios together on every core.
+
+    record_every: controller periods between samples (default: the first scenario's);
+    record: the fields to keep (RECORD_FIELDS), as (W, T, …) arrays of ``dtype`` (float32 by
+    default: half the memory; float64 gives the single-run recordings bit for bit). Raises
+    ValueError for a batch outside the limits in the module docstring.
+    """
+    t0 = time.perf_counter()
+    if not scenarios:
+        raise ValueError("simulate_batch: no scenarios")
+    unknown = set(record) - set(RECORD_FIELDS)
+    if unknown:
+        raise ValueError(f"record: unknown fields {sorted(unknown)}; known: {', '.join(RECORD_FIELDS)}")
+    s0 = scenarios[0]
+    worlds = []
+    for k, sc in enumerate(scenarios):
+        if len(sc.vehicles) != 1:
+            raise ValueError(f"scenarios[{k}]: a batch holds one vehicle per scenario, got {len(sc.vehicles)}")
+        if (sc.dt, sc.n_steps, sc.substeps) != (s0.dt, s0.n_steps, s0.substeps):
+            raise ValueError(f"scenarios[{k}]: dt, duration and substeps must match scenarios[0]")
+        w = pack_world(sc)
+        if w.needs_coal:
+            raise ValueError(f"scenarios[{k}]: a pair needs coal (convex hull, ellipsoid, box–box, …); "
+                             "use simulate() for it")
+        worlds.append(w)
+    W = len(worlds)
+    total = s0.n_steps
+    re = int(record_every or s0.record_every)
+    T = total // re + 2
+
+    def cat(name):
+        return np.concatenate([getattr(w, name) for w in worlds])
+
+    sizes = np.array([[len(w.veh), len(w.obs), len(w.ob_dist), len(w.vv_a), len(w.vv_ptr), len(w.vv_idx),
+                       len(w.counts), len(w.adj_idx)] for w in worlds], np.int64)
+    off = np.zeros((W + 1, sizes.shape[1]), np.int64)
+    off[1:] = np.cumsum(sizes, axis=0)
+    n_act = int(max(w.veh["n_act"].max() for w in worlds))
+
+    def buf(name, *shape):
+        if name not in record:
+            return np.zeros((W, T, 0) + shape[1:], dtype)
+        return np.zeros((W, T) + shape, dtype)
+
+    r_pos = buf("position", 1, 3)
+    r_vel = buf("velocity", 1, 3)
+    r_rot = buf("rotation", 1, 3, 3)
+    r_omg = buf("angular_velocity", 1, 3)
+    r_clear = buf("clearance", 1)
+    r_u = buf("controls", 1, n_act)
+    r_force = buf("force", 1, 3)
+    r_torque = buf("torque", 1, 3)
+    r_weight = buf("avoidance_weight", 1)
+    r_lyap = buf("lyapunov", 1)
+    r_phase = np.zeros((W, T, 0), np.int8)
+    r_count = np.zeros(W, np.int64)
+    r_t = np.zeros((W, T))
+    acc = new_accumulators(W)
+    u_prev = np.zeros((W, MAX_ACTUATORS))
+    status = np.zeros(W, np.int64)
+    pos, vel, rot, omg = cat("pos"), cat("vel"), cat("rot"), cat("omg")
+    _world_loop_parallel(
+        off, cat("veh"), cat("obs"), np.array([w.n_obs for w in worlds], np.int64), pos, vel, rot, omg,
+        cat("cstate"), cat("radii"), np.array([w.margin for w in worlds], float),
+        np.array([w.broad for w in worlds], np.int64), np.array([w.axis for w in worlds], np.int64),
+        cat("ob_analytic"), cat("ob_dist"), cat("ob_normal"), cat("ob_meas"), cat("vv_a"), cat("vv_b"),
+        cat("vv_flag"), cat("vv_dist"), cat("vv_normal"), cat("vv_ptr"), cat("vv_idx"), cat("vv_sign"),
+        cat("adj_ptr"), cat("adj_idx"), cat("adj_n"), cat("adj_inner"), cat("coal_ob"), cat("coal_vv"),
+        cat("counts"), cat("phase"), np.array([w.env_kind for w in worlds], np.int64),
+        np.array([w.gravity for w in worlds], float), np.array([w.orbit_rate for w in worlds], float),
+        float(s0.dt), int(s0.substeps), total, re,
+        r_count, r_t, r_pos, r_vel, r_rot, r_omg, r_clear, r_u, r_force, r_torque, r_weight, r_lyap, r_phase,
+        acc, u_prev, status)
+    if np.any(status != ST_DONE):
+        raise RuntimeError("simulate_batch: a world stopped early (coal pairs or pair capacity): "
+                           f"worlds {np.flatnonzero(status != ST_DONE)[:5].tolist()}")
+    n = int(r_count[0])
+    t_end = float(r_t[0, n - 1])
+    metrics = [vehicle_metrics(sc, acc[k:k + 1], pos[k:k + 1], vel[k:k + 1], rot[k:k + 1], t_end)[0]
+               for k, sc in enumerate(scenarios)]
+    records = {"position": r_pos, "velocity": r_vel, "rotation": r_rot, "angular_velocity": r_omg,
+               "clearance": r_clear, "controls": r_u, "force": r_force, "torque": r_torque,
+               "avoidance_weight": r_weight, "lyapunov": r_lyap}
+    records = {k: v[:, :n] for k, v in records.items() if k in record}
+    return BatchResult(scenarios=list(scenarios), t=r_t[0, :n].copy(), records=records, metrics=metrics,
+                       wall_time_s=time.perf_counter() - t0, vehicle_steps=W * total)
