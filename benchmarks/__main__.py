@@ -22,18 +22,21 @@ def machine() -> str:
             f"numba {numba.__version__}")
 
 
-def main(argv=None) -> int:
-    from . import closed_loop, fleet
-    print(f"machine: {machine()}")
-    rows = closed_loop.run()
+def _print(rows, label="target"):
     width = max(len(r[0]) for r in rows)
     for what, value, unit, target in rows:
-        print(f"{what:<{width}}  {value:>12,.0f} {unit:<8} target {target}")
+        fmt = f"{value:>12,.0f}" if abs(value) >= 100 else f"{value:>12.3g}"
+        print(f"{what:<{width}}  {fmt} {unit:<11} {label} {target}".rstrip(), flush=True)
+
+
+def main(argv=None) -> int:
+    from . import batch, closed_loop, fleet, latency
+    print(f"machine: {machine()}; load average {os.getloadavg()[0]:.2f} at start", flush=True)
+    _print(latency.run())
+    _print(closed_loop.run())
+    _print(batch.run())
     # fleet scaling (benchmarks/fleet.py): steps/s and cost per vehicle-step for 7 … 200 vehicles
-    rows = fleet.run()
-    width = max(len(r[0]) for r in rows)
-    for what, value, unit, note in rows:
-        print(f"{what:<{width}}  {value:>12,.0f} {unit:<8} {note}")
+    _print(fleet.run(), label="")
     return 0
 
 

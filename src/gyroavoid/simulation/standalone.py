@@ -13,6 +13,7 @@ Example::
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Iterable, Sequence
 
@@ -22,6 +23,7 @@ from ..dynamics.actuators import MAX_ACTUATORS
 from ..dynamics.external import ENV_GRAVITY, ENV_NONE, ENV_ORBIT
 from ..geometry.proximity import ProximityResult
 from ..control.underactuated import CS_INIT, CS_U, CS_UDOT
+from .._jit import jit
 from .kernel import vehicle_control
 from .spec import Environment, VehicleSpec
 from .world import CSTATE_SIZE, VEHICLE_DTYPE, _pack_vehicle
@@ -81,35 +83,77 @@ class AvoidanceController:
         """One evaluation at time t (s).
 
         position, velocity (3,) world, m and m/s; rotation (3, 3) body→world; angular_velocity
-        (3,) body, rad/s; obstacles: proximity results or (distance m, unit normal (3,) from
-        the vehicle towards the obstacle) pairs; those beyond the detection range are ignored.
+        (3,) body, rad/s; obstacles: proximity results or (distance m, normal (3,) from the
+        vehicle towards the obstacle) pairs; those beyond the detection range are ignored.
+        For the lowest latency pass ``(distances (K,), normals (K, 3))`` numpy arrays instead
+        (see :meth:`update_arrays`). Raises ValueError naming a non-finite or mis-shaped input.
         """
-        x = _arr("position", position, (3,))
-        v = _arr("velocity", velocity, (3,))
-        R = _arr("rotation", rotation, (3, 3))
-        w = _arr("angular_velocity", angular_velocity, (3,))
         obs = [(o.distance, o.normal) if isinstance(o, ProximityResult) else o for o in obstacles]
-        K = max(len(obs), 1)
-        normals = np.zeros((K, 3))
-        dists = np.zeros(K)
-        vis = np.zeros(K, np.bool_)
-        rng = self._rec[0]["detection_range"]
-        for k, (d, n) in enumerate(obs):
-            n = _arr(f"obstacles[{k}].normal", n, (3,))
-            nn = np.linalg.norm(n)
-            if nn < 1e-12 or not np.isfinite(d):
-                raise ValueError(f"obstacles[{k}]: needs a finite distance and a non-zero normal")
-            normals[k] = n / nn
-            dists[k] = d
-            vis[k] = d < rng
+        if obs:
+            dists = np.array([d for d, _ in obs], dtype=float)
+            try:
+                normals = np.array([n for _, n in obs], dtype=float).reshape(len(obs), 3)
+            except ValueError:
+                raise ValueError("obstacles: each normal must have 3 numbers") from None
+        else:
+            dists, normals = np.zeros(0), np.zeros((0, 3))
+        return self.update_arrays(t, position, velocity, rotation, angular_velocity, dists, normals)
+
+    def update_arrays(self, t: float, position, velocity, rotation, angular_velocity,
+                      distances: np.ndarray, normals: np.ndarray) -> ControlOutput:
+        """:meth:`update` with the obstacles as arrays: distances (K,) m, normals (K, 3)."""
+        x, v, R, w = (np.asarray(position, dtype=float), np.asarray(velocity, dtype=float),
+                      np.asarray(rotation, dtype=float), np.asarray(angular_velocity, dtype=float))
+        d = np.asarray(distances, dtype=float)
+        n = np.asarray(normals, dtype=float)
+        if x.shape != (3,) or v.shape != (3,) or R.shape != (3, 3) or w.shape != (3,) or \
+                n.ndim != 2 or n.shape[1:] != (3,) or d.shape != (n.shape[0],):
+            raise ValueError("AvoidanceController.update: shapes must be position (3,), velocity (3,), "
+                             "rotation (3, 3), angular_velocity (3,), distances (K,), normals (K, 3)")
         env_kind, g, rate = self._env
-        f_b, t_b, wgt, V, sat, _ = vehicle_control(self._rec[0], float(t), self.dt, x, v, R, w, self.memory,
-                                                   normals, dists, vis, len(obs), env_kind, g, rate, self._u)
-        return ControlOutput(self._u[: self.n_commands].copy(), f_b, t_b, float(wgt), float(V), bool(sat))
+        code, f_b, t_b, wgt, V, sat = _checked_step(self._rec[0], float(t), self.dt, x, v, R, w, self.memory,
+                                                    d, n, env_kind, g, rate, self._u)
+        if code:
+            raise ValueError(_ERRORS[code] if code > 0 else f"obstacles[{-code - 1}]: needs a finite distance and a "
+                             "finite, non-zero normal")
+        return ControlOutput(self._u[: self.n_commands].copy(), f_b, t_b, wgt, V, sat)
 
 
-def _arr(name, x, shape):
-    a = np.ascontiguousarray(x, dtype=float)
-    if a.shape != shape or not np.all(np.isfinite(a)):
-        raise ValueError(f"{name}: must be finite with shape {shape}, got {np.shape(x)}")
-    return a
+_ERRORS = {1: "position: must be finite", 2: "velocity: must be finite", 3: "rotation: must be finite",
+           4: "angular_velocity: must be finite", 5: "t: must be finite"}
+
+
+@jit
+def _finite(a):
+    for x in a.flat:
+        if not math.isfinite(x):
+            return False
+    return True
+
+
+@jit
+def _checked_step(rec, t, dt, x, v, R, w, memory, d, n, env_kind, g, rate, u):
+    """Validate (error code), normalise the normals, apply the detection range, run the step."""
+    z = np.zeros(3)
+    if not math.isfinite(t):
+        return 5, z, z, 0.0, 0.0, False
+    for code, a in ((1, x), (2, v), (4, w)):
+        if not _finite(a):
+            return code, z, z, 0.0, 0.0, False
+    if not _finite(R):
+        return 3, z, z, 0.0, 0.0, False
+    K = d.shape[0]
+    normals = np.zeros((max(K, 1), 3))
+    dists = np.zeros(max(K, 1))
+    vis = np.zeros(max(K, 1), np.bool_)
+    for k in range(K):
+        nn = math.sqrt(n[k, 0] ** 2 + n[k, 1] ** 2 + n[k, 2] ** 2)
+        if not (math.isfinite(d[k]) and math.isfinite(nn) and nn > 1e-12):
+            return -(k + 1), z, z, 0.0, 0.0, False
+        for c in range(3):
+            normals[k, c] = n[k, c] / nn
+        dists[k] = d[k]
+        vis[k] = d[k] < rec.detection_range
+    f_b, t_b, wgt, V, sat, _ = vehicle_control(rec, t, dt, x, v, R, w, memory, normals, dists, vis, K,
+                                               env_kind, g, rate, u)
+    return 0, f_b, t_b, wgt, V, sat
