@@ -385,3 +385,24 @@ def test_trap_apf_gets_stuck_in_the_simulator(model):
     m = simulate(generate("trap", 0, model, controller={"type": "apf"}).scenario).metrics["vehicles"][0]
     assert not m["collided"] and m["time_to_goal_s"] is None
     assert m["final_position_error_m"] > 1.0 and m["final_speed_m_s"] < 0.01
+
+
+def test_cbf_infeasibility_is_counted_in_the_simulator():
+    """A fast approach with a weak force bound: the barrier cannot be kept; the metric says so."""
+    from gyroavoid.geometry import Sphere
+    from gyroavoid.simulation import Goal, ObstacleSpec, Scenario, VehicleSpec, simulate
+    from gyroavoid.vehicles import SatelliteParams
+
+    def run(limit):
+        p = SatelliteParams()
+        ctrl = p.default_controller().with_overrides(type="cbf", cbf_force_limit=limit)
+        v = VehicleSpec(name="s", params=p, goal=Goal([3.0, 0.0, 0.0]), position=[-3.0, 0.0, 0.0],
+                        velocity=[1.5, 0.0, 0.0], controller=ctrl)
+        sc = Scenario(name="cbf-squeeze", vehicles=[v], obstacles=[ObstacleSpec(Sphere(0.8), [0.0, 0.02, 0.0])],
+                      duration=8.0, dt=0.01)
+        return simulate(sc).metrics["vehicles"][0]
+
+    weak, free = run(0.05), run(0.0)
+    assert weak["cbf_infeasible_fraction"] > 0.0
+    assert free["cbf_infeasible_fraction"] == 0.0
+    assert run(0.05)["cbf_infeasible_fraction"] == weak["cbf_infeasible_fraction"]   # deterministic
