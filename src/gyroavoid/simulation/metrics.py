@@ -7,8 +7,6 @@ only says that nothing came closer than R_b.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..geometry.so3 import rotation_angle_deg

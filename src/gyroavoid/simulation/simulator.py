@@ -143,14 +143,14 @@ class _CoalPairs:
         nn = np.linalg.norm(nrm, axis=1)
         bad = ~(np.isfinite(nn) & (nn > 1e-12))
         if bad.any():
-            # coincident centres of smooth shapes, or a failed query: the centre line separates
-            ia = np.concatenate([ob // max(M, 1), va])[bad]
-            cb = np.concatenate([w.obs["pos"][ob % max(M, 1)] if n_ob else np.zeros((0, 3)), pos[vb]])[bad]
-            c = cb - pos[ia]
-            cn = np.linalg.norm(c, axis=1)
-            c[cn < 1e-12] = [1.0, 0.0, 0.0]
-            nrm[bad] = c / np.maximum(cn, 1e-12)[:, None] * (cn >= 1e-12)[:, None] + c * (cn < 1e-12)[:, None]
-            nn[bad] = 1.0
+            # coincident centres of smooth shapes, or a failed query: use the line of centres
+            side_a = np.concatenate([ob // max(M, 1), va])
+            centre_b = np.concatenate([w.obs["pos"][ob % max(M, 1)], pos[vb]]) if n_ob else pos[vb]
+            for k in np.flatnonzero(bad):
+                c = centre_b[k] - pos[side_a[k]]
+                cn = float(np.linalg.norm(c))
+                nrm[k] = c / cn if cn > 1e-12 else (1.0, 0.0, 0.0)
+                nn[k] = 1.0
         nrm /= nn[:, None]
         w.ob_dist[ob] = dist[:n_ob]
         w.ob_normal[ob] = nrm[:n_ob]

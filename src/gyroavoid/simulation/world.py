@@ -16,7 +16,7 @@ bookkeeping the compiled loop fills every controller period:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -129,7 +129,6 @@ class World:
     obstacle_shapes: list[Shape]
     latching: Latching | None = None
     needs_coal: bool = False   # some pair of shapes has no closed form
-    vehicle_coal_kinds: bool = field(default=False, repr=False)
 
     @property
     def n_vehicles(self) -> int:
@@ -273,6 +272,5 @@ def pack_world(scenario: Scenario, broad: int = BROAD_GRID, axis: int = AXIS_REL
         env_kind=env_kind, gravity=gravity, orbit_rate=rate,
         vehicle_shapes=[v.shape for v in vs], obstacle_shapes=[o.shape for o in scenario.obstacles],
         latching=latching, needs_coal=bool(vehicle_coal or (ob_analytic == 0).any()),
-        vehicle_coal_kinds=vehicle_coal,
     )
     return w
