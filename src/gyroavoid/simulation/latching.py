@@ -4,35 +4,36 @@ A fleet assembling a structure (the segmented mirror of §VI-A, Fig. 3) ends wit
 members touching: the slots of neighbouring segments share a face (gap 0). Gyroscopic
 avoidance alone never lets two vehicles touch (the term grows as 1/d), so the last
 centimetres need a different rule. Each vehicle of a scenario with a :class:`Latching`
-table goes through three phases (per controller period, in the compiled loop):
+table goes through three phases, updated in the compiled loop for all vehicles from the
+same state at the start of each controller period (docs/fleet.md, section 4):
 
 ``FREE`` → ``LATCHING``
-    when its position error to its slot (its goal) is below ``capture_distance`` and, if
-    the goal has an attitude, its attitude error is below ``capture_angle_deg``.
+    when its position error to its slot (its goal) is below ``capture_distance``, its
+    attitude error (if the goal has an attitude) below ``capture_angle_deg``, no *inner*
+    adjacent slot is still unlatched (:func:`staging`), and neither its error e nor the
+    point e + ẋ/λ reaches into an adjacent slot (:func:`outside_adjacent_slots`).
 ``LATCHING`` → ``LATCHED``
     when the errors are below ``tolerance`` and ``tolerance_deg``; the time is recorded
     (``latched_time_s``). ``LATCHED`` is final (the latch is a mechanical event).
 ``LATCHING`` → ``FREE``
-    if the position error grows above 1.5 × ``capture_distance`` (hysteresis).
+    if the position (attitude) error grows above 1.5 × the capture distance (angle).
 
 Two vehicles *latch together* (are "mates") when their slots are adjacent — their shapes,
 placed at their goal poses, are within ``adjacency_gap`` of each other — and both are
-``LATCHING`` or ``LATCHED``. Mates are not obstacles to each other's gyroscopic term, and
-their contact does not count as a collision; it is reported separately
-(``latching_contact_min_clearance_m``). Everything else (obstacles, non-adjacent vehicles,
-adjacent vehicles still ``FREE``) stays an obstacle.
+``LATCHING`` or ``LATCHED``: their contact is intended and reported separately
+(``latching_contact_min_clearance_m``); any other contact is a collision. A latching or
+latched vehicle treats only static obstacles as obstacles and closes its gap on the path
+its capture test checked; free vehicles keep avoiding it.
 
-While latching, a vehicle closes the last gap slowly: the spring of the desired force is
-saturated and softened, f = −k σ(Δx) − k_v ẋ + … with σ(e) = e min(1, ℓ/‖e‖),
+The spring of the desired force is softened and saturated, f = −k σ(Δx) − k_v ẋ + … with
 k = min(k_x, k_v²/(4m)) (critically damped: no overshoot into the neighbour) and
-ℓ = k_v v_approach / k, so the spring pulls with at most k_v v_approach and the approach
-speed settles at ``approach_speed`` (terminal speed of the saturated spring against the
-damper). σ is the gradient of the Huber function H(e) (½‖e‖² within ℓ, ℓ‖e‖ − ½ℓ² beyond),
-so V = k H(Δx) + ½ m ‖ẋ‖² is non-increasing like eq. (9): the no-work argument is unchanged.
-With ``cruise_speed`` > 0 the same saturation (with that speed) applies while ``FREE``: the
-whole fleet then flies at most at about the cruise speed, which keeps the gyroscopic term
-(whose turning rate is k_g v_max / (m d)) from dominating the goal spring near the slots
-(docs/fleet.md, "Tuning").
+σ(e) = e min(1, ℓ/‖e‖), ℓ = k_v v / k, so the speed settles at v: ``approach_speed`` while
+latching, ``cruise_speed`` while free (when > 0; otherwise the free phase keeps the plain
+PD law). The cruise limit keeps the gyroscopic term (turning rate k_g v_max / (m d)) from
+dominating the goal spring near the slots. A vehicle waiting for an inner neighbour aims at
+its staging point, ``staging_distance`` outside its slot. σ is the gradient of the Huber
+function H(e) (½‖e‖² within ℓ, ℓ‖e‖ − ½ℓ² beyond), so V = k H(Δx) + ½ m ‖ẋ‖² is
+non-increasing like eq. (9): the no-work argument is unchanged.
 """
 from __future__ import annotations
 
