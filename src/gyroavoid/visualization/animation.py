@@ -29,9 +29,9 @@ from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
-from .figure import (ACTIVE, AZIM, ELEV, INACTIVE, LATE_OBSTACLE, OBSTACLE, _RC, _add_surfaces, _equal_axes,
-                     _is_polytope, _eye, _sample_index, _scene, _shade, vehicle_colors)
-from .meshes import shape_mesh, silhouette_edges, sphere_wireframe
+from .figure import (ACTIVE, AZIM, ELEV, INACTIVE, LATE_OBSTACLE, OBSTACLE, _RC, _add_surfaces, _equal_axes, _outline,
+                     _eye, _sample_index, _scene, _shade, vehicle_colors)
+from .meshes import shape_mesh, sphere_wireframe
 
 __all__ = ["save_animation", "frame_times", "AnimationInfo", "FORMATS", "DEFAULT_FPS", "DEFAULT_SIZE"]
 
@@ -195,10 +195,7 @@ class _AnimatedScene:
                 continue
             o_tri.append(m.polygons())
             o_col.append(np.tile(to_rgba(OBSTACLE, 0.42), (len(m.triangles), 1)))
-            if len(m.edges):
-                o_edges.append(m.edge_segments())
-            if not _is_polytope(o.shape):
-                o_edges.append(m.vertices[silhouette_edges(m, _eye())])
+            o_edges += _outline(m, o.shape)
         _add_surfaces(ax, o_tri, o_col, zorder=1)
         if o_edges:
             ax.add_collection3d(Line3DCollection(np.concatenate(o_edges), colors=[to_rgba("0.35", 0.7)],

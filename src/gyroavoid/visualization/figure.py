@@ -315,6 +315,16 @@ def _is_polytope(shape) -> bool:
     return shape.vertices() is not None
 
 
+def _outline(m, shape) -> list:
+    """The lines that outline a mesh: its sharp edges, and the silhouette of a curved shape."""
+    out = []
+    if len(m.edges):
+        out.append(m.edge_segments())
+    if not _is_polytope(shape):
+        out.append(m.vertices[silhouette_edges(m, _eye())])
+    return out
+
+
 def _add_surfaces(ax, tris: list, cols: list, zorder: float, antialiased: bool = True):
     """Triangles as one shaded collection; back faces (convex shapes, orthographic view) culled."""
     if not tris:
@@ -359,10 +369,7 @@ def _draw_scene(ax, result, colors, active):
             label = f"appears at t={o.appears_at:g} s"
             labels.append((top, f"{o.name}: {label}" if o.name else label))
         else:
-            if len(m.edges):
-                o_edges.append(m.edge_segments())
-            if not _is_polytope(o.shape):
-                o_edges.append(m.vertices[silhouette_edges(m, _eye())])
+            o_edges += _outline(m, o.shape)
     _add_surfaces(ax, o_tri, o_col, zorder=1)
     if o_edges:
         ax.add_collection3d(Line3DCollection(np.concatenate(o_edges), colors=[to_rgba("0.35", 0.7)],
@@ -420,10 +427,7 @@ def _draw_scene(ax, result, colors, active):
             m = shape_mesh(v.shape, pos[k, i], rot[k, i], resolution=res_veh)
             v_tri.append(m.polygons())
             v_col.append(np.tile(to_rgba(body, 0.9), (len(m.triangles), 1)))
-            if len(m.edges):
-                v_edges.append(m.edge_segments())
-            if not _is_polytope(v.shape):
-                v_edges.append(m.vertices[silhouette_edges(m, _eye())])
+            v_edges += _outline(m, v.shape)
     _add_surfaces(ax, v_tri, v_col, zorder=3)
     if v_edges:
         ax.add_collection3d(Line3DCollection(np.concatenate(v_edges), colors=[to_rgba("0.1", 0.8)],
