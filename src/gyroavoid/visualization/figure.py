@@ -267,8 +267,11 @@ def _summary(result) -> str:
                      else "no collision")
     else:
         parts.append(f"{len(vs)} vehicles")
+        before = num("min_clearance_before_latching_m")
         mc = num("min_clearance_m")
-        if mc:
+        if before:    # latching fleets: contact at latching is intended, report what came before
+            parts.append(f"min clearance before latching {min(before):.3g} m")
+        elif mc:
             parts.append(f"min clearance {min(mc):.3g} m")
         fe = num("final_position_error_m")
         if fe:
