@@ -275,7 +275,8 @@ def _summary(result) -> str:
             parts.append(f"min clearance {min(mc):.3g} m")
         fe = num("final_position_error_m")
         if fe:
-            parts.append(f"final position error ≤ {_g(max(fe), ' m')}")
+            worst = _g(max(fe), ' m')
+            parts.append(f"final position error {worst}" if worst.startswith("<") else f"final position error ≤ {worst}")
         reached = sum(v.get("time_to_goal_s") is not None for v in vs)
         parts.append(f"{reached}/{len(vs)} at goal")
         nc = sum(bool(v.get("collided")) for v in vs)
