@@ -272,14 +272,20 @@ def _environment(v: Any, path: str = "environment"):
         return Environment(gravity=gravity, orbit_rate=rate)
 
 
-def _shape_type(tbl: Mapping, path: str) -> str:
-    tp = _join(path, "type")
-    t = _string(_require(tbl, "type", path, f"; one of {', '.join(SHAPE_TYPES)}"), tp)
-    if t not in _SHAPE_KEYS:
-        close = difflib.get_close_matches(t, SHAPE_TYPES, n=1, cutoff=0.6)
+def _choice(tbl: Mapping, key: str, choices: Iterable[str], path: str, what: str, plural: str) -> str:
+    """The string ``tbl[key]``, which must be one of ``choices`` (with a did-you-mean hint)."""
+    choices = tuple(choices)
+    kp = _join(path, key)
+    value = _string(_require(tbl, key, path, f"; one of {', '.join(choices)}"), kp)
+    if value not in choices:
+        close = difflib.get_close_matches(value, choices, n=1, cutoff=0.6)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise ScenarioError(f"unknown shape type {t!r}{hint}; known types: {', '.join(SHAPE_TYPES)}", tp)
-    return t
+        raise ScenarioError(f"unknown {what} {value!r}{hint}; known {plural}: {', '.join(choices)}", kp)
+    return value
+
+
+def _shape_type(tbl: Mapping, path: str) -> str:
+    return _choice(tbl, "type", SHAPE_TYPES, path, "shape type", "types")
 
 
 def _shape(tbl: Mapping, t: str, path: str):
@@ -477,14 +483,7 @@ def _latching(v: Any, path: str = "latching"):
 
 
 def _kind(tbl: Mapping, kinds: Iterable[str], path: str) -> str:
-    kinds = tuple(kinds)
-    kp = _join(path, "kind")
-    k = _string(_require(tbl, "kind", path, f"; one of {', '.join(kinds)}"), kp)
-    if k not in kinds:
-        close = difflib.get_close_matches(k, kinds, n=1, cutoff=0.6)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise ScenarioError(f"unknown kind {k!r}{hint}; known kinds: {', '.join(kinds)}", kp)
-    return k
+    return _choice(tbl, "kind", kinds, path, "kind", "kinds")
 
 
 def _dims(v: Any, path: str) -> tuple[int, int, int]:
