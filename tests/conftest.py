@@ -33,3 +33,22 @@ def satellite_scenario(obstacles=(), start=(-7.0, 0.5, 0.0), attitude=None, dura
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+def small_scenario_toml(duration: float = 2.0) -> str:
+    """A short satellite run past one sphere, as TOML text (CLI and saved-run tests)."""
+    return f"""
+name = "small"
+description = "a short test run"
+duration = {duration}
+dt = 0.01
+[[vehicles]]
+name = "sat"
+model = "satellite"
+position = [-3.0, 0.2, 0.0]
+goal = {{ position = [0.0, 0.0, 0.0], attitude = [1.0, 0.0, 0.0, 0.0] }}
+[[obstacles]]
+type = "sphere"
+radius = 0.5
+position = [-1.5, 0.0, 0.0]
+"""

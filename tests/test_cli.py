@@ -12,23 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import small_scenario_toml
 from gyroavoid.cli import main
 
-SMALL = """
-name = "small"
-description = "a short test run"
-duration = 2.0
-dt = 0.01
-[[vehicles]]
-name = "sat"
-model = "satellite"
-position = [-3.0, 0.2, 0.0]
-goal = { position = [0.0, 0.0, 0.0], attitude = [1.0, 0.0, 0.0, 0.0] }
-[[obstacles]]
-type = "sphere"
-radius = 0.5
-position = [-1.5, 0.0, 0.0]
-"""
+SMALL = small_scenario_toml(2.0)
 
 # open loop, heading straight into the sphere: collides within the 2 s
 CRASH = SMALL.replace('name = "small"', 'name = "crash"').replace(

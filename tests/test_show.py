@@ -2,12 +2,12 @@
 from __future__ import annotations
 
 import json
-import textwrap
 
 import numpy as np
 import pytest
 
 from _viz_helpers import synthetic_run
+from conftest import small_scenario_toml
 from gyroavoid.cli import main
 from gyroavoid.geometry import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, Sphere, quat_to_matrix
 from gyroavoid.simulation import Goal, ObstacleSpec, Scenario, VehicleSpec
@@ -109,21 +109,7 @@ def test_show_renders_without_simulating(tmp_path, capsys, monkeypatch):
     assert not (out / "replay.html").exists()
 
 
-SMALL = textwrap.dedent("""
-    name = "small"
-    description = "a short test run"
-    duration = 1.0
-    dt = 0.01
-    [[vehicles]]
-    name = "sat"
-    model = "satellite"
-    position = [-3.0, 0.2, 0.0]
-    goal = { position = [0.0, 0.0, 0.0], attitude = [1.0, 0.0, 0.0, 0.0] }
-    [[obstacles]]
-    type = "sphere"
-    radius = 0.5
-    position = [-1.5, 0.0, 0.0]
-""")
+SMALL = small_scenario_toml(1.0)
 
 
 def test_run_then_show_after_the_scenario_file_is_gone(tmp_path, capsys):

@@ -412,6 +412,22 @@ def _reference(v: Any, vpath: str):
         return Reference(**kwargs)
 
 
+def _model_parts(tbl: Mapping, model: str, path: str):
+    """(params, controller, shape or None, shape table or None) of a vehicle or fleet table."""
+    from ..vehicles import MODELS
+    params = _params(MODELS[model], tbl.get("params", {}), path)
+    with _reraise(path, "controller"):
+        default_ctrl = params.default_controller()
+    controller = _controller(default_ctrl, tbl.get("controller", {}), path)
+    if "shape" not in tbl:
+        return params, controller, None, None
+    sp = _join(path, "shape")
+    shape_tbl = _table(tbl["shape"], sp)
+    t = _shape_type(shape_tbl, sp)
+    _check_keys(shape_tbl, ("type",) + _SHAPE_KEYS[t], sp, f" for a {t}")
+    return params, controller, _shape(shape_tbl, t, sp), shape_tbl
+
+
 def _vehicle(v: Any, i: int):
     from ..simulation.spec import VehicleSpec
     from ..vehicles import MODELS
@@ -424,17 +440,7 @@ def _vehicle(v: Any, i: int):
     model = _string(_require(tbl, "model", path, f"; one of {', '.join(sorted(MODELS))}"), mp)
     if model not in MODELS:
         raise ScenarioError(f"unknown model {model!r}; known models: {', '.join(sorted(MODELS))}", mp)
-    params = _params(MODELS[model], tbl.get("params", {}), path)
-    with _reraise(path, "controller"):
-        default_ctrl = params.default_controller()
-    controller = _controller(default_ctrl, tbl.get("controller", {}), path)
-    shape = None
-    if "shape" in tbl:
-        sp = _join(path, "shape")
-        st = _table(tbl["shape"], sp)
-        t = _shape_type(st, sp)
-        _check_keys(st, ("type",) + _SHAPE_KEYS[t], sp, f" for a {t}")
-        shape = _shape(st, t, sp)
+    params, controller, shape, _ = _model_parts(tbl, model, path)
     goal = _goal(_require(tbl, "goal", path, "; every vehicle needs a goal, e.g. "
                                              "goal = { position = [0.0, 0.0, 0.0] }"), path)
     kwargs = {}
@@ -582,18 +588,7 @@ def _fleet(v: Any, obstacles, path: str = "fleet") -> list:
         raise ScenarioError(f"unknown model {model!r}; known models: {', '.join(sorted(MODELS))}", mp)
     prefix = _name(tbl["name"], _join(path, "name")) if "name" in tbl else "v"
     seed = _integer(tbl.get("seed", 0), _join(path, "seed"), minimum=0)
-    params = _params(MODELS[model], tbl.get("params", {}), path)
-    with _reraise(path, "controller"):
-        default_ctrl = params.default_controller()
-    controller = _controller(default_ctrl, tbl.get("controller", {}), path)
-    shape = None
-    shape_tbl = None
-    if "shape" in tbl:
-        sp = _join(path, "shape")
-        shape_tbl = _table(tbl["shape"], sp)
-        t = _shape_type(shape_tbl, sp)
-        _check_keys(shape_tbl, ("type",) + _SHAPE_KEYS[t], sp, f" for a {t}")
-        shape = _shape(shape_tbl, t, sp)
+    params, controller, shape, shape_tbl = _model_parts(tbl, model, path)
     if shape is None:
         shape = params.default_shape()
     tolerance = _positive(tbl["tolerance"], _join(path, "tolerance")) if "tolerance" in tbl else None
