@@ -30,6 +30,7 @@ from ..geometry.shapes import Shape
 from .broadphase import BROAD_GRID
 from .latching import Latching, slot_adjacency, staging
 from .reference import pack_reference
+from .sensing import SP_SIZE
 from .spec import MAX_WAYPOINTS, Scenario
 
 __all__ = [
@@ -43,7 +44,8 @@ CTRL_NONE = 0
 CTRL_GYROSCOPIC = 1
 CTRL_APF = 2       # baseline: artificial potential field (control/apf.py)
 CTRL_CBF = 3       # baseline: control barrier function safety filter (control/cbf.py)
-CSTATE_SIZE = 17   # per-vehicle controller memory (Algorithm 2: f_d, c, u, u̇, ...; 16: CBF infeasible flag)
+CSTATE_SIZE = 18   # per-vehicle controller memory (Algorithm 2: f_d, c, u, u̇, ...; 16: CBF infeasible flag;
+                   # 17: thrust clamped to the envelope)
 _CTRL_CODES = {"none": CTRL_NONE, "gyroscopic": CTRL_GYROSCOPIC, "apf": CTRL_APF, "cbf": CTRL_CBF}
 VV_ANALYTIC = 1    # vv_flag bit: the closed-form kernel handles the pair
 VV_ADJACENT = 2    # vv_flag bit: the two vehicles' slots are adjacent (they may latch together)
@@ -74,6 +76,14 @@ VEHICLE_DTYPE = np.dtype([
     ("latch", np.int64), ("cap_dist", np.float64), ("cap_ang", np.float64),
     ("latch_tol", np.float64), ("latch_ang", np.float64), ("app_speed", np.float64), ("cruise_speed", np.float64),
     ("stage_pos", np.float64, 3),
+    # control bounds (docs/control-bounds.md): bounded allocation (bounded_alloc = 0: B⁺ of eq. 13),
+    # thrust box [u_lo, u_hi] N and wrench weights (6,); F_x, F_v: bounded goal force (0: linear,
+    # the paper); torque_reserve N m and the thrust envelope [env_lo, env_hi] N of the quadrotor chain
+    ("bounded_alloc", np.int64), ("u_lo", np.float64, _U), ("u_hi", np.float64, _U), ("alloc_w", np.float64, 6),
+    ("F_x", np.float64), ("F_v", np.float64), ("torque_reserve", np.float64),
+    ("env_lo", np.float64), ("env_hi", np.float64),
+    # sensing (simulation/sensing.py): has_sensor = 0: perfect sensing within detection_range
+    ("has_sensor", np.int64), ("sensor", np.float64, SP_SIZE), ("index", np.int64),
 ], align=True)
 
 OBSTACLE_DTYPE = np.dtype([
