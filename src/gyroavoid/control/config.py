@@ -44,6 +44,11 @@ class ControllerConfig:
     cbf_alpha1: float = 1.0                   # CBF: α₁, 1/s
     cbf_margin: float = 0.1                   # CBF: d_safe of the barrier h = d − d_safe, m (≥ 0)
     cbf_force_limit: float = 0.0              # CBF: bound ‖f‖ ≤ f_max on the filtered force, N (0: none)
+    # Control bounds (docs/control-bounds.md §2.2): the goal terms through the smooth limiter
+    # φ_F(y) = y / √(1 + ‖y‖²/F²); 0: unbounded, the paper's linear k_x Δx and k_v Δẋ
+    force_limit_position: float = 0.0         # F_x: bound on the position term k_x Δx, N (0: unbounded)
+    force_limit_velocity: float = 0.0         # F_v: bound on the velocity term k_v Δẋ, N (0: unbounded)
+    torque_reserve: float = 0.0               # τ_r: quadrotor roll/pitch torque kept available at any thrust, N m
 
     def with_overrides(self, **kwargs) -> "ControllerConfig":
         return replace(self, **kwargs).validated()
@@ -67,7 +72,8 @@ class ControllerConfig:
                 for x in v:
                     _check_positive(f"controller.{f.name}", x)
             elif isinstance(v, float) or isinstance(v, int) and not isinstance(v, bool):
-                if f.name in ("k_g", "gyro_force_limit", "cbf_margin", "cbf_force_limit"):
+                if f.name in ("k_g", "gyro_force_limit", "cbf_margin", "cbf_force_limit", "force_limit_position",
+                              "force_limit_velocity", "torque_reserve"):
                     if not math.isfinite(v) or v < 0.0:
                         raise ValueError(f"controller.{f.name}: must be a finite number >= 0, got {v!r}")
                 else:

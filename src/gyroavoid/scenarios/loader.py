@@ -56,11 +56,13 @@ _TOP_KEYS = ("name", "description", "duration", "dt", "substeps", "record_every"
              "environment", "vehicles", "obstacles", "fleet", "latching")
 _ENV_KEYS = ("gravity", "orbit_rate")
 _VEHICLE_KEYS = ("name", "model", "position", "velocity", "attitude", "angular_velocity", "goal",
-                 "controller", "params", "shape", "reference")
+                 "controller", "params", "shape", "reference", "sensor", "guarantee")
 _GOAL_KEYS = ("position", "attitude", "tolerance")
 _OBSTACLE_KEYS = ("type", "position", "attitude", "appears_at", "name")
 _FLEET_KEYS = ("count", "model", "name", "seed", "start", "formation", "assignment", "tolerance",
-               "controller", "params", "shape")
+               "controller", "params", "shape", "sensor", "guarantee")
+_GUARANTEE_KEYS = ("a_max", "d_safe", "speed", "solve_for", "obstacle_radius")
+_GUARANTEE_SOLVE_FOR = ("detection_range", "gain")
 _FLEET_START_KEYS = {"random_box": ("kind", "center", "size", "min_gap", "attitude"),
                      "sphere_shell": ("kind", "center", "radius", "min_gap", "attitude"),
                      "grid": ("kind", "center", "spacing", "dims", "min_gap", "attitude")}
@@ -225,7 +227,21 @@ def _coerce(v: Any, hint: Any, path: str) -> Any:
     origin = typing.get_origin(hint)
     if origin in (typing.Union, types.UnionType):
         args = [a for a in typing.get_args(hint) if a is not type(None)]
-        return _coerce(v, args[0], path) if len(args) == 1 else v
+        if len(args) == 1:
+            return _coerce(v, args[0], path)
+        # e.g. ``float | tuple[float, ...]``: one number or an array, each checked as such
+        seqs = [a for a in args if typing.get_origin(a) in (tuple, list)]
+        nums = [a for a in args if a in (float, int)]
+        if isinstance(v, list) and seqs:
+            return _coerce(v, seqs[0], path)
+        if nums and isinstance(v, (int, float)) and not isinstance(v, bool):
+            return _coerce(v, float if float in nums else int, path)
+        if seqs or nums:
+            what = (["a number" if float in nums else "an integer"] if nums else []) + \
+                (["an array of numbers" if typing.get_args(seqs[0])[:1] in ((float,), (int,)) else "an array"]
+                 if seqs else [])
+            raise ScenarioError(f"must be {' or '.join(what)}, got {_describe(v)}", path)
+        return v
     if hint is bool:
         return _boolean(v, path)
     if hint is int:
@@ -412,23 +428,97 @@ def _reference(v: Any, vpath: str):
         return Reference(**kwargs)
 
 
-def _model_parts(tbl: Mapping, model: str, path: str):
-    """(params, controller, shape or None, shape table or None) of a vehicle or fleet table."""
+def _sensor(v: Any, vpath: str):
+    """``sensor = { range, fov_deg, noise_std = [m, rad], rate_hz, memory_s, axis, seed }``."""
+    from ..simulation.sensing import SensorConfig
+
+    path = _join(vpath, "sensor")
+    tbl = _table(v, path)
+    _check_keys(tbl, _init_fields(SensorConfig), path)
+    hints = _hints(SensorConfig)
+    kwargs = {}
+    for k, val in tbl.items():
+        kp = _join(path, k)
+        if k == "seed":
+            kwargs[k] = _integer(val, kp, minimum=0)
+        else:
+            kwargs[k] = _coerce(val, hints.get(k, Any), kp)
+    with _reraise(vpath, "sensor"):
+        return SensorConfig(**kwargs).validated()
+
+
+# guaranteed_config's argument names → the scenario field each one comes from
+_GUARANTEE_SOURCES = {"a_max": "guarantee.a_max", "speed": "guarantee.speed", "d_safe": "guarantee.d_safe",
+                      "solve_for": "guarantee.solve_for", "radius": "guarantee.obstacle_radius",
+                      "k_g": "controller.k_g", "force_limit": "controller.gyro_force_limit", "v_max": "controller.v_max",
+                      "mass": "params.mass", "vehicle_radius": "shape", "k_eta": "controller.k_eta",
+                      "k_zeta": "controller.k_zeta", "detection_range": "controller.detection_range"}
+
+
+def _guarantee(v: Any, vpath: str, controller, params, shape, dt: float):
+    """``guarantee = { a_max, d_safe, speed, solve_for, obstacle_radius }``: the controller with
+    ``detection_range`` (or ``k_g``) set by :func:`~gyroavoid.control.guarantee.guaranteed_config`."""
+    from ..control.guarantee import guaranteed_config
+
+    path = _join(vpath, "guarantee")
+    tbl = _table(v, path)
+    _check_keys(tbl, _GUARANTEE_KEYS, path)
+    a_max = _positive(_require(tbl, "a_max", path, " (the lateral acceleration the avoidance can deliver, m/s²)"),
+                      _join(path, "a_max"))
+    speed = _positive(_require(tbl, "speed", path, " (the largest approach speed, m/s)"), _join(path, "speed"))
+    d_safe = _number(_require(tbl, "d_safe", path, " (the clearance to keep, m)"), _join(path, "d_safe"))
+    if d_safe < 0.0:
+        raise ScenarioError(f"must be a finite number >= 0, got {d_safe!r}", _join(path, "d_safe"))
+    radius = _positive(tbl["obstacle_radius"], _join(path, "obstacle_radius")) if "obstacle_radius" in tbl \
+        else math.inf
+    solve_for = _choice(tbl, "solve_for", _GUARANTEE_SOLVE_FOR, path, "solve_for", "values") \
+        if "solve_for" in tbl else "detection_range"
+    try:
+        return guaranteed_config(controller, mass=params.mass, a_max=a_max, speed=speed, d_safe=d_safe, dt=dt,
+                                 solve_for=solve_for, fully_actuated=bool(params.fully_actuated), radius=radius,
+                                 vehicle_radius=shape.bounding_radius)
+    except ScenarioError:
+        raise
+    except ValueError as err:
+        msg = " ".join(str(err).split())
+        m = re.match(r"^([A-Za-z_][\w.\[\]]*): (.*)$", msg)
+        if m and (m.group(1) in _GUARANTEE_SOURCES or m.group(1).startswith("controller.")):
+            field = _GUARANTEE_SOURCES.get(m.group(1), m.group(1))
+            where = _join(vpath, field)
+            suffix = "" if field.startswith("guarantee.") else " (with the guarantee table applied)"
+            raise ScenarioError(m.group(2) + suffix, where) from err
+        raise ScenarioError(msg, path) from err
+
+
+def _model_parts(tbl: Mapping, model: str, path: str, dt: float):
+    """(params, controller, shape or None, shape table or None, sensor or None) of a vehicle or fleet table.
+
+    The ``guarantee`` table, if any, is applied to the controller here (it needs the
+    scenario's controller period ``dt`` and the vehicle's shape).
+    """
     from ..vehicles import MODELS
     params = _params(MODELS[model], tbl.get("params", {}), path)
     with _reraise(path, "controller"):
         default_ctrl = params.default_controller()
     controller = _controller(default_ctrl, tbl.get("controller", {}), path)
-    if "shape" not in tbl:
-        return params, controller, None, None
-    sp = _join(path, "shape")
-    shape_tbl = _table(tbl["shape"], sp)
-    t = _shape_type(shape_tbl, sp)
-    _check_keys(shape_tbl, ("type",) + _SHAPE_KEYS[t], sp, f" for a {t}")
-    return params, controller, _shape(shape_tbl, t, sp), shape_tbl
+    shape = shape_tbl = None
+    if "shape" in tbl:
+        sp = _join(path, "shape")
+        shape_tbl = _table(tbl["shape"], sp)
+        t = _shape_type(shape_tbl, sp)
+        _check_keys(shape_tbl, ("type",) + _SHAPE_KEYS[t], sp, f" for a {t}")
+        shape = _shape(shape_tbl, t, sp)
+    sensor = _sensor(tbl["sensor"], path) if "sensor" in tbl else None
+    if "guarantee" in tbl:
+        controller = _guarantee(tbl["guarantee"], path, controller, params,
+                                shape if shape is not None else params.default_shape(), dt)
+        if sensor is not None and sensor.range is not None and sensor.range < controller.detection_range:
+            raise ScenarioError(f"{sensor.range!r} m is below the detection range the guarantee needs "
+                                f"({controller.detection_range:.4g} m)", _join(path, "sensor.range"))
+    return params, controller, shape, shape_tbl, sensor
 
 
-def _vehicle(v: Any, i: int):
+def _vehicle(v: Any, i: int, dt: float):
     from ..simulation.spec import VehicleSpec
     from ..vehicles import MODELS
 
@@ -440,7 +530,7 @@ def _vehicle(v: Any, i: int):
     model = _string(_require(tbl, "model", path, f"; one of {', '.join(sorted(MODELS))}"), mp)
     if model not in MODELS:
         raise ScenarioError(f"unknown model {model!r}; known models: {', '.join(sorted(MODELS))}", mp)
-    params, controller, shape, _ = _model_parts(tbl, model, path)
+    params, controller, shape, _, sensor = _model_parts(tbl, model, path, dt)
     goal = _goal(_require(tbl, "goal", path, "; every vehicle needs a goal, e.g. "
                                              "goal = { position = [0.0, 0.0, 0.0] }"), path)
     kwargs = {}
@@ -452,7 +542,8 @@ def _vehicle(v: Any, i: int):
     if "reference" in tbl:
         kwargs["reference"] = _reference(tbl["reference"], path)
     with _reraise(path):
-        return VehicleSpec(name=name, params=params, goal=goal, controller=controller, shape=shape, **kwargs)
+        return VehicleSpec(name=name, params=params, goal=goal, controller=controller, shape=shape, sensor=sensor,
+                           **kwargs)
 
 
 def _obstacle(v: Any, j: int):
@@ -573,7 +664,7 @@ def _fleet_formation(v: Any, count: int, shape_tbl: Mapping | None, path: str):
     return FleetFormation(**kw)
 
 
-def _fleet(v: Any, obstacles, path: str = "fleet") -> list:
+def _fleet(v: Any, obstacles, dt: float, path: str = "fleet") -> list:
     """``[fleet]``: a generated fleet of identical vehicles (see :mod:`gyroavoid.scenarios.fleet`)."""
     from ..simulation.spec import Goal, VehicleSpec
     from ..vehicles import MODELS
@@ -588,7 +679,7 @@ def _fleet(v: Any, obstacles, path: str = "fleet") -> list:
         raise ScenarioError(f"unknown model {model!r}; known models: {', '.join(sorted(MODELS))}", mp)
     prefix = _name(tbl["name"], _join(path, "name")) if "name" in tbl else "v"
     seed = _integer(tbl.get("seed", 0), _join(path, "seed"), minimum=0)
-    params, controller, shape, shape_tbl = _model_parts(tbl, model, path)
+    params, controller, shape, shape_tbl, sensor = _model_parts(tbl, model, path, dt)
     if shape is None:
         shape = params.default_shape()
     tolerance = _positive(tbl["tolerance"], _join(path, "tolerance")) if "tolerance" in tbl else None
@@ -615,7 +706,7 @@ def _fleet(v: Any, obstacles, path: str = "fleet") -> list:
             goal_kw = {"tolerance": tolerance} if tolerance is not None else {}
             goal = Goal(position=goals[g], attitude=goal_atts[g] if params.fully_actuated else None, **goal_kw)
             out.append(VehicleSpec(name=f"{prefix}{k:0{width}d}", params=params, goal=goal, position=starts[k],
-                                   attitude=atts[k], controller=controller, shape=shape))
+                                   attitude=atts[k], controller=controller, shape=shape, sensor=sensor))
     return out
 
 
@@ -772,7 +863,7 @@ def _scenario(data: Mapping[str, Any]):
     vehicles = []
     seen: dict[str, int] = {}
     for i, rv in enumerate(raw_vehicles):
-        spec = _vehicle(rv, i)
+        spec = _vehicle(rv, i, dt)
         if spec.name in seen:
             raise ScenarioError(f"duplicate vehicle name {spec.name!r} (also vehicles[{seen[spec.name]}].name)",
                                 f"vehicles[{i}].name")
@@ -781,7 +872,7 @@ def _scenario(data: Mapping[str, Any]):
     raw_obstacles = _array_of_tables(tbl["obstacles"], "obstacles") if "obstacles" in tbl else []
     obstacles = [_obstacle(ro, j) for j, ro in enumerate(raw_obstacles)]
     if "fleet" in tbl:
-        for spec in _fleet(tbl["fleet"], obstacles):
+        for spec in _fleet(tbl["fleet"], obstacles, dt):
             if spec.name in seen:
                 raise ScenarioError(f"generated vehicle name {spec.name!r} is also vehicles[{seen[spec.name]}].name; "
                                     "choose another fleet name prefix", "fleet.name")

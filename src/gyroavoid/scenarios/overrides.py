@@ -1,9 +1,9 @@
 """``KEY=VALUE`` overrides of scenario fields, as given on the command line (``--set``).
 
 KEY is a dotted path into the scenario's TOML tables. A path that starts with a vehicle
-table (``controller``, ``params``, ``goal``, ``shape``, ``reference``, ``position``, ...) and
-no index applies to every vehicle; ``vehicles[1].controller.k_g`` to one; ``obstacles[0].radius``
-to one obstacle; top-level keys (``dt``, ``duration``, ...) as they are. VALUE is read as a
+table (``controller``, ``params``, ``goal``, ``shape``, ``reference``, ``sensor``, ``guarantee``,
+``position``, ...) and no index applies to every vehicle; ``vehicles[1].controller.k_g`` to
+one; ``obstacles[0].radius`` to one obstacle; top-level keys (``dt``, ``duration``, ...) as they are. VALUE is read as a
 TOML value (``0.5``, ``"smooth"``, ``[1, 2, 3]``, ``true``); a bare word is taken as a string.
 """
 from __future__ import annotations
@@ -18,7 +18,7 @@ from ..errors import ScenarioError
 __all__ = ["parse_value", "apply_overrides"]
 
 _VEHICLE_KEYS = {"name", "model", "position", "velocity", "attitude", "angular_velocity", "goal",
-                 "controller", "params", "shape", "reference"}
+                 "controller", "params", "shape", "reference", "sensor", "guarantee"}
 _INDEXED = re.compile(r"^(vehicles|obstacles)\[(\d+)\]$")
 
 

@@ -102,8 +102,9 @@ def _control_info(params) -> dict:
     """Actuator count, name, unit and limits of a vehicle parameter set."""
     if getattr(params, "fully_actuated", True):
         n = int(np.asarray(params.allocation_matrix()).shape[1])
-        lo, hi = getattr(params, "thrust_min", None), getattr(params, "thrust_max", None)
-        limits = (float(lo if lo is not None else -hi), float(hi)) if hi is not None else None
+        bounds = params.thrust_bounds() if hasattr(params, "thrust_bounds") else None
+        # per-thruster bounds: the widest range (the plot's axis limits)
+        limits = (float(np.min(bounds[0])), float(np.max(bounds[1]))) if bounds is not None else None
         return dict(fully_actuated=True, n_controls=n, control_name="thrust", control_unit="N",
                     control_limits=limits)
     lo, hi = getattr(params, "rotor_speed_min", None), getattr(params, "rotor_speed_max", None)

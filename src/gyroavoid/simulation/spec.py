@@ -14,6 +14,7 @@ import numpy as np
 
 from ..control.config import ControllerConfig
 from ..geometry.shapes import Shape
+from .sensing import SensorConfig
 
 __all__ = ["Goal", "VehicleSpec", "ObstacleSpec", "Environment", "Scenario", "Reference", "MAX_WAYPOINTS"]
 
@@ -69,6 +70,7 @@ class VehicleSpec:
     controller: ControllerConfig | None = None   # None: the model's default
     shape: Shape | None = None                   # None: the model's default
     reference: "Reference | None" = None         # track x_r(t) instead of resting at the goal
+    sensor: SensorConfig | None = None           # None: perfect sensing within the detection range
 
     def __post_init__(self):
         object.__setattr__(self, "position", _vec("position", self.position))
@@ -81,6 +83,20 @@ class VehicleSpec:
         self.controller.validated()
         if self.shape is None:
             object.__setattr__(self, "shape", self.params.default_shape())
+        if self.sensor is not None:
+            if not isinstance(self.sensor, SensorConfig):
+                raise ValueError(f"sensor: must be a SensorConfig or None, got {type(self.sensor).__name__}")
+            self.sensor.validated()
+        envelope = getattr(self.params, "thrust_envelope", None)
+        if envelope is not None:   # the quadrotor: the thrust range must hold the torque reserve
+            envelope(self.controller.torque_reserve)
+
+    @property
+    def sensing_range(self) -> float:
+        """How far this vehicle sees obstacles, m: the sensor's range, else the detection range."""
+        if self.sensor is not None and self.sensor.range is not None:
+            return float(self.sensor.range)
+        return float(self.controller.detection_range)
 
 
 @dataclass(frozen=True, eq=False)

@@ -52,7 +52,7 @@ class AvoidanceController:
         self.vehicle = vehicle
         self.dt = float(dt)
         self._rec = np.zeros(1, VEHICLE_DTYPE)
-        _pack_vehicle(self._rec[0], vehicle)
+        _pack_vehicle(self._rec[0], vehicle, self.dt, 0)
         self.n_commands = int(self._rec[0]["n_act"])
         env = environment or Environment()
         if env.gravity is not None:

@@ -24,13 +24,14 @@ from ..control.activation import ACTIVATION_ON_OFF, ACTIVATION_SMOOTH
 from ..control.gyroscopic import VD_BRAKE, VD_PROJECT
 from ..control.moving import AXIS_RELATIVE
 from ..dynamics.actuators import MAX_ACTUATORS, allocation_pseudo_inverse
+from ..dynamics.bounded_allocation import force_priority_weights
 from ..dynamics.external import ENV_GRAVITY, ENV_NONE, ENV_ORBIT
 from ..geometry.distance_kernels import is_analytic_pair
 from ..geometry.shapes import Shape
 from .broadphase import BROAD_GRID
 from .latching import Latching, slot_adjacency, staging
 from .reference import pack_reference
-from .sensing import SP_SIZE
+from .sensing import SP_SIZE, SensorConfig
 from .spec import MAX_WAYPOINTS, Scenario
 
 __all__ = [
@@ -161,7 +162,18 @@ class World:
         self.coal_vv = np.zeros(cap, np.int64)
 
 
-def _pack_vehicle(rec, spec) -> None:
+def _pack_vehicle(rec, spec, dt: float, index: int) -> None:
+    """Fill one VEHICLE_DTYPE record from a VehicleSpec.
+
+    ``dt``: the controller period (s; the sensor's update interval is a whole number of
+    them); ``index``: the vehicle's index in its scenario (it seeds the sensor noise, so it
+    must be the same in the single-run and batch paths). Control bounds
+    (docs/control-bounds.md): ``bounded_alloc`` = 1 iff the satellite has ``thrust_max``,
+    ``u_lo``/``u_hi`` its thrust box (first n_act entries), ``alloc_w`` the wrench weights;
+    ``F_x``, ``F_v``, ``torque_reserve`` from the controller (0: unbounded); the quadrotor's
+    thrust envelope ``env_lo``/``env_hi`` (N, env_lo ≥ u_floor); ``has_sensor`` = 0 (perfect
+    sensing) leaves ``sensor`` holding the pass-through defaults.
+    """
     p = spec.params
     c = spec.controller
     rec["mass"] = p.mass
@@ -176,9 +188,27 @@ def _pack_vehicle(rec, spec) -> None:
         rec["n_act"] = B.shape[1]
         rec["B"][:, : B.shape[1]] = B
         rec["B_pinv"][: B.shape[1], :] = Bp
+        bounds = p.thrust_bounds() if hasattr(p, "thrust_bounds") else None
+        rec["bounded_alloc"] = 0 if bounds is None else 1
+        rec["u_lo"][:] = 0.0
+        rec["u_hi"][:] = 0.0
+        if bounds is not None:
+            rec["u_lo"][: B.shape[1]] = bounds[0]
+            rec["u_hi"][: B.shape[1]] = bounds[1]
+        rec["alloc_w"] = p.allocation_weight_vector() if hasattr(p, "allocation_weight_vector") \
+            else force_priority_weights(0.01)
+        rec["env_lo"], rec["env_hi"] = 0.0, 0.0
     else:
         rec["model"] = MODEL_UNDERACTUATED
         p.pack(rec)
+        rec["bounded_alloc"] = 0
+        rec["u_lo"][:] = 0.0
+        rec["u_hi"][:] = 0.0
+        rec["alloc_w"] = force_priority_weights(0.01)
+        try:
+            rec["env_lo"], rec["env_hi"] = p.thrust_envelope(c.torque_reserve)
+        except ValueError as err:
+            raise ValueError(f"vehicles[{index}] ({spec.name!r}): {err}") from None
     rec["controller"] = _CTRL_CODES[c.type]
     rec["apf_gain"], rec["apf_range"] = c.apf_gain, c.apf_range
     rec["cbf_alpha0"], rec["cbf_alpha1"] = c.cbf_alpha0, c.cbf_alpha1
@@ -188,6 +218,12 @@ def _pack_vehicle(rec, spec) -> None:
     rec["k_eta"], rec["k_zeta"] = c.k_eta, c.k_zeta
     rec["k_g"], rec["v_max"], rec["detection_range"] = c.k_g, c.v_max, c.detection_range
     rec["gyro_force_limit"] = c.gyro_force_limit
+    rec["F_x"], rec["F_v"] = c.force_limit_position, c.force_limit_velocity
+    rec["torque_reserve"] = c.torque_reserve
+    sensor = spec.sensor if getattr(spec, "sensor", None) is not None else SensorConfig()
+    rec["has_sensor"] = 0 if getattr(spec, "sensor", None) is None else 1
+    rec["sensor"] = sensor.packed(dt, c.detection_range)
+    rec["index"] = int(index)
     rec["activation"] = ACTIVATION_SMOOTH if c.activation == "smooth" else ACTIVATION_ON_OFF
     rec["distance_band"], rec["heading_band"] = c.distance_band, c.heading_band
     rec["vd_rule"] = VD_PROJECT if c.desired_velocity == "project" else VD_BRAKE
@@ -227,7 +263,7 @@ def pack_world(scenario: Scenario, broad: int = BROAD_GRID, axis: int = AXIS_REL
     latching = getattr(scenario, "latching", None)
     veh = np.zeros(N, VEHICLE_DTYPE)
     for i, spec in enumerate(vs):
-        _pack_vehicle(veh[i], spec)
+        _pack_vehicle(veh[i], spec, scenario.dt, i)
         _pack_latching(veh[i], latching)
     M = len(scenario.obstacles)
     obs = np.zeros(max(M, 1), OBSTACLE_DTYPE)
@@ -270,7 +306,7 @@ def pack_world(scenario: Scenario, broad: int = BROAD_GRID, axis: int = AXIS_REL
         omg=np.array([v.angular_velocity for v in vs], float).reshape(N, 3),
         cstate=np.zeros((N, CSTATE_SIZE)),
         radii=np.array([v.shape.bounding_radius for v in vs], float).reshape(N),
-        margin=max(float(v.controller.detection_range) for v in vs),
+        margin=max(max(float(v.controller.detection_range), v.sensing_range) for v in vs),
         broad=int(broad), axis=int(axis),
         ob_analytic=ob_analytic, ob_dist=np.zeros(N * M), ob_normal=np.zeros((N * M, 3)),
         ob_meas=np.zeros(N * M, np.int64),

@@ -30,6 +30,11 @@ detection range; smooth fade over the outer half, as the activation): it balance
 ≈ 2 m/s² ≈ 1 N from 1 m/s, within the gyroscopic bound's scale), margin 0.1 m, and
 ‖f_d‖ ≤ 9.81 N = 2 m g (total thrust, since ‖f‖ = u for this model; the rotors give up to
 ≈ 50 N but the mixer needs headroom for torques).
+
+Rotor limits: ``rotor_speed_min``/``rotor_speed_max`` (rad/s), or both at once as
+``rotor_speed_limits = (min, max)``. The backstepping chain keeps its thrust inside
+:meth:`QuadrotorParams.thrust_envelope`, the range that leaves the controller's
+``torque_reserve`` of roll/pitch torque available (docs/control-bounds.md §2.2).
 """
 from __future__ import annotations
 
@@ -58,9 +63,33 @@ class QuadrotorParams:
     rotor_speed_max: float = 1500.0                         # rad/s
     yaw_damping: float = 2.0                                # k_yaw of Algorithm 2's yaw-rate damping, 1/s
     thrust_floor: float = 0.05                              # u is kept above this before dividing, N
+    rotor_speed_limits: tuple[float, float] | None = None   # (min, max) rad/s: sets rotor_speed_min/max
 
     model_name = "quadrotor"
     fully_actuated = False
+
+    def __post_init__(self):
+        lim = self.rotor_speed_limits
+        if lim is None:
+            return
+        if isinstance(lim, (str, bytes)) or not hasattr(lim, "__len__") or len(lim) != 2:
+            raise ValueError(f"params.rotor_speed_limits: must be [min, max] (rad/s), got {lim!r}")
+        lo, hi = lim
+        for i, x in enumerate((lo, hi)):
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0.0:
+                raise ValueError(f"params.rotor_speed_limits[{i}]: must be a finite number >= 0, got {x!r}")
+        lo, hi = float(lo), float(hi)
+        if not lo < hi:
+            raise ValueError(f"params.rotor_speed_limits: min must be below max, got [{lo!r}, {hi!r}]")
+        # an explicit rotor_speed_min/max that disagrees (a value other than the class default)
+        for name, v in (("rotor_speed_min", lo), ("rotor_speed_max", hi)):
+            given = getattr(self, name)
+            if given != v and given != getattr(type(self), name):
+                raise ValueError(f"params.rotor_speed_limits: give rotor_speed_limits or {name}, not both "
+                                 f"({name} = {given!r}, rotor_speed_limits = [{lo!r}, {hi!r}])")
+        object.__setattr__(self, "rotor_speed_limits", (lo, hi))
+        object.__setattr__(self, "rotor_speed_min", lo)
+        object.__setattr__(self, "rotor_speed_max", hi)
 
     def validated(self) -> "QuadrotorParams":
         for name in ("mass", "arm", "rotor_radius", "k_t", "k_m", "rotor_speed_max", "yaw_damping",
@@ -75,6 +104,27 @@ class QuadrotorParams:
         if self.rotor_speed_min >= self.rotor_speed_max:
             raise ValueError("params.rotor_speed_min: must be below rotor_speed_max")
         return self
+
+    def thrust_envelope(self, torque_reserve: float = 0.0) -> tuple[float, float]:
+        """(lo, hi) N: the total-thrust range of Algorithm 2's chain (docs/control-bounds.md §2.2).
+
+        [4k_tω_min² + τ_r/l, 4k_tω_max² − τ_r/l] (control.saturation.thrust_envelope), with lo
+        raised to ``thrust_floor``. ValueError naming ``controller.torque_reserve`` (or
+        ``params.thrust_floor``) when the range is empty.
+        """
+        tr = float(torque_reserve)
+        lo = 4.0 * self.k_t * self.rotor_speed_min * self.rotor_speed_min
+        hi = 4.0 * self.k_t * self.rotor_speed_max * self.rotor_speed_max
+        m = tr / self.arm
+        if lo + m >= hi - m:
+            raise ValueError(f"controller.torque_reserve: {tr:g} N m does not fit the rotors' thrust range "
+                             f"[{lo:.4g}, {hi:.4g}] N (it needs torque_reserve / arm = {m:.4g} N at each end; "
+                             f"at most {0.5 * (hi - lo) * self.arm:.4g} N m)")
+        lo, hi = max(lo + m, self.thrust_floor), hi - m
+        if lo >= hi:
+            raise ValueError(f"params.thrust_floor: {self.thrust_floor:g} N leaves no thrust range below "
+                             f"{hi:.4g} N (4 k_t rotor_speed_max² − torque_reserve / arm)")
+        return lo, hi
 
     @property
     def hover_rotor_speed(self) -> float:

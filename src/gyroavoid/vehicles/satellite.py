@@ -17,8 +17,16 @@ nowhere else:
   reaches k_x × 7 m (the Fig. 2 start distance) at d ≈ 0.4 m and stops a head-on approach
   at ≈ 1 m/s at 0.17 m; CBF α₀ = 0.25 1/s², α₁ = 1 1/s (double root at 0.5 1/s, about the
   position loop's 0.45 rad/s, so the barrier brakes no harder than the goal loop
-  accelerates: ≈ 1 m/s² from 1 m/s), margin 0.1 m, no force bound (this model has no
-  thrust limits).
+  accelerates: ≈ 1 m/s² from 1 m/s), margin 0.1 m, no force bound (the default model has
+  no thrust limits).
+
+Thrust bounds (docs/control-bounds.md §1): by default the thrusts are unbounded and allocated
+with the pseudo-inverse of eq. (13), as in the paper. ``thrust_max`` (N; one number for all
+thrusters or one per thruster) bounds them to [thrust_min, thrust_max] (thrust_min default 0:
+one-way thrusters) and selects the bounded allocation, which shares an unreachable wrench's
+error by ``allocation_weights`` (6 weights on the rows τ_x, τ_y, τ_z, f_x, f_y, f_z; default
+:func:`~gyroavoid.dynamics.bounded_allocation.force_priority_weights` (0.01): 1 N of force
+error costs as much as 0.01 N m of torque error).
 """
 from __future__ import annotations
 
@@ -28,6 +36,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..control.config import ControllerConfig
+from ..dynamics.actuators import MAX_ACTUATORS
+from ..dynamics.bounded_allocation import bounded_allocation, force_priority_weights
 from ..geometry.shapes import Box, Shape
 
 __all__ = ["SatelliteParams", "satellite_allocation_matrix"]
@@ -55,9 +65,19 @@ class SatelliteParams:
     h: float = 0.1                                     # vertical thruster offset, m
     size: tuple[float, float, float] = (0.3, 0.3, 0.3)  # body box side lengths, m
     allocation: tuple[tuple[float, ...], ...] | None = None  # custom B (6 x c); None: §VI-A's B(a, h)
+    thrust_max: float | tuple[float, ...] | None = None  # N, all thrusters or one each; None: unbounded (eq. 13's B⁺)
+    thrust_min: float | tuple[float, ...] = 0.0          # N, all thrusters or one each (used only with thrust_max)
+    allocation_weights: tuple[float, ...] | None = None  # 6 wrench weights [τ x, y, z; f x, y, z]; None: the default
 
     model_name = "satellite"
     fully_actuated = True
+
+    def __post_init__(self):
+        # arrays and lists (from code) become tuples, so the parameter set stays hashable
+        for name in ("thrust_max", "thrust_min", "allocation_weights"):
+            v = getattr(self, name)
+            if isinstance(v, (list, np.ndarray)):
+                object.__setattr__(self, name, tuple(np.asarray(v).reshape(-1).tolist()))
 
     def validated(self) -> "SatelliteParams":
         _pos("params.mass", self.mass)
@@ -69,7 +89,63 @@ class SatelliteParams:
         _pos("params.h", self.h)
         for i, s in enumerate(self.size):
             _pos(f"params.size[{i}]", s)
+        self._validate_thrust()
         return self
+
+    def _validate_thrust(self) -> None:
+        if self.allocation_weights is not None:
+            w = _numbers("params.allocation_weights", self.allocation_weights)
+            if len(w) != 6:
+                raise ValueError(f"params.allocation_weights: must have 6 numbers (torque x, y, z; force x, y, z), "
+                                 f"got {len(w)}")
+            for i, x in enumerate(w):
+                _pos(f"params.allocation_weights[{i}]", x)
+        if self.thrust_max is None:
+            lo = _numbers("params.thrust_min", self.thrust_min)
+            if any(x != 0.0 for x in lo):
+                raise ValueError("params.thrust_min: needs thrust_max (without it the thrusts are unbounded, "
+                                 "allocated with the pseudo-inverse of eq. 13)")
+            return
+        try:
+            B = self.allocation_matrix()
+        except (TypeError, ValueError):
+            raise ValueError("params.allocation: must be a 6 x c matrix of numbers") from None
+        if B.ndim != 2 or B.shape[0] != 6 or B.shape[1] < 1:
+            raise ValueError(f"params.allocation: must be a 6 x c matrix, got shape {B.shape}")
+        if B.shape[1] > MAX_ACTUATORS:
+            raise ValueError(f"params.allocation: at most {MAX_ACTUATORS} actuators are supported, got {B.shape[1]}")
+        if not np.all(np.isfinite(B)):
+            raise ValueError("params.allocation: must contain finite numbers")
+        c = B.shape[1]
+        hi = _bound("params.thrust_max", self.thrust_max, c)
+        lo = _bound("params.thrust_min", self.thrust_min, c)
+        for i in range(c):
+            if not hi[i] > lo[i]:
+                which = "" if c == 1 or (_is_scalar(self.thrust_max) and _is_scalar(self.thrust_min)) else f"[{i}]"
+                raise ValueError(f"params.thrust_max{which}: must exceed thrust_min{which} ({float(lo[i])!r} N), "
+                                 f"got {float(hi[i])!r}")
+        if np.all(lo <= 0.0) and np.all(hi >= 0.0):
+            return   # u = 0 is admissible: the zero wrench is reachable
+        _, err, _ = bounded_allocation(B, np.zeros(6), lo, hi)
+        scale = float(np.abs(B).sum(axis=0).max()) * float(max(np.abs(lo).max(), np.abs(hi).max()))
+        if not err <= 1e-9 * max(1.0, scale):
+            raise ValueError("params.thrust_min: the thrusters cannot produce a zero wrench within "
+                             f"[thrust_min, thrust_max] (smallest wrench error {err:.3g}); the vehicle could "
+                             "never hold still")
+
+    def thrust_bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(lo (c,), hi (c,)) N of the bounded allocation, or None when the thrusts are unbounded."""
+        if self.thrust_max is None:
+            return None
+        c = self.allocation_matrix().shape[1]
+        return (_bound("params.thrust_min", self.thrust_min, c),
+                _bound("params.thrust_max", self.thrust_max, c))
+
+    def allocation_weight_vector(self) -> np.ndarray:
+        """The (6,) wrench weights of the bounded allocation (the default when none are given)."""
+        if self.allocation_weights is None:
+            return force_priority_weights(0.01)
+        return np.array(self.allocation_weights, dtype=float)
 
     def allocation_matrix(self) -> np.ndarray:
         if self.allocation is not None:
@@ -85,6 +161,37 @@ class SatelliteParams:
             type="gyroscopic", k_x=1.0, k_v=3.0, K_R=(0.2, 0.2, 0.2), K_omega=(0.3, 0.3, 0.3),
             k_g=10.0, v_max=0.5, detection_range=2.0, activation="on-off",
             apf_gain=0.5, apf_range=1.5, cbf_alpha0=0.25, cbf_alpha1=1.0, cbf_margin=0.1, cbf_force_limit=0.0)
+
+
+def _is_scalar(x) -> bool:
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))
+
+
+def _numbers(name, x) -> tuple[float, ...]:
+    """A number or a sequence of numbers as a tuple of finite floats (ValueError naming ``name``)."""
+    if _is_scalar(x):
+        items = [x]
+    elif isinstance(x, (tuple, list, np.ndarray)):
+        items = list(np.asarray(x, dtype=object).reshape(-1)) if isinstance(x, np.ndarray) else list(x)
+    else:
+        raise ValueError(f"{name}: must be a number or an array of numbers, got {x!r}")
+    out = []
+    for i, v in enumerate(items):
+        where = name if _is_scalar(x) else f"{name}[{i}]"
+        if not _is_scalar(v) or not math.isfinite(float(v)):
+            raise ValueError(f"{where}: must be a finite number, got {v!r}")
+        out.append(float(v))
+    return tuple(out)
+
+
+def _bound(name, x, c: int) -> np.ndarray:
+    """A thrust bound: one number for all c thrusters, or c numbers → (c,) floats."""
+    v = _numbers(name, x)
+    if _is_scalar(x):
+        return np.full(c, v[0])
+    if len(v) != c:
+        raise ValueError(f"{name}: must be one number or one per thruster ({c}), got {len(v)}")
+    return np.array(v)
 
 
 def _pos(name, x):
