@@ -579,3 +579,22 @@ def test_cli_run_with_the_new_fields(tmp_path, capsys):
     (v,) = scene["vehicles"]
     assert v["control_limits"] == [0.0, 2.0]
     assert v["detection_range"] == pytest.approx(_guaranteed(loads_scenario(sat()).vehicles[0]).detection_range)
+
+
+# --------------------------------------------------------------------------- the README's example
+
+def test_readme_bounds_example_loads():
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = readme[readme.index("**Control bounds and sensing**"):]
+    block = re.search(r"```toml\n(.*?)```", section, flags=re.S).group(1)
+    (v,) = loads_scenario(HEAD + block).vehicles
+    assert v.params.thrust_max == 1.0 and v.params.thrust_min == 0.0
+    np.testing.assert_array_equal(v.params.allocation_weight_vector(), v.params.allocation_weights)
+    assert v.params.allocation_weights == tuple(SatelliteParams().allocation_weight_vector())   # "the default"
+    assert v.controller.force_limit_position == 1.5 and v.controller.force_limit_velocity == 1.5
+    assert v.sensor == SensorConfig(range=3.0, fov_deg=120.0, noise_std=(0.01, 0.005), rate_hz=20.0, memory_s=1.0)
+    base = v.params.default_controller().with_overrides(force_limit_position=1.5, force_limit_velocity=1.5)
+    assert v.controller == _guaranteed(v, base=base)

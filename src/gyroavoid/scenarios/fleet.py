@@ -15,6 +15,8 @@
     shape = { type = "hexagonal_prism", circumradius = 0.3, thickness = 0.1 }
     params = { … }                     # fields of the model's parameters
     controller = { … }                 # ControllerConfig fields
+    sensor = { … }                     # SensorConfig fields (optional, docs/control-bounds.md §7)
+    guarantee = { … }                  # a_max, d_safe, speed, solve_for, obstacle_radius (optional)
 
 Start distributions (``start.kind``): ``random_box`` (uniform in ``size`` around ``center``,
 drawn one vehicle at a time and redrawn — deterministically, from ``seed`` — while its

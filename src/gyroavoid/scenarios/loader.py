@@ -812,8 +812,14 @@ def scenario_from_dict(data: Mapping[str, Any], *, source: str | None = None):
     ``velocity``, ``attitude`` (unit quaternion w, x, y, z), ``angular_velocity`` (body),
     ``goal = { position, attitude?, tolerance? }``, ``controller`` (ControllerConfig fields,
     merged over the model's default; ``K_R``/``K_omega`` take a number or 3), ``params``
-    (fields of the model's parameter dataclass), ``shape`` (``{ type = ..., ... }``) and
-    ``reference`` (fields of :class:`~gyroavoid.simulation.spec.Reference`).
+    (fields of the model's parameter dataclass), ``shape`` (``{ type = ..., ... }``),
+    ``reference`` (fields of :class:`~gyroavoid.simulation.spec.Reference`), ``sensor``
+    (fields of :class:`~gyroavoid.simulation.sensing.SensorConfig`: ``range``, ``fov_deg``,
+    ``noise_std = [m, rad]``, ``rate_hz``, ``memory_s``, ``axis``, ``seed``) and ``guarantee``
+    (``a_max``, ``d_safe``, ``speed``, ``solve_for``, ``obstacle_radius``: the controller's
+    ``detection_range`` or ``k_g`` set by :func:`~gyroavoid.control.guarantee.guaranteed_config`
+    with the scenario's ``dt``; docs/control-bounds.md §7). A ``[fleet]`` table takes
+    ``params``, ``controller``, ``shape``, ``sensor`` and ``guarantee`` as well.
     An obstacle: ``type`` (one of :data:`SHAPE_TYPES`) with that shape's keys (sphere:
     ``radius``; box: ``size``; cylinder, capsule: ``radius``, ``length``; ellipsoid:
     ``radii``; convex: ``points``; hexagonal_prism: ``circumradius``, ``thickness``), and
