@@ -70,7 +70,8 @@ def test_smooth_activation_removes_the_switching_spikes():
     assert smooth["activation"] == "smooth" and on_off["activation"] == "on-off"
     assert not on_off["collided"] and not smooth["collided"]
     assert on_off["max_lyapunov_increase"] > 1e3 * smooth["max_lyapunov_increase"]
-    assert on_off["peak_torque_N_m"] > 3.0 * smooth["peak_torque_N_m"]
+    # applied torque: the prioritised mixer caps what saturating rotors can give (about 2x here)
+    assert on_off["peak_torque_N_m"] > 1.8 * smooth["peak_torque_N_m"]
     assert on_off["peak_command_rate"] > 10.0 * smooth["peak_command_rate"]
     assert on_off["saturated_fraction"] > 0.0 == smooth["saturated_fraction"]
 

@@ -92,6 +92,15 @@ def total_gyroscopic_force(v, normals, distances, visible, count, k_g, v_max, de
     (a C^∞ scalar factor, so the result is still ⟂ ẋ and does no work); 0 means no bound.
     Returns (force (3,) N, max weight in [0, 1]).
     """
+    f, wmax = _total_gyroscopic(v, normals, distances, visible, count, k_g, v_max, detection_range,
+                                activation, distance_band, heading_band, force_limit)
+    return as_array(f), wmax
+
+
+@jit(inline="always")
+def _total_gyroscopic(v, normals, distances, visible, count, k_g, v_max, detection_range,
+                      activation, distance_band, heading_band, force_limit):
+    """The allocation-free form of :func:`total_gyroscopic_force`: ((fx, fy, fz), weight)."""
     fx = 0.0
     fy = 0.0
     fz = 0.0
@@ -116,7 +125,7 @@ def total_gyroscopic_force(v, normals, distances, visible, count, k_g, v_max, de
         fx *= q
         fy *= q
         fz *= q
-    return as_array((fx, fy, fz)), wmax
+    return (fx, fy, fz), wmax
 
 
 @jit(inline="always")

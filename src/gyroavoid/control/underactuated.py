@@ -23,6 +23,11 @@ Two ways to get ḟ_d and ċ (``derivatives``):
   term Γẋ, whose derivative needs the obstacle's curvature, is still differenced.
   (For the orbital f_ext its second derivative is neglected: it is O(ω_c²) ≈ 1e-6 s⁻².)
 
+Control bounds (docs/control-bounds.md §2.2, control/saturation.py): line 1 may use the
+bounded goal force m ẍ_d − φ_{F_x}(k_x Δx) − φ_{F_v}(k_v Δẋ) (F = +inf: the linear law above;
+V₂ then uses the potential P(Δx) of the bounded spring), and after lines 12–13 u is kept in the
+thrust envelope [u_lo, u_hi] with a u̇ pointing out of it zeroed (anti-windup; u_lo ≥ u_floor).
+
 Departures: the yaw rate about e, which Algorithm 2 leaves free, is damped by
 ω̇ₑ = −k_yaw (eᵀω) (a component along e does not enter ω̇ × e, so the proof is untouched);
 u is kept ≥ u_floor > 0 before dividing by it (line 10), and the clamp is reported.
@@ -32,13 +37,16 @@ exact hover this returns exactly the hover thrust and zero torque.
 """
 from __future__ import annotations
 
-from .._jit import jit
-from ..geometry.vec3 import ZERO3, add, as_array, axpy, cross, dot, lin2, matTvec, matvec, mul, scale, sub
+import math
 
-__all__ = ["CS_FD", "CS_C", "CS_U", "CS_UDOT", "CS_INIT", "CS_G", "CS_GDOT", "algorithm2",
+from .._jit import jit
+from .saturation import bounded_goal_force, clamp_thrust_state, limited_spring_potential
+from ..geometry.vec3 import ZERO3, add, axpy, cross, dot, lin2, matTvec, matvec, mul, scale, sub
+
+__all__ = ["CS_FD", "CS_C", "CS_U", "CS_UDOT", "CS_INIT", "CS_G", "CS_GDOT", "CS_FLAG", "CS_CLAMPED", "algorithm2",
            "DERIV_FINITE_DIFFERENCE", "DERIV_EXACT"]
 
-# Layout of the controller memory cst (16 floats)
+# Layout of the controller memory cst (slots 0–15 and 17; 16 is the CBF baseline's)
 CS_FD = 0     # previous f_d (3)
 CS_C = 3      # previous c (3)
 CS_U = 6      # thrust u, N
@@ -47,6 +55,7 @@ CS_INIT = 8   # 1 once initialised
 CS_G = 9      # previous Γẋ (3), exact mode
 CS_GDOT = 12  # previous d(Γẋ)/dt (3), exact mode
 CS_FLAG = 15  # 1 when the last call clamped u to u_floor
+CS_CLAMPED = 17  # 1 when the last call kept u in the thrust envelope (anti-windup acted)
 
 DERIV_FINITE_DIFFERENCE = 0
 DERIV_EXACT = 1
@@ -54,22 +63,26 @@ DERIV_EXACT = 1
 
 @jit
 def algorithm2(mass, J, e, k_x, k_v, k_eta, k_zeta, k_yaw, u_floor, derivatives, h,
-               x, v, R, w, xd, vd, ad, jd, sd, f_ext, f_ext_dot, f_gyro, cst):
-    """One call of Algorithm 2. Updates ``cst``; returns (u (N), τ (3,) N m, V₂).
+               x, v, R, w, xd, vd, ad, jd, sd, f_ext, f_ext_dot, f_gyro, cst,
+               F_x=math.inf, F_v=math.inf, u_lo=-math.inf, u_hi=math.inf):
+    """One call of Algorithm 2. Updates ``cst``; returns (u (N), τ (3-tuple) N m, V₂).
 
     mass kg; J (3,) kg m²; e (3,) unit thrust axis, body; gains k_x N/m, k_v N s/m,
     k_eta 1/s, k_zeta 1/s, k_yaw 1/s; u_floor N; derivatives DERIV_*; h s (controller
     period); state x, v (3,), R (3, 3), w (3,) body; reference x_d, ẋ_d, ẍ_d, x⃛_d, x⁗_d
-    (3,); f_ext, ḟ_ext, f_gyro = Γẋ (3,) N world; cst (16,) controller memory.
+    (3,); f_ext, ḟ_ext, f_gyro = Γẋ (3,) N world; cst (≥ 18,) controller memory.
+    Bounds (N; defaults: none, the paper): F_x, F_v of the bounded goal force (+inf: linear);
+    [u_lo, u_hi] the thrust envelope of the anti-windup clamp.
     """
     first = cst[CS_INIT] == 0.0
-    # line 1: desired force (eq. 19)
+    # line 1: desired force (eq. 19), goal part bounded by F_x, F_v (control/saturation.py)
     dx = sub(x, xd)
     dv = sub(v, vd)
-    f_d = add(sub(lin2(mass, ad, -k_x, dx), lin2(k_v, dv, 1.0, f_ext)), f_gyro)
+    f_goal, _, _ = bounded_goal_force(mass, k_x, k_v, F_x, F_v, dx, dv, ZERO3, ZERO3, ad, jd, sd)
+    f_d = add(sub(f_goal, f_ext), f_gyro)
     Re = matvec(R, e)
     if first:
-        cst[CS_U] = max(dot(Re, f_d), u_floor)
+        cst[CS_U] = min(max(dot(Re, f_d), u_floor, u_lo), u_hi)
         cst[CS_UDOT] = 0.0
         for i in range(3):
             cst[CS_FD + i] = f_d[i]
@@ -93,9 +106,10 @@ def algorithm2(mass, J, e, k_x, k_v, k_eta, k_zeta, k_yaw, u_floor, derivatives,
             gdot_prev = (cst[CS_GDOT], cst[CS_GDOT + 1], cst[CS_GDOT + 2])
             g_dot = scale(sub(f_gyro, g_prev), 1.0 / h)
             g_ddot = scale(sub(g_dot, gdot_prev), 1.0 / h)
-        # ḟ_d and f̈_d of eq. (19) along the model
-        fd_dot = add(sub(lin2(mass, jd, -k_x, dv), lin2(k_v, dacc, 1.0, f_ext_dot)), g_dot)
-        fd_ddot = add(lin2(mass, sd, -k_x, dacc), lin2(-k_v, djerk, 1.0, g_ddot))
+        # ḟ_d and f̈_d of eq. (19) along the model (ḟ_ext's derivative neglected, see above)
+        _, fg_dot, fg_ddot = bounded_goal_force(mass, k_x, k_v, F_x, F_v, dx, dv, dacc, djerk, ad, jd, sd)
+        fd_dot = add(sub(fg_dot, f_ext_dot), g_dot)
+        fd_ddot = add(fg_ddot, g_ddot)
         eta_dot = sub(lin2(u, Rdot_e, udot, Re), fd_dot)
         c = matTvec(R, sub(lin2(-k_eta, eta, 1.0, fd_dot), dv))    # eq. (25)
         c_dot = sub(matTvec(R, sub(lin2(-k_eta, eta_dot, 1.0, fd_ddot), dacc)), cross(w, c))
@@ -127,8 +141,12 @@ def algorithm2(mass, J, e, k_x, k_v, k_eta, k_zeta, k_yaw, u_floor, derivatives,
     # lines 11–13: ü = eᵀd, then the discrete dynamic extension
     udot = udot + h * dot(e, d)
     u = u + h * udot
+    # anti-windup: u stays in the thrust envelope the rotors can give (control/saturation.py)
+    u, udot, clamped = clamp_thrust_state(u, udot, u_lo, u_hi)
+    cst[CS_CLAMPED] = 1.0 if clamped else 0.0
     cst[CS_UDOT] = udot
     cst[CS_U] = u
-    # V₂ (eq. 26), evaluated before the update
-    V2 = 0.5 * (k_x * dot(dx, dx) + mass * dot(dv, dv) + dot(eta, eta) + dot(zeta, zeta))
-    return u, as_array(tau), V2
+    # V₂ (eq. 26), evaluated before the update; the bounded spring's potential when F_x < inf
+    spring = 0.5 * k_x * dot(dx, dx) if F_x == math.inf else limited_spring_potential(k_x, dx, F_x)
+    V2 = spring + 0.5 * (mass * dot(dv, dv) + dot(eta, eta) + dot(zeta, zeta))
+    return u, tau, V2

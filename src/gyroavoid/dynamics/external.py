@@ -22,35 +22,28 @@ ENV_GRAVITY = 1
 ENV_ORBIT = 2
 
 
-@jit
+@jit(inline="always")
 def external_force(env_kind, gravity, orbit_rate, mass, x, v):
-    """f_ext in N, world frame, shape (3,).
+    """f_ext in N, world frame, as a 3-tuple.
 
     env_kind: ENV_*; gravity (3,) in m/s²; orbit_rate ω_c in rad/s; mass in kg;
     x, v (3,) position (m) and velocity (m/s).
     """
-    f = np.zeros(3)
     if env_kind == ENV_GRAVITY:
-        for i in range(3):
-            f[i] = mass * gravity[i]
-    elif env_kind == ENV_ORBIT:
-        w = orbit_rate
-        f[0] = mass * (2.0 * w * v[2])
-        f[1] = mass * (-w * w * x[1])
-        f[2] = mass * (-2.0 * w * v[0] + 3.0 * w * w * x[2])
-    return f
-
-
-@jit
-def external_force_rate(env_kind, orbit_rate, mass, v, a):
-    """d f_ext / dt along the motion, N/s, shape (3,), given velocity v and acceleration a (3,)."""
-    f = np.zeros(3)
+        return (mass * gravity[0], mass * gravity[1], mass * gravity[2])
     if env_kind == ENV_ORBIT:
         w = orbit_rate
-        f[0] = mass * (2.0 * w * a[2])
-        f[1] = mass * (-w * w * v[1])
-        f[2] = mass * (-2.0 * w * a[0] + 3.0 * w * w * v[2])
-    return f
+        return (mass * (2.0 * w * v[2]), mass * (-w * w * x[1]), mass * (-2.0 * w * v[0] + 3.0 * w * w * x[2]))
+    return (0.0, 0.0, 0.0)
+
+
+@jit(inline="always")
+def external_force_rate(env_kind, orbit_rate, mass, v, a):
+    """d f_ext / dt along the motion, N/s, as a 3-tuple, given velocity v and acceleration a (3,)."""
+    if env_kind == ENV_ORBIT:
+        w = orbit_rate
+        return (mass * (2.0 * w * a[2]), mass * (-w * w * v[1]), mass * (-2.0 * w * a[0] + 3.0 * w * w * v[2]))
+    return (0.0, 0.0, 0.0)
 
 
 def cw_closed_form(orbit_rate: float, x0: np.ndarray, v0: np.ndarray, t: np.ndarray):

@@ -61,7 +61,7 @@ def _world_loop(off, veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin,
                 vv_sign, adj_ptr, adj_idx, adj_n, adj_inner, coal_ob, coal_vv, counts, phase,
                 env_kind, gravity, orbit_rate, dt, substeps, total, rec_every,
                 r_count, r_t, r_pos, r_vel, r_rot, r_omg, r_clear, r_u, r_force, r_torque, r_weight, r_lyap,
-                r_phase, acc, u_prev, status):
+                r_phase, acc, u_prev, sense_mem, status):
     """Advance every world w (rows off[w] … off[w + 1] of each array family) to the end."""
     W = off.shape[0] - 1
     for w in prange(W):
@@ -81,7 +81,8 @@ def _world_loop(off, veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin,
             counts[a[_F_CNT]:b[_F_CNT]], phase[v0:v1],
             env_kind[w], gravity[w], orbit_rate[w], dt, substeps, 0, total + 1, total, rec_every, False, False,
             r_count[w:w + 1], r_t[w], r_pos[w], r_vel[w], r_rot[w], r_omg[w], r_clear[w], r_u[w], r_force[w],
-            r_torque[w], r_weight[w], r_lyap[w], r_phase[w], acc[v0:v1], u_prev[v0:v1])
+            r_torque[w], r_weight[w], r_lyap[w], r_phase[w], acc[v0:v1], u_prev[v0:v1],
+            sense_mem[a[_F_OB]:b[_F_OB]])
         status[w] = st
 
 
@@ -162,7 +163,7 @@ def simulate_batch(scenarios: list[Scenario], *, record_every: int | None = None
         np.array([w.gravity for w in worlds], float), np.array([w.orbit_rate for w in worlds], float),
         float(s0.dt), int(s0.substeps), total, re,
         r_count, r_t, r_pos, r_vel, r_rot, r_omg, r_clear, r_u, r_force, r_torque, r_weight, r_lyap, r_phase,
-        acc, u_prev, status)
+        acc, u_prev, cat("sense_mem"), status)
     if np.any(status != ST_DONE):
         raise RuntimeError("simulate_batch: a world stopped early (coal pairs or pair capacity): "
                            f"worlds {np.flatnonzero(status != ST_DONE)[:5].tolist()}")

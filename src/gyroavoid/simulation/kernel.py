@@ -26,13 +26,17 @@ from ..control.activation import ACTIVATION_SMOOTH
 from ..control.apf import apf_force
 from ..control.cbf import cbf_filter
 from ..control.fully_actuated import algorithm1
-from ..control.gyroscopic import VD_BRAKE, admissible_desired_velocity, engagement, total_gyroscopic_force
+from ..control.gyroscopic import VD_BRAKE, _admissible, _total_gyroscopic, engagement
 from ..control.moving import moving_gyroscopic_sum
-from ..control.underactuated import CS_FLAG, CS_U, algorithm2
-from ..dynamics.actuators import MAX_ACTUATORS, quadrotor_mix
+from ..control.saturation import limited_spring_potential
+from ..control.underactuated import CS_CLAMPED, CS_FLAG, CS_U, algorithm2
+from ..dynamics.actuators import MAX_ACTUATORS
+from ..dynamics.bounded_allocation import ALLOC_WORK_SIZE
 from ..dynamics.external import external_force, external_force_rate
-from ..geometry.so3 import matvec3
-from .reference import reference_state, desired_state
+from ..dynamics.rotor_mixer import mix_prioritised
+from ..geometry.vec3 import ZERO3, matTvec, matvec, scale
+from .reference import _reference_state, desired_state
+from .sensing import sense_obstacles
 from ..dynamics.integrator import rkmk4_step
 from ..geometry.distance_kernels import is_analytic_pair, pair_signed_distance
 from .broadphase import candidate_pairs
@@ -42,9 +46,11 @@ from .world import CTRL_APF, CTRL_GYROSCOPIC, CTRL_NONE, MODEL_FULLY_ACTUATED, V
 __all__ = ["N_ACC", "A_MIN_CLEAR", "A_FIRST_COLL", "A_PATH", "A_EFFORT", "A_ACTIVE", "A_LAST_OUT",
            "A_SAT", "A_STEPS", "A_MIN_CLEAR_T", "A_TRACK_SQ", "A_TRACK_MAX", "A_PEAK_TORQUE", "A_PEAK_DU",
            "A_V_PREV", "A_MAX_DV", "A_CBF_INF", "CS_CBF_INFEASIBLE", "A_MIN_FREE", "A_MIN_FREE_T", "A_CONTACT", "A_CAPTURE_T", "A_LATCH_T",
-           "A_LATCH_SPEED", "A_MAX_PAIRS", "ST_DONE", "ST_COAL", "ST_GROW", "ST_STOPPED",
+           "A_LATCH_SPEED", "A_MAX_PAIRS", "A_WRENCH_ERR", "A_FORCE_ERR", "A_TORQUE_ERR", "A_U_MAX", "A_U_MIN",
+           "A_UNSEEN", "A_RANGE_ERR", "ST_DONE", "ST_COAL", "ST_GROW", "ST_STOPPED",
            "new_accumulators", "prepare_pairs", "vehicle_control", "vehicle_control_fleet", "advance_world"]
 
+WORK_SIZE = ALLOC_WORK_SIZE + 9   # per-call scratch of the controller: allocation workspace, R_d
 CS_CBF_INFEASIBLE = 16   # controller-memory slot: 1 when the last CBF programme was infeasible
 
 # Per-vehicle accumulators (columns of ``acc``)
@@ -71,7 +77,14 @@ A_CAPTURE_T = 19   # first time the latching phase began, s (−1: never)
 A_LATCH_T = 20     # time the vehicle latched, s (−1: never)
 A_LATCH_SPEED = 21  # speed when it latched, m/s
 A_MAX_PAIRS = 22   # most vehicle–vehicle candidate pairs the vehicle had in one period
-N_ACC = 24
+A_WRENCH_ERR = 23  # largest wrench error of the allocation/mixer (weighted for bounded thrusters)
+A_FORCE_ERR = 24   # largest ‖f_applied − f_commanded‖ (body), N
+A_TORQUE_ERR = 25  # largest ‖τ_applied − τ_commanded‖, N m
+A_U_MAX = 26       # largest actuator command (thrust N or rotor speed rad/s)
+A_U_MIN = 27       # smallest actuator command
+A_UNSEEN = 28      # controller periods with an obstacle within the detection range the sensor did not report
+A_RANGE_ERR = 29   # largest |sensed − true distance| over obstacles known and measured, m
+N_ACC = 32
 
 # advance_world status
 ST_DONE = 0      # the requested evaluations ran (or the run is complete)
@@ -91,6 +104,8 @@ def new_accumulators(n: int) -> np.ndarray:
     acc[:, A_CONTACT] = np.inf
     acc[:, A_CAPTURE_T] = -1.0
     acc[:, A_LATCH_T] = -1.0
+    acc[:, A_U_MAX] = -np.inf
+    acc[:, A_U_MIN] = np.inf
     return acc
 
 
@@ -98,7 +113,7 @@ def new_accumulators(n: int) -> np.ndarray:
 def prepare_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, broad,
                   ob_analytic, ob_dist, ob_normal, ob_meas,
                   vv_a, vv_b, vv_flag, vv_dist, vv_normal, vv_ptr, vv_idx, vv_sign,
-                  adj_ptr, adj_idx, coal_ob, coal_vv, counts):
+                  adj_ptr, adj_idx, coal_ob, coal_vv, counts, scratch):
     """Broad phase and closed-form narrow phase (eq. 5) for the state at time t.
 
     Vehicle–obstacle pairs: closed-form ones are always measured; coal ones are listed in
@@ -107,14 +122,14 @@ def prepare_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, broad,
     written to ``vv_*`` with their CSR index; closed-form ones are measured, the others
     listed in ``coal_vv``. ``counts`` = (pairs, coal obstacle pairs, coal vehicle pairs,
     candidates found). Returns False (and writes nothing else) when the candidates do
-    not fit in ``vv_a``: grow to ``counts[3]`` and call again.
+    not fit in ``vv_a``: grow to ``counts[3]`` and call again. ``scratch``: (3, 3) floats.
     """
     N = veh.shape[0]
     M = n_obs
-    pa = np.empty(3)
-    pb = np.empty(3)
-    nn = np.empty(3)
-    nvv = candidate_pairs(broad, pos, radii, margin, vv_a, vv_b)
+    pa = scratch[0]
+    pb = scratch[1]
+    nn = scratch[2]
+    nvv = candidate_pairs(broad, pos, radii, margin, vv_a, vv_b) if N > 1 else 0
     counts[3] = nvv
     if nvv > vv_a.shape[0]:
         return False
@@ -168,6 +183,8 @@ def prepare_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, broad,
     # CSR rows; pairs are sorted by (a, b), so each row lists the other vehicle in increasing index
     for i in range(N + 1):
         vv_ptr[i] = 0
+    if nvv == 0:
+        return True
     for p in range(nvv):
         vv_ptr[vv_a[p] + 1] += 1
         vv_ptr[vv_b[p] + 1] += 1
@@ -192,31 +209,51 @@ def vehicle_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count,
     """One controller evaluation for one vehicle among static obstacles.
 
     Writes actuator commands into ``u`` (thrusts N for thrusters, rotor speeds rad/s for
-    rotors); returns (f_body (3,) N, τ_body (3,) N m, avoidance weight, Lyapunov value
-    (V of eq. 9 or V₂ of eq. 26), saturated flag, thrust impulse rate Σ|thrust_i| N).
+    rotors; with bounded thrusters ``u`` also holds the warm start, the previous thrusts);
+    returns (f_body (3,) N, τ_body (3,) N m, avoidance weight, Lyapunov value (V of eq. 9 or
+    V₂ of eq. 26), saturated flag, thrust impulse rate Σ|thrust_i| N).
     Same as :func:`vehicle_control_fleet` with every entry static and no latching.
     """
-    return vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count, count, normals,
-                                 0, PHASE_FREE, False, env_kind, gravity, orbit_rate, u)
+    f_body = np.zeros(3)
+    tau_body = np.zeros(3)
+    work = np.empty(WORK_SIZE)
+    wgt, V, sat, thr, _, _, _ = vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count,
+                                                      count, normals, 0, PHASE_FREE, False, env_kind, gravity,
+                                                      orbit_rate, u, f_body, tau_body, work)
+    return f_body, tau_body, wgt, V, sat, thr
 
 
 @jit
 def _apply_model(rec, dt, x, v, R, w, cst, xd, vd, ad, jd, sd, f_ext, f_avoid, weight, env_kind, orbit_rate, u,
-                 f_body, tau_body):
-    """Algorithm 1 or 2 with the avoidance term ``f_avoid`` (activation ``weight``) and the
-    actuator model; writes the applied body wrench; returns (V, saturated, thrust impulse rate).
-    ẋ_d is made admissible for condition (12) here (identity when weight = 0)."""
-    saturated = False
-    thrust_sum = 0.0
-    vd_eff = admissible_desired_velocity(vd, f_avoid, weight, rec.vd_rule)
+                 f_body, tau_body, work):
+    """Algorithm 1 or 2 with the avoidance term ``f_avoid`` (activation ``weight``), the control
+    bounds of the record and the actuator model; writes the applied body wrench.
+
+    Returns (V, saturated, thrust impulse rate N, wrench error, force error N, torque error
+    N m): the errors compare the applied wrench with the commanded one (weighted for the
+    bounded allocation, docs/control-bounds.md §1). ẋ_d is made admissible for condition (12)
+    here (identity when weight = 0).
+    """
+    F_x = rec.F_x if rec.F_x > 0.0 else math.inf
+    F_v = rec.F_v if rec.F_v > 0.0 else math.inf
+    vd_eff = _admissible(vd, f_avoid, weight, rec.vd_rule)
+    dx = (x[0] - xd[0], x[1] - xd[1], x[2] - xd[2])
+    spring = (0.5 * rec.k_x * (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]) if F_x == math.inf
+              else limited_spring_potential(rec.k_x, dx, F_x))
     if rec.model == MODEL_FULLY_ACTUATED:
-        Rd = np.empty((3, 3))
+        bounded = rec.bounded_alloc == 1
+        Rd = work[ALLOC_WORK_SIZE:ALLOC_WORK_SIZE + 9].reshape((3, 3))   # goal attitude, or hold the current one
         for r in range(3):
             for c in range(3):
                 Rd[r, c] = rec.goal_R[r, c] if rec.has_goal_att == 1 else R[r, c]
-        z = np.zeros(3)
-        algorithm1(rec.mass, rec.J, rec.k_x, rec.k_v, rec.K_R, rec.K_w, rec.vd_rule, rec.B_pinv, rec.n_act,
-                   x, v, R, w, xd, vd, ad, Rd, z, z, f_ext, f_avoid, weight, u)
+        f_d, tau_d, err_w, _ = algorithm1(rec.mass, rec.J, rec.k_x, rec.k_v, rec.K_R, rec.K_w, rec.vd_rule,
+                                          rec.B_pinv, rec.n_act, x, v, R, w, xd, vd, ad, Rd, ZERO3, ZERO3,
+                                          f_ext, f_avoid, weight, u, F_x, F_v, bounded, rec.B, rec.u_lo,
+                                          rec.u_hi, rec.alloc_w, work)
+        f_cmd = matTvec(R, f_d)
+        e_f = 0.0
+        e_t = 0.0
+        w_n = 0.0
         for r in range(3):
             s_t = 0.0
             s_f = 0.0
@@ -225,40 +262,53 @@ def _apply_model(rec, dt, x, v, R, w, cst, xd, vd, ad, jd, sd, f_ext, f_avoid, w
                 s_f += rec.B[3 + r, c] * u[c]
             tau_body[r] = s_t
             f_body[r] = s_f
+            e_t += (s_t - tau_d[r]) ** 2
+            e_f += (s_f - f_cmd[r]) ** 2
+            w_n += (rec.alloc_w[r] * tau_d[r]) ** 2 + (rec.alloc_w[3 + r] * f_cmd[r]) ** 2
+        thrust_sum = 0.0
         for c in range(rec.n_act):
             thrust_sum += abs(u[c])
-        V = 0.0
+        saturated = bounded and err_w > 1e-9 * (1.0 + math.sqrt(w_n))
+        V = spring
         for i in range(3):
-            V += 0.5 * rec.k_x * (x[i] - xd[i]) ** 2 + 0.5 * rec.mass * (v[i] - vd_eff[i]) ** 2
-    else:
-        if rec.vd_rule == VD_BRAKE and weight > 0.0:
-            keep = 1.0 - engagement(weight)
-            ad = ad * keep
-            jd = jd * keep
-            sd = sd * keep
-        Re = matvec3(R, rec.e)
-        acc = (f_ext + Re * cst[CS_U]) / rec.mass
-        f_ext_dot = external_force_rate(env_kind, orbit_rate, rec.mass, v, acc)
-        thrust, tau_cmd, V = algorithm2(rec.mass, rec.J, rec.e, rec.k_x, rec.k_v, rec.k_eta, rec.k_zeta,
-                                        rec.k_yaw, rec.u_floor, rec.derivatives, dt,
-                                        x, v, R, w, xd, vd_eff, ad, jd, sd, f_ext, f_ext_dot, f_avoid, cst)
-        sat, thrust_app, tau_app = quadrotor_mix(rec.k_t, rec.k_m, rec.arm, thrust, tau_cmd,
-                                                 rec.rotor_min, rec.rotor_max, u[:4])
-        saturated = sat or cst[CS_FLAG] > 0.0
-        for i in range(3):
-            f_body[i] = rec.e[i] * thrust_app
-            tau_body[i] = tau_app[i]
-        thrust_sum = thrust_app
-    return V, saturated, thrust_sum
+            V += 0.5 * rec.mass * (v[i] - vd_eff[i]) ** 2
+        return V, saturated, thrust_sum, err_w, math.sqrt(e_f), math.sqrt(e_t)
+    if rec.vd_rule == VD_BRAKE and weight > 0.0:
+        keep = 1.0 - engagement(weight)
+        ad = scale(ad, keep)
+        jd = scale(jd, keep)
+        sd = scale(sd, keep)
+    Re = matvec(R, rec.e)
+    u_now = cst[CS_U]
+    acc = ((f_ext[0] + Re[0] * u_now) / rec.mass, (f_ext[1] + Re[1] * u_now) / rec.mass,
+           (f_ext[2] + Re[2] * u_now) / rec.mass)
+    f_ext_dot = external_force_rate(env_kind, orbit_rate, rec.mass, v, acc)
+    # anti-windup envelope (control/saturation.py); a record without one (env_hi ≤ env_lo) has none
+    lo = rec.env_lo if rec.env_hi > rec.env_lo else -math.inf
+    hi = rec.env_hi if rec.env_hi > rec.env_lo else math.inf
+    thrust, tau_cmd, V = algorithm2(rec.mass, rec.J, rec.e, rec.k_x, rec.k_v, rec.k_eta, rec.k_zeta,
+                                    rec.k_yaw, rec.u_floor, rec.derivatives, dt,
+                                    x, v, R, w, xd, vd_eff, ad, jd, sd, f_ext, f_ext_dot, f_avoid, cst,
+                                    F_x, F_v, lo, hi)
+    sat, thrust_app, tau_app = mix_prioritised(rec.k_t, rec.k_m, rec.arm, thrust, tau_cmd,
+                                               rec.rotor_min, rec.rotor_max, u)
+    saturated = sat or cst[CS_FLAG] > 0.0 or cst[CS_CLAMPED] > 0.0
+    e_t = 0.0
+    for i in range(3):
+        f_body[i] = rec.e[i] * thrust_app
+        tau_body[i] = tau_app[i]
+        e_t += (tau_app[i] - tau_cmd[i]) ** 2
+    e_f = abs(thrust_app - thrust)
+    e_t = math.sqrt(e_t)
+    return V, saturated, thrust_app, math.sqrt(e_f * e_f + e_t * e_t), e_f, e_t
 
 
 @jit
-def _baseline_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count, env_kind, orbit_rate, f_ext, u):
+def _baseline_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count, env_kind, orbit_rate, f_ext, u,
+                      f_body, tau_body, work):
     """The baselines behind the same interface: the avoidance term of eq. (6)/(19) is the
     APF repulsion (control/apf.py) or the CBF correction (control/cbf.py) instead of Γẋ.
     Condition (12) is the gyroscopic term's: the desired state is the plain one here."""
-    f_body = np.zeros(3)
-    tau_body = np.zeros(3)
     xd, vd, ad, jd, sd = desired_state(rec, t, 0.0)
     if rec.controller == CTRL_APF:
         band = rec.distance_band if rec.activation == ACTIVATION_SMOOTH else 0.0
@@ -271,14 +321,15 @@ def _baseline_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, coun
                                                  rec.cbf_alpha0, rec.cbf_alpha1, rec.cbf_margin,
                                                  rec.cbf_force_limit)
         cst[CS_CBF_INFEASIBLE] = 1.0 if infeasible else 0.0
-    V, saturated, thrust_sum = _apply_model(rec, dt, x, v, R, w, cst, xd, vd, ad, jd, sd, f_ext, f_avoid, 0.0,
-                                            env_kind, orbit_rate, u, f_body, tau_body)
-    return f_body, tau_body, weight, V, saturated, thrust_sum
+    V, saturated, thrust_sum, e_w, e_f, e_t = _apply_model(rec, dt, x, v, R, w, cst, xd, vd, ad, jd, sd, f_ext,
+                                                           (f_avoid[0], f_avoid[1], f_avoid[2]), 0.0,
+                                                           env_kind, orbit_rate, u, f_body, tau_body, work)
+    return weight, V, saturated, thrust_sum, e_w, e_f, e_t
 
 
 @jit
 def vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count, n_static, velocities,
-                          axis, phase, wait, env_kind, gravity, orbit_rate, u):
+                          axis, phase, wait, env_kind, gravity, orbit_rate, u, f_body, tau_body, work):
     """One controller evaluation for one vehicle of a fleet.
 
     Entries 0 … n_static − 1 of normals (K, 3), dists (K,), visible (K,) are static
@@ -287,72 +338,78 @@ def vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, 
     The sum is bounded by ``gyro_force_limit`` as a whole. ``phase`` is the vehicle's
     latching phase: while LATCHING or LATCHED the desired position is the saturated one of
     :func:`gyroavoid.simulation.latching.latching_target` (and V = k H(Δx) + ½ m ‖ẋ‖²).
-    Returns as :func:`vehicle_control`.
+    Writes the commands into ``u`` (which holds the previous ones, the bounded allocation's
+    warm start) and the applied body wrench into f_body, tau_body (3,); ``work``: ≥
+    WORK_SIZE floats of scratch. Returns (avoidance weight, V, saturated, thrust
+    impulse rate N, wrench error, force error N, torque error N m), see :func:`_apply_model`.
     """
-    f_body = np.zeros(3)
-    tau_body = np.zeros(3)
-    for i in range(u.shape[0]):
-        u[i] = 0.0
+    for i in range(3):
+        f_body[i] = 0.0
+        tau_body[i] = 0.0
     cst[CS_CBF_INFEASIBLE] = 0.0
     if rec.controller == CTRL_NONE:
-        xd, vd, ad, jd, sd = desired_state(rec, t, 0.0)
+        for i in range(u.shape[0]):
+            u[i] = 0.0
+        xd, vd, _, _, _ = desired_state(rec, t, 0.0)
         V = 0.0
         for i in range(3):
             V += 0.5 * rec.k_x * (x[i] - xd[i]) ** 2 + 0.5 * rec.mass * (v[i] - vd[i]) ** 2
-        return f_body, tau_body, 0.0, V, False, 0.0
+        return 0.0, V, False, 0.0, 0.0, 0.0, 0.0
     f_ext = external_force(env_kind, gravity, orbit_rate, rec.mass, x, v)
     if rec.controller != CTRL_GYROSCOPIC:
         return _baseline_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count,
-                                 env_kind, orbit_rate, f_ext, u)
+                                 env_kind, orbit_rate, f_ext, u, f_body, tau_body, work)
     n_mov = count - n_static
     if n_mov <= 0:
-        f_gyro, weight = total_gyroscopic_force(v, normals, dists, visible, count, rec.k_g, rec.v_max,
-                                                rec.detection_range, rec.activation,
-                                                rec.distance_band, rec.heading_band, rec.gyro_force_limit)
+        f_gyro, weight = _total_gyroscopic(v, normals, dists, visible, count, rec.k_g, rec.v_max,
+                                           rec.detection_range, rec.activation,
+                                           rec.distance_band, rec.heading_band, rec.gyro_force_limit)
     else:
-        f_gyro, weight = total_gyroscopic_force(v, normals, dists, visible, n_static, rec.k_g, rec.v_max,
-                                                rec.detection_range, rec.activation,
-                                                rec.distance_band, rec.heading_band, 0.0)
+        f_st, weight = _total_gyroscopic(v, normals, dists, visible, n_static, rec.k_g, rec.v_max,
+                                         rec.detection_range, rec.activation,
+                                         rec.distance_band, rec.heading_band, 0.0)
         f_mov, w_mov = moving_gyroscopic_sum(v, normals[n_static:count], dists[n_static:count],
                                              velocities[n_static:count], visible[n_static:count], n_mov,
                                              rec.k_g, rec.v_max, rec.detection_range, rec.activation,
                                              rec.distance_band, rec.heading_band, axis)
-        for c in range(3):
-            f_gyro[c] += f_mov[c]
+        gx = f_st[0] + f_mov[0]
+        gy = f_st[1] + f_mov[1]
+        gz = f_st[2] + f_mov[2]
         if w_mov > weight:
             weight = w_mov
         if rec.gyro_force_limit > 0.0:
-            f2 = f_gyro[0] * f_gyro[0] + f_gyro[1] * f_gyro[1] + f_gyro[2] * f_gyro[2]
-            q = 1.0 / math.sqrt(1.0 + f2 / (rec.gyro_force_limit * rec.gyro_force_limit))
-            for c in range(3):
-                f_gyro[c] *= q
+            q = 1.0 / math.sqrt(1.0 + (gx * gx + gy * gy + gz * gz) / (rec.gyro_force_limit * rec.gyro_force_limit))
+            gx *= q
+            gy *= q
+            gz *= q
+        f_gyro = (gx, gy, gz)
     latching = phase != PHASE_FREE or (rec.latch == 1 and rec.cruise_speed > 0.0 and rec.ref_kind == 0)
     H = 0.0
     if latching or wait:
         # the saturated spring of latching.py (speed-limited), towards the slot or the staging point
         target = rec.stage_pos if wait else rec.goal_pos
         if latching:
-            xd, H = latching_target(rec, x, rec.app_speed if phase != PHASE_FREE else rec.cruise_speed, target)
+            xd_a, H = latching_target(rec, x, rec.app_speed if phase != PHASE_FREE else rec.cruise_speed, target)
+            xd = (xd_a[0], xd_a[1], xd_a[2])
         else:
-            xd = target.copy()
+            xd = (target[0], target[1], target[2])
             for c in range(3):
                 H += 0.5 * rec.k_x * (x[c] - xd[c]) ** 2
             latching = True
-        vd = np.zeros(3)
-        ad = np.zeros(3)
-        jd = np.zeros(3)
-        sd = np.zeros(3)
+        vd = ZERO3
+        ad = ZERO3
+        jd = ZERO3
+        sd = ZERO3
     else:
         xd, vd, ad, jd, sd = desired_state(rec, t, weight)
-    V, saturated, thrust_sum = _apply_model(rec, dt, x, v, R, w, cst, xd, vd, ad, jd, sd, f_ext, f_gyro, weight,
-                                            env_kind, orbit_rate, u, f_body, tau_body)
+    V, saturated, thrust_sum, e_w, e_f, e_t = _apply_model(rec, dt, x, v, R, w, cst, xd, vd, ad, jd, sd, f_ext,
+                                                           f_gyro, weight, env_kind, orbit_rate, u, f_body,
+                                                           tau_body, work)
     if latching and rec.model == MODEL_FULLY_ACTUATED:
         V = H
         for i in range(3):
             V += 0.5 * rec.mass * v[i] ** 2
-    return f_body, tau_body, weight, V, saturated, thrust_sum
-
-
+    return weight, V, saturated, thrust_sum, e_w, e_f, e_t
 
 
 @jit
@@ -363,7 +420,7 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, br
                   env_kind, gravity, orbit_rate,
                   dt, substeps, k0, n_eval, total_steps, rec_every, stop_on_collision, pairs_ready,
                   r_count, r_t, r_pos, r_vel, r_rot, r_omg, r_clear, r_u, r_force, r_torque, r_weight, r_lyap,
-                  r_phase, acc, u_prev):
+                  r_phase, acc, u_prev, sense_mem):
     """Run controller evaluations k0 … k0 + n_eval − 1 (evaluation k at t = k dt).
 
     Evaluation ``total_steps`` is the final one: it measures, controls and records but does
@@ -371,6 +428,10 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, br
     call (status ST_COAL) and their coal entries measured since. Returns (k, status): the
     next evaluation to run and ST_DONE, or the evaluation that could not start and
     ST_COAL / ST_GROW, or the evaluation that collided and ST_STOPPED.
+
+    ``u_prev`` (N, MAX_ACTUATORS): the previous period's commands (bounded allocation's warm
+    start); ``sense_mem`` (N M, MEM_SIZE): the sensors' memories (simulation/sensing.py),
+    rows i M … (i + 1) M − 1 for vehicle i. Every scratch array is allocated once per call.
     """
     N = veh.shape[0]
     M = n_obs
@@ -380,6 +441,16 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, br
     tb = np.zeros((N, 3))
     h_sub = dt / substeps
     wait = np.zeros(N, np.bool_)
+    scratch = np.empty((3, 3))
+    work = np.empty(WORK_SIZE)
+    s_d = np.zeros(max(M, 1))
+    s_n = np.zeros((max(M, 1), 3))
+    s_vis = np.zeros(max(M, 1), np.bool_)
+    cap = max(M, 1)
+    sc_n = np.zeros((cap, 3))
+    sc_d = np.zeros(cap)
+    sc_u = np.zeros((cap, 3))
+    sc_vis = np.zeros(cap, np.bool_)
     ready = pairs_ready
     k = k0
     while k < k0 + n_eval:
@@ -388,7 +459,7 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, br
             if not prepare_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, broad,
                                  ob_analytic, ob_dist, ob_normal, ob_meas,
                                  vv_a, vv_b, vv_flag, vv_dist, vv_normal, vv_ptr, vv_idx, vv_sign,
-                                 adj_ptr, adj_idx, coal_ob, coal_vv, counts):
+                                 adj_ptr, adj_idx, coal_ob, coal_vv, counts, scratch):
                 return k, ST_GROW
             if counts[1] + counts[2] > 0:
                 return k, ST_COAL
@@ -411,11 +482,12 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, br
             deg = vv_ptr[i + 1] - vv_ptr[i]
             if M + deg > K:
                 K = M + deg
-        K = max(K, 1)
-        sc_n = np.zeros((K, 3))
-        sc_d = np.zeros(K)
-        sc_u = np.zeros((K, 3))
-        sc_vis = np.zeros(K, np.bool_)
+        if K > cap:
+            cap = max(K, 2 * cap)
+            sc_n = np.zeros((cap, 3))
+            sc_d = np.zeros(cap)
+            sc_u = np.zeros((cap, 3))
+            sc_vis = np.zeros(cap, np.bool_)
         collided = False
         record = (k % rec_every == 0) or (k == total_steps)
         ri = r_count[0]
@@ -424,18 +496,40 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, br
             cnt = 0
             clear = math.inf       # everything the vehicle is not latching with
             clear_mate = math.inf  # its latching mates
+            sensing = rec.has_sensor == 1 and M > 0
+            if sensing:
+                # what the vehicle knows of the static obstacles (field of view, range, noise,
+                # rate, memory); the true distances still give clearance and collisions
+                sense_obstacles(rec.sensor, rec.index, k, t, pos[i], rot[i], ob_dist[i * M:(i + 1) * M],
+                                ob_normal[i * M:(i + 1) * M], ob_meas[i * M:(i + 1) * M], M,
+                                sense_mem[i * M:(i + 1) * M], s_d, s_n, s_vis)
+            unseen = False
             for j in range(M):
                 p = i * M + j
-                if ob_meas[p] == 0:
-                    continue
+                measured = ob_meas[p] != 0
                 d = ob_dist[p]
-                if d < clear:
+                if measured and d < clear:
                     clear = d
-                sc_d[cnt] = d
-                for c in range(3):
-                    sc_n[cnt, c] = ob_normal[p, c]
-                    sc_u[cnt, c] = 0.0
-                sc_vis[cnt] = d < rec.detection_range
+                if sensing:
+                    if measured and d < rec.detection_range and not s_vis[j]:
+                        unseen = True
+                    if not s_vis[j]:
+                        continue
+                    if measured and abs(s_d[j] - d) > acc[i, A_RANGE_ERR]:
+                        acc[i, A_RANGE_ERR] = abs(s_d[j] - d)
+                    sc_d[cnt] = s_d[j]
+                    for c in range(3):
+                        sc_n[cnt, c] = s_n[j, c]
+                        sc_u[cnt, c] = 0.0
+                    sc_vis[cnt] = s_d[j] < rec.detection_range
+                else:
+                    if not measured:
+                        continue
+                    sc_d[cnt] = d
+                    for c in range(3):
+                        sc_n[cnt, c] = ob_normal[p, c]
+                        sc_u[cnt, c] = 0.0
+                    sc_vis[cnt] = d < rec.detection_range
                 cnt += 1
             n_static = cnt
             deg = vv_ptr[i + 1] - vv_ptr[i]
@@ -477,13 +571,24 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, br
                 collided = True
                 if acc[i, A_FIRST_COLL] < 0.0:
                     acc[i, A_FIRST_COLL] = t
-            f_b, t_b, wgt, V, sat, thr = vehicle_control_fleet(rec, t, dt, pos[i], vel[i], rot[i], omg[i],
-                                                               cstate[i], sc_n, sc_d, sc_vis, cnt, n_static, sc_u,
-                                                               axis, phase[i], wait[i], env_kind, gravity,
-                                                               orbit_rate, u_all[i])
-            for c in range(3):
-                fb[i, c] = f_b[c]
-                tb[i, c] = t_b[c]
+            for c in range(rec.n_act):
+                u_all[i, c] = u_prev[i, c]     # warm start of the bounded allocation
+            f_b = fb[i]
+            t_b = tb[i]
+            wgt, V, sat, thr, e_w, e_f, e_t = vehicle_control_fleet(
+                rec, t, dt, pos[i], vel[i], rot[i], omg[i], cstate[i], sc_n, sc_d, sc_vis, cnt, n_static, sc_u,
+                axis, phase[i], wait[i], env_kind, gravity, orbit_rate, u_all[i], f_b, t_b, work)
+            if e_w > acc[i, A_WRENCH_ERR]:
+                acc[i, A_WRENCH_ERR] = e_w
+            if e_f > acc[i, A_FORCE_ERR]:
+                acc[i, A_FORCE_ERR] = e_f
+            if e_t > acc[i, A_TORQUE_ERR]:
+                acc[i, A_TORQUE_ERR] = e_t
+            for c in range(rec.n_act):
+                if u_all[i, c] > acc[i, A_U_MAX]:
+                    acc[i, A_U_MAX] = u_all[i, c]
+                if u_all[i, c] < acc[i, A_U_MIN]:
+                    acc[i, A_U_MIN] = u_all[i, c]
             err = 0.0
             for c in range(3):
                 err += (pos[i, c] - rec.goal_pos[c]) ** 2
@@ -538,9 +643,11 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, br
                     acc[i, A_SAT] += 1.0
                 if cstate[i, CS_CBF_INFEASIBLE] > 0.0:
                     acc[i, A_CBF_INF] += 1.0
+                if unseen:
+                    acc[i, A_UNSEEN] += 1.0
                 acc[i, A_EFFORT] += thr * dt
                 if rec.ref_kind != 0:
-                    xr, _, _, _, _ = reference_state(rec, t)
+                    xr, _, _, _, _ = _reference_state(rec, t)
                     te = math.sqrt((pos[i, 0] - xr[0]) ** 2 + (pos[i, 1] - xr[1]) ** 2 + (pos[i, 2] - xr[2]) ** 2)
                     acc[i, A_TRACK_SQ] += te * te
                     if te > acc[i, A_TRACK_MAX]:

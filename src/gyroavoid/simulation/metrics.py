@@ -12,7 +12,8 @@ import numpy as np
 from ..geometry.so3 import rotation_angle_deg
 from .kernel import (A_ACTIVE, A_CAPTURE_T, A_CONTACT, A_EFFORT, A_FIRST_COLL, A_LAST_OUT, A_LATCH_SPEED,
                      A_LATCH_T, A_MAX_DV, A_MAX_PAIRS, A_MIN_CLEAR, A_MIN_FREE, A_PATH, A_PEAK_DU,
-                     A_PEAK_TORQUE, A_SAT, A_STEPS, A_TRACK_MAX, A_TRACK_SQ, A_CBF_INF)
+                     A_PEAK_TORQUE, A_SAT, A_STEPS, A_TRACK_MAX, A_TRACK_SQ, A_CBF_INF, A_FORCE_ERR,
+                     A_RANGE_ERR, A_TORQUE_ERR, A_U_MAX, A_U_MIN, A_UNSEEN, A_WRENCH_ERR)
 
 __all__ = ["vehicle_metrics", "fleet_metrics", "summary_lines", "FLEET_LISTING_LIMIT"]
 
@@ -74,7 +75,23 @@ def vehicle_metrics(scenario, acc: np.ndarray, final_pos, final_vel, final_rot, 
             "peak_torque_N_m": float(a[A_PEAK_TORQUE]),
             "peak_command_rate": float(a[A_PEAK_DU]),
             "max_lyapunov_increase": _finite(a[A_MAX_DV]),
+            # applied against commanded wrench (weighted error for bounded thrusters, docs/control-bounds.md)
+            "peak_wrench_error": float(a[A_WRENCH_ERR]),
+            "peak_force_error_N": float(a[A_FORCE_ERR]),
+            "peak_torque_error_N_m": float(a[A_TORQUE_ERR]),
         })
+        if spec.controller.type != "none":
+            if spec.params.fully_actuated:
+                out[-1]["max_thrust_N"] = _finite(a[A_U_MAX])
+                out[-1]["min_thrust_N"] = _finite(a[A_U_MIN])
+            else:
+                out[-1]["max_rotor_speed_rad_s"] = _finite(a[A_U_MAX])
+                out[-1]["min_rotor_speed_rad_s"] = _finite(a[A_U_MIN])
+        if getattr(spec, "sensor", None) is not None:
+            # periods with an obstacle inside the detection range that the sensor did not report,
+            # and the largest |sensed − true| distance of a reported obstacle
+            out[-1]["unseen_fraction"] = float(a[A_UNSEEN] / steps)
+            out[-1]["peak_range_error_m"] = float(a[A_RANGE_ERR])
         if spec.reference is not None:
             out[-1]["tracking_error_rms_m"] = float(np.sqrt(a[A_TRACK_SQ] / steps))
             out[-1]["tracking_error_max_m"] = float(a[A_TRACK_MAX])

@@ -11,6 +11,7 @@ import numpy as np
 from scipy.interpolate import PPoly, make_interp_spline
 
 from .._jit import jit
+from ..geometry.vec3 import ZERO3, as_array
 
 __all__ = ["REF_NONE", "REF_LINE", "REF_CIRCLE", "REF_SPLINE", "pack_reference", "reference_state", "desired_state"]
 
@@ -61,34 +62,30 @@ def pack_reference(rec, ref) -> None:
     rec["ref_prm"] = prm
 
 
-@jit
-def reference_state(rec, t):
-    """x_r(t) and its derivatives up to the 4th, each (3,): (x, v, a, jerk, snap)."""
-    x = np.zeros(3)
-    v = np.zeros(3)
-    a = np.zeros(3)
-    j = np.zeros(3)
-    s = np.zeros(3)
+@jit(inline="always")
+def _reference_state(rec, t):
+    """x_r(t) and its derivatives up to the 4th as five 3-tuples (x, v, a, jerk, snap); the
+    zero reference (REF_NONE) gives zeros. Allocation-free: the per-step form."""
+    x0 = x1 = x2 = v0 = v1 = v2 = a0 = a1 = a2 = j0 = j1 = j2 = s0 = s1 = s2 = 0.0
     p = rec.ref_prm
     kind = rec.ref_kind
     if kind == REF_LINE:
-        for i in range(3):
-            x[i] = p[i] + p[3 + i] * t
-            v[i] = p[3 + i]
+        x0, x1, x2 = p[0] + p[3] * t, p[1] + p[4] * t, p[2] + p[5] * t
+        v0, v1, v2 = p[3], p[4], p[5]
     elif kind == REF_CIRCLE:
         r = p[9]
         w = p[10]
         th = p[11] + w * t
         c = math.cos(th)
         sn = math.sin(th)
-        for i in range(3):
-            b1 = p[3 + i]
-            b2 = p[6 + i]
-            x[i] = p[i] + r * (c * b1 + sn * b2)
-            v[i] = r * w * (-sn * b1 + c * b2)
-            a[i] = -r * w * w * (c * b1 + sn * b2)
-            j[i] = r * w ** 3 * (sn * b1 - c * b2)
-            s[i] = r * w ** 4 * (c * b1 + sn * b2)
+        # x = centre + r (cos θ b₁ + sin θ b₂) and its derivatives, component by component
+        u0, u1, u2 = c * p[3] + sn * p[6], c * p[4] + sn * p[7], c * p[5] + sn * p[8]   # radial
+        q0, q1, q2 = -sn * p[3] + c * p[6], -sn * p[4] + c * p[7], -sn * p[5] + c * p[8]  # tangential
+        x0, x1, x2 = p[0] + r * u0, p[1] + r * u1, p[2] + r * u2
+        v0, v1, v2 = r * w * q0, r * w * q1, r * w * q2
+        a0, a1, a2 = -r * w * w * u0, -r * w * w * u1, -r * w * w * u2
+        j0, j1, j2 = -r * w ** 3 * q0, -r * w ** 3 * q1, -r * w ** 3 * q2
+        s0, s1, s2 = r * w ** 4 * u0, r * w ** 4 * u1, r * w ** 4 * u2
     elif kind == REF_SPLINE:
         n = rec.ref_n
         tt = rec.ref_t
@@ -107,30 +104,44 @@ def reference_state(rec, t):
             dt = t - tt[k]
             hold = False
         cc = rec.ref_c[k]
-        for i in range(3):
-            c5 = cc[0, i]
-            c4 = cc[1, i]
-            c3 = cc[2, i]
-            c2 = cc[3, i]
-            c1 = cc[4, i]
-            c0 = cc[5, i]
-            x[i] = ((((c5 * dt + c4) * dt + c3) * dt + c2) * dt + c1) * dt + c0
-            if not hold:
-                v[i] = (((5.0 * c5 * dt + 4.0 * c4) * dt + 3.0 * c3) * dt + 2.0 * c2) * dt + c1
-                a[i] = ((20.0 * c5 * dt + 12.0 * c4) * dt + 6.0 * c3) * dt + 2.0 * c2
-                j[i] = (60.0 * c5 * dt + 24.0 * c4) * dt + 6.0 * c3
-                s[i] = 120.0 * c5 * dt + 24.0 * c4
-    return x, v, a, j, s
+        x0, v0, a0, j0, s0 = _quintic(cc, 0, dt, hold)
+        x1, v1, a1, j1, s1 = _quintic(cc, 1, dt, hold)
+        x2, v2, a2, j2, s2 = _quintic(cc, 2, dt, hold)
+    return (x0, x1, x2), (v0, v1, v2), (a0, a1, a2), (j0, j1, j2), (s0, s1, s2)
+
+
+@jit(inline="always")
+def _quintic(cc, i, dt, hold):
+    """Value and four derivatives of segment polynomial column i (powers 5..0) at dt."""
+    c5 = cc[0, i]
+    c4 = cc[1, i]
+    c3 = cc[2, i]
+    c2 = cc[3, i]
+    c1 = cc[4, i]
+    c0 = cc[5, i]
+    x = ((((c5 * dt + c4) * dt + c3) * dt + c2) * dt + c1) * dt + c0
+    if hold:
+        return x, 0.0, 0.0, 0.0, 0.0
+    return (x, (((5.0 * c5 * dt + 4.0 * c4) * dt + 3.0 * c3) * dt + 2.0 * c2) * dt + c1,
+            ((20.0 * c5 * dt + 12.0 * c4) * dt + 6.0 * c3) * dt + 2.0 * c2,
+            (60.0 * c5 * dt + 24.0 * c4) * dt + 6.0 * c3, 120.0 * c5 * dt + 24.0 * c4)
 
 
 @jit
+def reference_state(rec, t):
+    """x_r(t) and its derivatives up to the 4th, each (3,) array: (x, v, a, jerk, snap)."""
+    x, v, a, j, s = _reference_state(rec, t)
+    return as_array(x), as_array(v), as_array(a), as_array(j), as_array(s)
+
+
+@jit(inline="always")
 def desired_state(rec, t, weight):
-    """(x_d, ẋ_d, ẍ_d, x⃛_d, x⁗_d) at time t for an avoidance weight w ∈ [0, 1].
+    """(x_d, ẋ_d, ẍ_d, x⃛_d, x⁗_d) at time t for an avoidance weight w ∈ [0, 1], as 3-tuples.
 
     Without a reference: the goal at rest. With one: x_r(t + w · lookahead) (§III's
     x_d = x_r(t_g)); the caller applies condition (12) to ẋ_d.
     """
     if rec.ref_kind == REF_NONE:
-        z = np.zeros(3)
-        return rec.goal_pos.copy(), z, z.copy(), z.copy(), z.copy()
-    return reference_state(rec, t + weight * rec.lookahead)
+        g = rec.goal_pos
+        return (g[0], g[1], g[2]), ZERO3, ZERO3, ZERO3, ZERO3
+    return _reference_state(rec, t + weight * rec.lookahead)

@@ -208,7 +208,7 @@ def simulate(scenario: Scenario, *, broad_phase: int = BROAD_GRID, moving_axis: 
             w.env_kind, w.gravity, w.orbit_rate,
             float(scenario.dt), int(scenario.substeps), k0, n_eval, total, re, bool(scenario.stop_on_collision),
             ready, r_count, r_t, r_pos, r_vel, r_rot, r_omg, r_clear, r_u, r_force, r_torque, r_weight, r_lyap,
-            r_phase, acc, u_prev)
+            r_phase, acc, u_prev, w.sense_mem)
 
     coal_pairs = _CoalPairs(w) if w.needs_coal else None
     stopped = False

@@ -31,7 +31,7 @@ from ..geometry.shapes import Shape
 from .broadphase import BROAD_GRID
 from .latching import Latching, slot_adjacency, staging
 from .reference import pack_reference
-from .sensing import SP_SIZE, SensorConfig
+from .sensing import MEM_SIZE, SP_SIZE, SensorConfig
 from .spec import MAX_WAYPOINTS, Scenario
 
 __all__ = [
@@ -133,6 +133,7 @@ class World:
     adj_inner: np.ndarray      # (E,) 1 when the adjacent slot is inner (latches first; latching.staging)
     adj_n: np.ndarray          # (E, 3) unit normal of each adjacent pair's slot contact, towards the neighbour
     phase: np.ndarray          # (N,) latching phase (latching.PHASE_*)
+    sense_mem: np.ndarray      # (N M, MEM_SIZE) sensor memories (simulation/sensing.py), vehicle-major
     env_kind: int
     gravity: np.ndarray        # (3,)
     orbit_rate: float
@@ -315,6 +316,7 @@ def pack_world(scenario: Scenario, broad: int = BROAD_GRID, axis: int = AXIS_REL
         vv_idx=np.zeros(2 * cap, np.int64), vv_sign=np.zeros(2 * cap),
         coal_ob=np.zeros(max(N * M, 1), np.int64), coal_vv=np.zeros(cap, np.int64),
         counts=np.zeros(4, np.int64), adj_ptr=adj_ptr, adj_idx=adj_idx, adj_n=adj_n, adj_inner=adj_inner, phase=np.zeros(N, np.int64),
+        sense_mem=np.zeros((N * M, MEM_SIZE)),
         env_kind=env_kind, gravity=gravity, orbit_rate=rate,
         vehicle_shapes=[v.shape for v in vs], obstacle_shapes=[o.shape for o in scenario.obstacles],
         latching=latching, needs_coal=bool(vehicle_coal or (ob_analytic == 0).any()),
