@@ -4,7 +4,7 @@ Scenario fields: satellite ``params.thrust_max`` / ``thrust_min`` / ``allocation
 quadrotor ``params.rotor_speed_limits``, ``controller.force_limit_position`` /
 ``force_limit_velocity`` / ``torque_reserve``, the vehicle (and fleet) tables ``sensor = {...}``
 and ``guarantee = {...}``; their validation, ``--set`` overrides, and the packed
-VEHICLE_DTYPE record (the kernel does not read these fields yet).
+VEHICLE_DTYPE record (the closed loop: tests/test_bounds_loop.py, tests/test_sensing_loop.py).
 """
 from __future__ import annotations
 
@@ -568,7 +568,7 @@ def test_cli_bad_set_override_exit_2(tmp_path, capsys):
 
 
 def test_cli_run_with_the_new_fields(tmp_path, capsys):
-    """The fields load, pack and run (the kernel does not use them yet); scene.json shows the thrust box."""
+    """The fields load, pack and run; scene.json shows the thrust box and the guaranteed range."""
     path = tmp_path / "ok.toml"
     path.write_text(sat("sensor = { fov_deg = 120 }\nguarantee = { a_max = 0.4, d_safe = 0.1, speed = 0.5 }",
                         head=HEAD.replace("duration = 1.0", "duration = 0.2")))
