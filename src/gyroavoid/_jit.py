@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numba
 
-__all__ = ["jit", "jit_parallel", "prange"]
+__all__ = ["jit", "hot", "jit_parallel", "prange"]
 
 
 def _drop_stale_caches() -> None:
@@ -59,6 +59,20 @@ def jit(fn=None, **kwargs):
     if fn is None:
         return lambda f: numba.njit(**opts)(f)
     return numba.njit(**opts)(fn)
+
+
+def hot(fn=None, **kwargs):
+    """``jit`` for the per-step kernels: compiled without numba's reference counting (NRT).
+
+    A numba function that takes arrays increfs and decrefs each of them on every call
+    (≈ 12 ns per array argument on this project's machine, measured in a loop of 2e6 calls;
+    28 arrays: 358 ns per call, 5 ns without NRT). The per-step kernels take many arrays and
+    run millions of times, so they are compiled without NRT. The price is a rule the
+    compiler enforces: a ``hot`` function, and everything it calls, never allocates or
+    returns an array (scratch space is passed in; small vectors travel as tuples).
+    """
+    kwargs.setdefault("_nrt", False)
+    return jit(fn, **kwargs)
 
 
 def jit_parallel(fn):

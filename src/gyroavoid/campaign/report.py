@@ -7,6 +7,12 @@
   (min, 5th percentile, median over runs that did not fail), median control effort
   (thrust impulse, N s), mean CBF infeasible fraction (when recorded); then the same rates
   per scene kind;
+- when the runs have grid axes (spec.RunSpec.axes: vehicle tables, controller overrides,
+  generator parameters given as ``{ grid = [...] }``): one more table per (label, axis values,
+  method) — collision, success, stuck, timeout and error rates, clearance, mean saturated
+  fraction, median detection range and start speed as run — in ``summary.md`` and
+  ``DIR/summary_axes.csv`` (:func:`axes_summary`; every axis of any row is a column, a row
+  that does not vary it shows its fixed value, "–" where it has none);
 - ``DIR/summary.csv``: the first table; ``DIR/runs.csv``: every row of the database;
 - ``DIR/success_vs_density.png``: success rate against obstacle volume fraction (density
   quantile bins, per model, one line per method);
@@ -15,6 +21,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import math
 import os
 from pathlib import Path
@@ -24,7 +31,7 @@ import numpy as np
 from .runner import STATUSES
 from .storage import COLUMNS, read_rows
 
-__all__ = ["summarize", "summary_markdown", "write_report"]
+__all__ = ["summarize", "summary_markdown", "axes_summary", "axes_markdown", "flat_config", "write_report"]
 
 
 def _pct(x, q):
@@ -32,15 +39,64 @@ def _pct(x, q):
     return float(np.percentile(x, q)) if x else None
 
 
+_GROUP_ORDER = ("label", "scene", "params", "controller", "sensor", "guarantee")
+
+
+def flat_config(row: dict) -> dict:
+    """A row's configuration as flat keys: ``label``, ``scene.X`` (generator parameters),
+    ``controller.X`` (overrides), ``params.X``, ``sensor.X``, ``guarantee.X``, and
+    ``sensor.enabled`` / ``guarantee.enabled`` (whether the table was applied)."""
+    out: dict = {"label": row.get("label")}
+    for col, grp in (("scene_params", "scene"), ("params", "controller")):
+        for k, v in json.loads(row.get(col) or "{}").items():
+            out[f"{grp}.{k}"] = v
+    veh = json.loads(row.get("vehicle") or "{}")
+    for g in ("params", "sensor", "guarantee"):
+        tbl = veh.get(g)
+        if g != "params":
+            out[f"{g}.enabled"] = tbl is not None
+        for k, v in (tbl or {}).items():
+            out[f"{g}.{k}"] = v
+    return out
+
+
+def _value(row, k, flat=None):
+    if k in row:
+        return row[k]
+    return (flat if flat is not None else flat_config(row)).get(k)
+
+
+def _hashable(v):
+    return tuple(_hashable(x) for x in v) if isinstance(v, (list, tuple)) else v
+
+
+def _sort_key(v):
+    if v is None:
+        return (3, "")
+    if isinstance(v, (bool, int, float)):
+        return (0, float(v), "")
+    if isinstance(v, tuple):
+        return (2, tuple(_sort_key(x) for x in v), "")
+    return (1, 0.0, str(v))
+
+
 def _group(rows, keys):
     out: dict[tuple, list[dict]] = {}
     for r in rows:
-        out.setdefault(tuple(r[k] for k in keys), []).append(r)
-    return dict(sorted(out.items(), key=lambda kv: tuple(str(k) for k in kv[0])))
+        flat = flat_config(r) if any(k not in r for k in keys) else None
+        out.setdefault(tuple(_hashable(_value(r, k, flat)) for k in keys), []).append(r)
+    return dict(sorted(out.items(), key=lambda kv: tuple(_sort_key(k) for k in kv[0])))
+
+
+def _mean(x):
+    x = [v for v in x if v is not None and math.isfinite(v)]
+    return float(np.mean(x)) if x else None
 
 
 def summarize(rows: list[dict], keys=("model", "method")) -> list[dict]:
-    """One dictionary of statistics per group of ``keys``."""
+    """One dictionary of statistics per group of ``keys``: row columns (``model``, ``method``,
+    ``scene_kind``, ``label``, ...) or :func:`flat_config` keys (``params.thrust_max``,
+    ``guarantee.enabled``, ``sensor.noise_std``, ``controller.detection_range``, ...)."""
     out = []
     for key, rs in _group(rows, keys).items():
         n = len(rs)
@@ -55,9 +111,68 @@ def summarize(rows: list[dict], keys=("model", "method")) -> list[dict]:
                   "min_clearance_min_m": min((c for c in clear if c is not None), default=None),
                   "min_clearance_p5_m": _pct(clear, 5), "min_clearance_median_m": _pct(clear, 50),
                   "control_effort_median": _pct([r["control_effort"] for r in ok], 50),
-                  "cbf_infeasible_mean": float(np.mean(cbf)) if cbf else None})
+                  "cbf_infeasible_mean": float(np.mean(cbf)) if cbf else None,
+                  "saturated_fraction_mean": _mean([r.get("saturated_fraction") for r in ok]),
+                  "peak_wrench_error_max": max((r["peak_wrench_error"] for r in ok
+                                                if r.get("peak_wrench_error") is not None), default=None),
+                  "unseen_fraction_mean": _mean([r.get("unseen_fraction") for r in ok]),
+                  "detection_range_median_m": _pct([r.get("detection_range_m") for r in ok], 50),
+                  "start_speed_median_m_s": _pct([r.get("start_speed_m_s") for r in ok], 50)})
         out.append(d)
     return out
+
+
+def _axis_names(rows) -> list[str]:
+    names = set()
+    for r in rows:
+        names.update(json.loads(r.get("axes") or "{}"))
+    if any(r.get("label") for r in rows):
+        names.add("label")
+
+    def order(n):
+        g = n.split(".")[0]
+        return (_GROUP_ORDER.index(g) if g in _GROUP_ORDER else len(_GROUP_ORDER), n)
+    return sorted(names, key=order)
+
+
+def axes_summary(rows: list[dict]) -> list[dict]:
+    """Statistics per (grid axes of the campaign, method): :func:`summarize` grouped by every
+    axis any row has (and the label), then the method. Empty when no row has axes."""
+    names = _axis_names(rows)
+    if not names:
+        return []
+    return summarize(rows, tuple(names) + ("method",))
+
+
+def _cell(v):
+    if v is None:
+        return "–"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_cell(x) for x in v) + "]"
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
+
+
+def axes_markdown(rows: list[dict]) -> str:
+    """The table of :func:`axes_summary` ("" when the runs have no grid axes)."""
+    stats = axes_summary(rows)
+    if not stats:
+        return ""
+    names = _axis_names(rows)
+    head = names + ["method", "runs", "collision", "success", "stuck", "timeout", "error", "clearance min [m]",
+                    "p5 [m]", "saturated (mean)", "detection range median [m]", "start speed median [m/s]"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for s in stats:
+        cells = [_cell(s[n]) for n in names] + [s["method"], str(s["runs"])]
+        cells += [_f(s[f"{st}_rate"], pct=True) for st in ("collision", "success", "stuck", "timeout", "error")]
+        cells += [_f(s["min_clearance_min_m"], ".3f"), _f(s["min_clearance_p5_m"], ".3f"),
+                  _f(s["saturated_fraction_mean"], pct=True), _f(s["detection_range_median_m"], ".3g"),
+                  _f(s["start_speed_median_m_s"], ".3g")]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def _f(x, spec=".3g", pct=False):
@@ -83,6 +198,9 @@ def summary_markdown(rows: list[dict]) -> str:
     for s in summarize(rows, ("model", "scene_kind", "method")):
         lines.append(f"| {s['model']} | {s['scene_kind']} | {s['method']} | {s['runs']} | "
                      + " | ".join(_f(s[f"{st}_rate"], pct=True) for st in STATUSES) + " |")
+    axes = axes_markdown(rows)
+    if axes:
+        lines += ["", axes]
     return "\n".join(lines)
 
 
@@ -168,6 +286,11 @@ def write_report(db_path: str | os.PathLike, out_dir: str | os.PathLike) -> tupl
     if stats:
         _write_csv(out / "summary.csv", stats, list(stats[0]))
         files.append(out / "summary.csv")
+    ax = axes_summary(rows)
+    if ax:
+        _write_csv(out / "summary_axes.csv", [{k: (json.dumps(v) if isinstance(v, (list, tuple)) else v)
+                                               for k, v in d.items()} for d in ax], list(ax[0]))
+        files.append(out / "summary_axes.csv")
     _write_csv(out / "runs.csv", rows, COLUMNS)
     files.append(out / "runs.csv")
     if rows:

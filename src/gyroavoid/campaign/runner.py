@@ -23,7 +23,7 @@ import traceback
 
 import numpy as np
 
-from .spec import RunSpec, controller_overrides, gyroavoid_version
+from .spec import RunSpec, gyroavoid_version
 
 __all__ = ["STATUSES", "execute_run", "classify", "METRIC_COLUMNS"]
 
@@ -33,7 +33,8 @@ STATUSES = ("success", "collision", "stuck", "timeout", "error")
 METRIC_COLUMNS = ("collided", "first_collision_time_s", "min_clearance_m", "final_position_error_m",
                   "final_attitude_error_deg", "final_speed_m_s", "time_to_goal_s", "path_length_m",
                   "control_effort", "avoidance_active_fraction", "saturated_fraction", "peak_torque_N_m",
-                  "peak_command_rate", "max_lyapunov_increase", "tracking_error_rms_m", "cbf_infeasible_fraction")
+                  "peak_command_rate", "max_lyapunov_increase", "tracking_error_rms_m", "cbf_infeasible_fraction",
+                  "peak_wrench_error", "unseen_fraction", "peak_range_error_m")
 
 _RECORD_HZ = 20.0   # the runner only needs the recorded velocity for the stuck test
 
@@ -54,18 +55,21 @@ def execute_run(run: RunSpec) -> dict:
     row = {"hash": run.hash, "campaign": run.campaign, "version": gyroavoid_version(), "model": run.model,
            "method": run.method, "scene_kind": run.kind, "seed": run.seed,
            "scene_params": json.dumps(dict(run.scene_params), sort_keys=True),
-           "params": json.dumps(dict(run.controller), sort_keys=True)}
+           "params": json.dumps(dict(run.controller), sort_keys=True),
+           "label": run.label, "axes": json.dumps(dict(run.axes), sort_keys=True),
+           "vehicle": json.dumps({k: (dict(v) if v is not None else None) for k, v in run.vehicle.items()},
+                                 sort_keys=True)}
     try:
         from ..scenarios.generators import generate
         from ..simulation import simulate
 
-        scene = generate(run.kind, run.seed, run.model, controller=controller_overrides(run.controller),
-                         **dict(run.scene_params))
+        scene = generate(run.kind, run.seed, run.model, **run.generator_kwargs())
         sc = scene.scenario
         every = max(1, int(round(1.0 / (_RECORD_HZ * sc.dt))))
         sc = dataclasses.replace(sc, record_every=every)
         result = simulate(sc)
         m = result.metrics["vehicles"][0]
+        v0 = sc.vehicles[0]
         t = result.t
         speed = np.linalg.norm(result.velocity[:, 0, :], axis=1)
         t_end = float(t[-1]) if t.size else 0.0
@@ -76,7 +80,8 @@ def execute_run(run: RunSpec) -> dict:
             "obstacle_count": len(sc.obstacles), "status": classify(m, end_speed_max, run.stuck_speed),
             "end_speed_max_m_s": end_speed_max, "duration_s": float(result.metrics["duration_s"]),
             "steps": int(result.metrics["steps"]), "metrics": json.dumps(_plain(m), sort_keys=True),
-            "error": None,
+            "error": None, "detection_range_m": float(v0.controller.detection_range), "k_g": float(v0.controller.k_g),
+            "start_speed_m_s": float(np.linalg.norm(v0.velocity)),
         })
         for k in METRIC_COLUMNS:
             v = m.get(k)

@@ -33,12 +33,50 @@ entry, parameter), so every method sees the same scene. The runs are: for each s
 entry, each grid combination of its parameters, each seed, each method and each grid
 combination of that method's controller overrides.
 
+Vehicle tables (docs/control-bounds.md §7 has the fields; the scenario loader checks them):
+
+    [params]                               # the model's parameter set, e.g. the thrust bound
+    thrust_max = { grid = [0.1, 0.2, 0.5, 1.0] }
+
+    [sensor]                               # absent: perfect sensing within detection_range
+    noise_std = { grid = [[0.0, 0.0], [0.1, 0.0]] }   # fields of SensorConfig, and
+    enabled = true                         # bool or { grid = [false, true] }: no sensor when false
+
+    [guarantee]                            # guarantee-aware activation (control/guarantee.py)
+    enabled = { grid = [false, true] }     # false: not applied (its other fields are dropped)
+    a_max = { expr = "0.5 * params.thrust_max / params.mass" }
+    d_safe = 0.1
+    solve_for = "detection_range"          # or "gain"; "speed" with the approach generator
+
+Each of ``[params]``, ``[sensor]``, ``[guarantee]`` and ``[controller]`` may also be given
+inside a ``[[scenes]]`` entry (``[scenes.params]`` after that entry's ``[[scenes]]`` line):
+the entry's values replace the top-level ones field by field, so one campaign holds several
+one-factor-at-a-time sweeps, one per entry. An entry may have a ``label`` (a string, shown
+by the report; part of the run identity, so a configuration shared by two labelled entries
+runs once per entry and each sweep is complete on its own).
+
+``{ expr = "..." }`` computes a value of ``[params]``, ``[controller]``, ``[sensor]`` or
+``[guarantee]`` per run from numbers, ``+ - * / **``, ``min``, ``max``, ``sqrt``, ``abs``,
+integer indexing (``scene.radius[1]``), ``seed`` and the run's resolved values of the groups
+resolved before it, in the order scene, params, controller, sensor, guarantee: ``scene.X``
+(the entry's generator parameters as given, after random draws), ``params.X`` (the model's
+parameter set with the campaign's values, e.g. ``params.mass``, ``params.thrust_max``),
+``controller.X`` (the model's default controller with the overrides), ``sensor.X``. So
+``[params]`` expressions may use ``scene`` and ``seed`` only, and ``[guarantee]`` ones all
+four. The resolved number (not the expression) enters the run's identity. A sensor's
+``seed`` defaults to the scene seed, so every scene draws its own noise.
+
 A run is identified by the SHA-256 of the canonical JSON of (model, scene kind and resolved
 parameters, seed, method, resolved controller overrides, status thresholds, gyroavoid
-version): the same run always has the same hash, so a resumed campaign skips it.
+version, and — only when given — the resolved vehicle tables and the entry's label): the
+same run always has the same hash, so a resumed campaign skips it. Every run also carries
+its grid coordinates (``RunSpec.axes``: ``"params.thrust_max"``, ``"guarantee.enabled"``,
+``"controller.detection_range"``, ``"scene.count"``, ...), which the report groups by.
 """
 from __future__ import annotations
 
+import ast
+import dataclasses
 import hashlib
 import itertools
 import json
@@ -55,15 +93,23 @@ import numpy as np
 from ..errors import ScenarioError
 
 __all__ = ["CampaignSpec", "RunSpec", "load_campaign", "loads_campaign", "builtin_campaigns", "method_available",
-           "gyroavoid_version", "DEFAULT_STUCK_SPEED", "DEFAULT_STUCK_WINDOW"]
+           "gyroavoid_version", "DEFAULT_STUCK_SPEED", "DEFAULT_STUCK_WINDOW", "VEHICLE_TABLES"]
 
 DEFAULT_STUCK_SPEED = 0.02    # m/s
 DEFAULT_STUCK_WINDOW = 0.2    # fraction of the run
-_TOP_KEYS = ("name", "description", "model", "methods", "seeds", "run", "status", "controller", "scenes")
+#: the vehicle tables a campaign can set or sweep (same fields as a scenario's vehicle table)
+VEHICLE_TABLES = ("params", "sensor", "guarantee")
+_TOP_KEYS = ("name", "description", "model", "methods", "seeds", "run", "status", "controller", "scenes") + VEHICLE_TABLES
+_ENTRY_TABLES = VEHICLE_TABLES + ("controller",)
 _RUN_KEYS = ("duration", "dt")
 _STATUS_KEYS = ("stuck_speed", "stuck_window")
 _RANDOM_KINDS = ("uniform", "int_uniform", "choice")
 MAX_RUNS = 5_000_000
+# expressions: what each group may refer to (groups are resolved in this order)
+_EXPR_SCOPE = {"scene": (), "params": ("scene",), "controller": ("scene", "params"),
+               "sensor": ("scene", "params", "controller"),
+               "guarantee": ("scene", "params", "controller", "sensor")}
+_EXPR_FUNCS = {"min": min, "max": max, "sqrt": math.sqrt, "abs": abs}
 
 
 def gyroavoid_version() -> str:
@@ -101,17 +147,41 @@ class RunSpec:
     stuck_speed: float = DEFAULT_STUCK_SPEED
     stuck_window: float = DEFAULT_STUCK_WINDOW
     version: str = field(default_factory=gyroavoid_version)
+    #: the vehicle tables, resolved: {"params": {...}, "sensor": {...} | None, "guarantee": {...} | None};
+    #: only the tables the campaign gives (None: given but disabled)
+    vehicle: Mapping[str, Any] = field(default_factory=dict)
+    label: str | None = None            # the scene entry's label
+    axes: Mapping[str, Any] = field(default_factory=dict)   # grid coordinates ("params.thrust_max": 0.5, ...)
 
     def identity(self) -> dict:
-        return {"model": self.model, "scene": {"kind": self.kind, "params": dict(self.scene_params)},
-                "seed": self.seed, "method": self.method, "controller": dict(self.controller),
-                "status": {"stuck_speed": self.stuck_speed, "stuck_window": self.stuck_window},
-                "version": self.version}
+        out = {"model": self.model, "scene": {"kind": self.kind, "params": dict(self.scene_params)},
+               "seed": self.seed, "method": self.method, "controller": dict(self.controller),
+               "status": {"stuck_speed": self.stuck_speed, "stuck_window": self.stuck_window},
+               "version": self.version}
+        if self.vehicle:       # only when given, so campaigns without vehicle tables keep their hashes
+            out["vehicle"] = {k: (dict(v) if v is not None else None) for k, v in self.vehicle.items()}
+        if self.label is not None:
+            out["label"] = self.label
+        return out
 
     @property
     def hash(self) -> str:
         text = json.dumps(self.identity(), sort_keys=True, separators=(",", ":"), allow_nan=False)
         return hashlib.sha256(text.encode()).hexdigest()
+
+    def generator_kwargs(self) -> dict:
+        """Keyword arguments of :func:`gyroavoid.scenarios.generators.generate` beyond kind, seed
+        and model: controller overrides, vehicle tables and the generator parameters."""
+        v = self.vehicle
+        out = {"controller": controller_overrides(self.controller)}
+        if v.get("params"):
+            out["vehicle_params"] = dict(v["params"])
+        if v.get("sensor") is not None:
+            out["sensor"] = dict(v["sensor"])
+        if v.get("guarantee") is not None:
+            out["guarantee"] = dict(v["guarantee"])
+        out.update(dict(self.scene_params))
+        return out
 
 
 @dataclass(frozen=True)
@@ -156,11 +226,14 @@ def _jsonable(v, path):
     raise _err(f"must be a number, string, boolean or array, got {type(v).__name__}", path)
 
 
-def _axis(v, path):
-    """('fixed', value) | ('grid', [values]) | ('random', kind, args)."""
+def _axis(v, path, group=None):
+    """('fixed', value) | ('grid', [values]) | ('random', kind, args) | ('expr', source, tree).
+
+    ``group``: the table the value belongs to ("params", "controller", "sensor", "guarantee");
+    expressions are allowed only there (None: a generator parameter)."""
     if isinstance(v, dict):
         if len(v) != 1:
-            raise _err("a table value must have exactly one key: grid, uniform, int_uniform or choice", path)
+            raise _err("a table value must have exactly one key: grid, uniform, int_uniform, choice or expr", path)
         (k, a), = v.items()
         if k == "grid":
             if not isinstance(a, list) or not a:
@@ -178,8 +251,120 @@ def _axis(v, path):
             if not isinstance(a, list) or not a:
                 raise _err("choice: must be a non-empty array of values", path)
             return ("random", k, [_jsonable(x, f"{path}.choice[{i}]") for i, x in enumerate(a)])
-        raise _err(f"unknown value table {k!r}; use grid, uniform, int_uniform or choice", path)
+        if k == "expr":
+            if group is None:
+                raise _err("expr: not allowed for a generator parameter (only in [params], [controller], [sensor] "
+                           "and [guarantee])", path)
+            if not isinstance(a, str) or not a.strip():
+                raise _err("expr: must be a non-empty string", path)
+            return ("expr", a, _compile_expr(a, group, path))
+        raise _err(f"unknown value table {k!r}; use grid, uniform, int_uniform, choice or expr", path)
     return ("fixed", _jsonable(v, path))
+
+
+def _compile_expr(src: str, group: str, path: str):
+    """Parse ``src`` and check it uses only numbers, arithmetic, the allowed functions, ``seed``
+    and ``<group>.<field>`` references to groups resolved before ``group``."""
+    try:
+        tree = ast.parse(src.strip(), mode="eval")
+    except SyntaxError as err:
+        raise _err(f"expr {src!r}: invalid syntax ({err.msg})", path) from None
+    scope = _EXPR_SCOPE[group]
+    ops = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow, ast.USub, ast.UAdd)
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Expression, ast.BinOp, ast.UnaryOp, ast.Load) + ops):
+            continue
+        if isinstance(node, ast.Constant):
+            if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
+                raise _err(f"expr {src!r}: only numbers are allowed as constants", path)
+            continue
+        if isinstance(node, ast.Call):
+            if not (isinstance(node.func, ast.Name) and node.func.id in _EXPR_FUNCS) or node.keywords:
+                raise _err(f"expr {src!r}: only {', '.join(_EXPR_FUNCS)} can be called (positional arguments)", path)
+            continue
+        if isinstance(node, ast.Attribute):
+            if not isinstance(node.value, ast.Name):
+                raise _err(f"expr {src!r}: references are group.field (e.g. params.mass)", path)
+            if node.value.id not in scope:
+                allowed = ", ".join(f"{g}.X" for g in scope) or "nothing but seed"
+                raise _err(f"expr {src!r}: {group} can refer to {allowed} (groups resolve in the order "
+                           "scene, params, controller, sensor, guarantee)", path)
+            continue
+        if isinstance(node, ast.Subscript):
+            sl = node.slice
+            if not (isinstance(sl, ast.Constant) and isinstance(sl.value, int) and not isinstance(sl.value, bool)):
+                raise _err(f"expr {src!r}: an index must be an integer constant", path)
+            continue
+        if isinstance(node, ast.Name):
+            if node.id == "seed" or node.id in _EXPR_FUNCS or node.id in scope:
+                continue
+            raise _err(f"expr {src!r}: unknown name {node.id!r}; use seed or "
+                       f"{', '.join(f'{g}.X' for g in scope) or 'numbers'}", path)
+        raise _err(f"expr {src!r}: {type(node).__name__} is not allowed", path)
+    return tree
+
+
+def _eval_expr(src: str, tree, ctx: Mapping[str, Any], path: str):
+    def ev(n):
+        if isinstance(n, ast.Expression):
+            return ev(n.body)
+        if isinstance(n, ast.Constant):
+            return n.value
+        if isinstance(n, ast.Name):
+            if n.id == "seed":
+                return ctx["seed"]
+            raise _err(f"expr {src!r}: {n.id!r} needs a field ({n.id}.X)", path)
+        if isinstance(n, ast.Attribute):
+            grp = ctx[n.value.id]
+            if n.attr not in grp:
+                where = " (give it in the entry: only the parameters given are known)" if n.value.id == "scene" else ""
+                raise _err(f"expr {src!r}: {n.value.id}.{n.attr} is not known{where}", path)
+            val = grp[n.attr]
+            if isinstance(val, _Pending):
+                raise _err(f"expr {src!r}: {n.value.id}.{n.attr} is itself an expression", path)
+            if val is None:
+                raise _err(f"expr {src!r}: {n.value.id}.{n.attr} is not set", path)
+            return val
+        if isinstance(n, ast.Subscript):
+            base = ev(n.value)
+            if not isinstance(base, (list, tuple)) or not -len(base) <= n.slice.value < len(base):
+                raise _err(f"expr {src!r}: index {n.slice.value} out of range", path)
+            return base[n.slice.value]
+        if isinstance(n, ast.Call):
+            return _EXPR_FUNCS[n.func.id](*[num(ev(a)) for a in n.args])
+        if isinstance(n, ast.UnaryOp):
+            x = num(ev(n.operand))
+            return -x if isinstance(n.op, ast.USub) else +x
+        a, b = num(ev(n.left)), num(ev(n.right))
+        op = n.op
+        if isinstance(op, ast.Add):
+            return a + b
+        if isinstance(op, ast.Sub):
+            return a - b
+        if isinstance(op, ast.Mult):
+            return a * b
+        if isinstance(op, ast.Div):
+            return a / b
+        return a ** b
+
+    def num(x):
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            raise _err(f"expr {src!r}: {x!r} is not a number", path)
+        return x
+
+    try:
+        out = num(ev(tree))
+    except ScenarioError:
+        raise
+    except (ArithmeticError, ValueError, TypeError) as err:
+        raise _err(f"expr {src!r}: {type(err).__name__}: {err}", path) from None
+    if isinstance(out, complex) or not math.isfinite(out):
+        raise _err(f"expr {src!r}: gives {out!r}, not a finite number", path)
+    return out
+
+
+class _Pending:
+    """Placeholder for a value still to be computed by an expression."""
 
 
 def _grid(axes: dict[str, tuple]) -> list[dict]:
@@ -196,11 +381,15 @@ def _grid(axes: dict[str, tuple]) -> list[dict]:
 
 
 def _resolve(axes: dict[str, tuple], seed: int, salt: str) -> dict:
+    """Fixed values and random draws; expressions are left as ``_Pending`` (see :func:`_finish`)."""
     out = {}
     for k in sorted(axes):
         a = axes[k]
         if a[0] == "fixed":
             out[k] = a[1]
+            continue
+        if a[0] == "expr":
+            out[k] = _Pending()
             continue
         digest = hashlib.sha256(f"{salt}/{k}".encode()).digest()
         rng = np.random.default_rng([seed, int.from_bytes(digest[:8], "little")])
@@ -212,6 +401,15 @@ def _resolve(axes: dict[str, tuple], seed: int, salt: str) -> dict:
         else:
             out[k] = args[int(rng.integers(len(args)))]
     return out
+
+
+def _finish(values: dict, axes: dict[str, tuple], ctx: dict, group: str, origins: Mapping[str, str]) -> dict:
+    """Evaluate the expressions of one group (``ctx`` holds the earlier groups)."""
+    for k in sorted(values):
+        if isinstance(values[k], _Pending):
+            _, src, tree = axes[k]
+            values[k] = _eval_expr(src, tree, ctx, f"{origins[k]}.{k}")
+    return values
 
 
 def _seeds(v, path="seeds") -> list[int]:
@@ -244,6 +442,80 @@ def _positive(v, path):
     return float(v)
 
 
+# --------------------------------------------------------------------------- vehicle and controller tables
+
+def _table_fields(group: str, model: str) -> tuple[str, ...]:
+    from ..scenarios.generators import MODEL_SETTINGS
+    from ..scenarios.loader import _GUARANTEE_KEYS
+    from ..simulation.sensing import SensorConfig
+    if group == "params":
+        return tuple(f.name for f in dataclasses.fields(MODEL_SETTINGS[model].params) if f.init)
+    if group == "sensor":
+        return tuple(f.name for f in dataclasses.fields(SensorConfig) if f.init) + ("enabled",)
+    return tuple(_GUARANTEE_KEYS) + ("enabled",)
+
+
+def _vehicle_table(tbl, group: str, model: str, path: str) -> dict[str, tuple]:
+    """Axes of one vehicle table (``[params]``, ``[sensor]``, ``[guarantee]``)."""
+    if not isinstance(tbl, dict):
+        raise _err("must be a table", path)
+    allowed = _table_fields(group, model)
+    for k in tbl:
+        if k not in allowed:
+            what = f" for model {model!r}" if group == "params" else ""
+            raise _err(f"unknown {group} field{what}; allowed: {', '.join(allowed)}", f"{path}.{k}")
+    axes = {k: _axis(v, f"{path}.{k}", group) for k, v in tbl.items()}
+    en = axes.get("enabled")
+    if en is not None:
+        vals = [en[1]] if en[0] == "fixed" else en[1] if en[0] == "grid" else None
+        if vals is None or not all(isinstance(x, bool) for x in vals):
+            raise _err("must be true, false or { grid = [false, true] }", f"{path}.enabled")
+    return axes
+
+
+def _controller_tables(ctrl, methods, path: str):
+    """(common axes, per-method axes) of a ``[controller]`` table."""
+    from ..control.config import CONTROLLER_TYPES, ControllerConfig
+
+    if not isinstance(ctrl, dict):
+        raise _err("must be a table", path)
+    fields = [f for f in ControllerConfig.__dataclass_fields__ if f != "type"]
+    common: dict[str, tuple] = {}
+    per_method: dict[str, dict[str, tuple]] = {m: {} for m in methods}
+    for k, v in ctrl.items():
+        if k in CONTROLLER_TYPES:
+            if not isinstance(v, dict):
+                raise _err("must be a table of controller overrides for this method", f"{path}.{k}")
+            if k not in methods:
+                raise _err(f"overrides a method that is not in methods ({', '.join(methods)})", f"{path}.{k}")
+            for k2, v2 in v.items():
+                if k2 not in fields:
+                    raise _err(f"unknown controller field; allowed: {', '.join(fields)}", f"{path}.{k}.{k2}")
+                per_method[k][k2] = _axis(v2, f"{path}.{k}.{k2}", "controller")
+        elif k in fields:
+            common[k] = _axis(v, f"{path}.{k}", "controller")
+        else:
+            raise _err(f"unknown controller field or method; allowed: {', '.join(fields)} or a method table",
+                       f"{path}.{k}")
+    return common, per_method
+
+
+def _defaults(model: str) -> tuple[dict, dict, dict]:
+    """The model's parameter set, default controller and the default sensor as JSON-like dicts."""
+    from ..scenarios.generators import MODEL_SETTINGS
+    from ..simulation.sensing import SensorConfig
+
+    def plain(obj):
+        out = {}
+        for f in dataclasses.fields(obj):
+            v = getattr(obj, f.name)
+            out[f.name] = [list(x) if isinstance(x, tuple) else x for x in v] if isinstance(v, tuple) else v
+        return out
+
+    params = MODEL_SETTINGS[model].params()
+    return plain(params), plain(params.default_controller()), plain(SensorConfig())
+
+
 # --------------------------------------------------------------------------- the spec
 
 def campaign_from_dict(data: Mapping[str, Any], source: str | None = None) -> CampaignSpec:
@@ -255,7 +527,7 @@ def campaign_from_dict(data: Mapping[str, Any], source: str | None = None) -> Ca
 
 
 def _campaign(data, source):
-    from ..control.config import CONTROLLER_TYPES, ControllerConfig
+    from ..control.config import CONTROLLER_TYPES
     from ..scenarios.generators import GENERATORS, MODEL_SETTINGS, generate
 
     _check_keys(data, _TOP_KEYS, None)
@@ -294,28 +566,9 @@ def _campaign(data, source):
     if stuck_window > 1.0:
         raise _err(f"must be a fraction in (0, 1], got {stuck_window}", "status.stuck_window")
 
-    # controller overrides: common, then per method
-    ctrl = data.get("controller", {})
-    if not isinstance(ctrl, dict):
-        raise _err("must be a table", "controller")
-    fields = [f for f in ControllerConfig.__dataclass_fields__ if f != "type"]
-    common: dict[str, tuple] = {}
-    per_method: dict[str, dict[str, tuple]] = {m: {} for m in methods}
-    for k, v in ctrl.items():
-        if k in CONTROLLER_TYPES:
-            if not isinstance(v, dict):
-                raise _err("must be a table of controller overrides for this method", f"controller.{k}")
-            if k not in methods:
-                raise _err(f"overrides a method that is not in methods ({', '.join(methods)})", f"controller.{k}")
-            for k2, v2 in v.items():
-                if k2 not in fields:
-                    raise _err(f"unknown controller field; allowed: {', '.join(fields)}", f"controller.{k}.{k2}")
-                per_method[k][k2] = _axis(v2, f"controller.{k}.{k2}")
-        elif k in fields:
-            common[k] = _axis(v, f"controller.{k}")
-        else:
-            raise _err(f"unknown controller field or method; allowed: {', '.join(fields)} or a method table",
-                       f"controller.{k}")
+    # controller overrides: common, then per method; vehicle tables
+    top_common, top_method = _controller_tables(data.get("controller", {}), methods, "controller")
+    top_vehicle = {g: _vehicle_table(data[g], g, model, g) for g in VEHICLE_TABLES if g in data}
 
     scenes = data.get("scenes")
     if not isinstance(scenes, list) or not scenes or not all(isinstance(s, dict) for s in scenes):
@@ -326,45 +579,117 @@ def _campaign(data, source):
         kind = s.get("kind")
         if kind not in GENERATORS:
             raise _err(f"must be one of {', '.join(GENERATORS)}, got {kind!r}", f"{path}.kind")
-        axes = {k: _axis(v, f"{path}.{k}") for k, v in s.items() if k != "kind"}
+        label = s.get("label")
+        if label is not None and (not isinstance(label, str) or not label.strip()):
+            raise _err("must be a non-empty string", f"{path}.label")
+        axes = {k: _axis(v, f"{path}.{k}") for k, v in s.items() if k not in ("kind", "label") + _ENTRY_TABLES}
         for k, v in run_params.items():
             axes.setdefault(k, ("fixed", v))
-        entries.append((i, kind, axes))
+        # vehicle tables: the entry's fields over the top-level ones; where each field was given
+        vehicle: dict[str, dict[str, tuple]] = {}
+        origins: dict[str, dict[str, str]] = {}
+        for g in VEHICLE_TABLES:
+            if g in top_vehicle or g in s:
+                mine = _vehicle_table(s[g], g, model, f"{path}.{g}") if g in s else {}
+                vehicle[g] = {**top_vehicle.get(g, {}), **mine}
+                origins[g] = {**{k: g for k in top_vehicle.get(g, {})}, **{k: f"{path}.{g}" for k in mine}}
+        e_common, e_method = _controller_tables(s.get("controller", {}), methods, f"{path}.controller")
+        method_axes, method_origins = {}, {}
+        for m in methods:
+            layers = [(top_common, "controller"), (top_method[m], f"controller.{m}"),
+                      (e_common, f"{path}.controller"), (e_method[m], f"{path}.controller.{m}")]
+            method_axes[m] = {k: a for tbl, _ in layers for k, a in tbl.items()}
+            method_origins[m] = {k: where for tbl, where in layers for k in tbl}
+        entries.append((i, kind, label, axes, vehicle, origins, method_axes, method_origins))
 
     version = gyroavoid_version()
+    d_params, d_ctrl, d_sensor = _defaults(model)
     runs: dict[str, RunSpec] = {}
-    method_combos = {m: _grid({**common, **per_method[m]}) for m in methods}
-    total = len(seeds) * sum(len(_grid(a)) for _, _, a in entries) * sum(len(c) for c in method_combos.values())
+
+    def entry_grid(axes, vehicle):
+        flat = {f"scene.{k}": a for k, a in axes.items()}
+        for g, tbl in vehicle.items():
+            flat.update({f"{g}.{k}": a for k, a in tbl.items()})
+        return flat, _grid(flat)
+
+    total = 0
+    for i, kind, label, axes, vehicle, origins, method_axes, _ in entries:
+        flat, combos = entry_grid(axes, vehicle)
+        total += len(seeds) * len(combos) * sum(len(_grid(method_axes[m])) for m in methods)
     if total > MAX_RUNS:
         raise _err(f"the campaign has {total} runs, more than {MAX_RUNS}", "seeds")
     checked: set = set()
-    for i, kind, axes in entries:
-        for gi, combo in enumerate(_grid(axes)):
+    for i, kind, label, axes, vehicle, origins, method_axes, method_origins in entries:
+        flat, combos = entry_grid(axes, vehicle)
+        grid_names = [k for k, a in flat.items() if a[0] == "grid"]
+        method_combos = {m: _grid(method_axes[m]) for m in methods}
+        ctrl_grid = {m: [k for k, a in method_axes[m].items() if a[0] == "grid"] for m in methods}
+        for gi, combo in enumerate(combos):
+            scene_axes = {k[6:]: a for k, a in combo.items() if k.startswith("scene.")}
+            veh_axes = {g: {k[len(g) + 1:]: a for k, a in combo.items() if k.startswith(g + ".")} for g in vehicle}
+            coords = {k: combo[k][1] for k in grid_names}
             for seed in seeds:
-                sp = _resolve(combo, seed, f"scenes[{i}]")
+                sp = _resolve(scene_axes, seed, f"scenes[{i}]")
+                ctx: dict[str, Any] = {"seed": seed, "scene": sp}
+                vres = {g: _resolve(veh_axes[g], seed, f"scenes[{i}]/{g}") for g in vehicle}
+                if "params" in vres:
+                    _finish(vres["params"], veh_axes["params"], ctx, "params", origins["params"])
+                ctx["params"] = {**d_params, **vres.get("params", {})}
                 for m in methods:
                     for ci, cc in enumerate(method_combos[m]):
                         cp = _resolve(cc, seed, f"controller/{m}")
+                        mctx = dict(ctx)
+                        mctx["controller"] = {**d_ctrl, **cp}
+                        _finish(cp, cc, mctx, "controller", method_origins[m])
+                        mctx["controller"] = {**d_ctrl, **cp}
                         cp["type"] = m
+                        veh: dict[str, Any] = {}
+                        if "params" in vres:
+                            veh["params"] = dict(vres["params"])
+                        for g in ("sensor", "guarantee"):
+                            if g not in vres:
+                                continue
+                            vals = dict(vres[g])
+                            enabled = vals.pop("enabled", True)
+                            if not enabled:
+                                veh[g] = None
+                                mctx[g] = {}
+                                continue
+                            _finish(vals, veh_axes[g], mctx, g, origins[g])
+                            veh[g] = vals
+                            mctx[g] = {**d_sensor, **vals} if g == "sensor" else vals
+                        axes_m = {**coords, **{f"controller.{k}": cc[k][1] for k in ctrl_grid[m]}}
+                        r = RunSpec(name, model, kind, sp, seed, m, cp, stuck_speed, stuck_window, version,
+                                    veh, label, axes_m)
                         key = (i, gi, m, ci)
                         if key not in checked:     # validate once per combination, on its first seed
                             checked.add(key)
-                            _validate(generate, model, kind, sp, cp, seed, f"scenes[{i}]", m)
-                        r = RunSpec(name, model, kind, sp, seed, m, cp, stuck_speed, stuck_window, version)
+                            _validate(generate, r, f"scenes[{i}]", origins, method_origins[m])
                         runs.setdefault(r.hash, r)
     return CampaignSpec(name, desc, model, tuple(methods), tuple(runs.values()), source)
 
 
-def _validate(generate, model, kind, sp, cp, seed, path, method):
-    """Build the scene once: bad generator parameters or controller values become ScenarioErrors."""
-    ctrl = controller_overrides(cp)
+def _validate(generate, run: RunSpec, path: str, origins: Mapping[str, Mapping[str, str]],
+              ctrl_origins: Mapping[str, str]):
+    """Build the scene once: bad generator parameters or values become ScenarioErrors at the field
+    where the campaign gives them."""
     try:
-        generate(kind, seed, model, controller=ctrl, **sp)
+        generate(run.kind, run.seed, run.model, **run.generator_kwargs())
     except (ValueError, TypeError) as err:
         msg = " ".join(str(err).split())
         key, sep, problem = msg.partition(": ")
-        if key.startswith("controller."):
-            raise _err(problem, "controller." + method + key[len("controller"):]) from None
+        if isinstance(err, ScenarioError) and err.path:
+            key, sep, problem = err.path, ": ", err.problem
+        head, dot, rest = key.partition(".")
+        fld = rest.split(".")[0].split("[")[0] if dot else ""
+        if sep and head == "controller":
+            where = ctrl_origins.get(fld, f"controller.{run.method}")
+            raise _err(problem, f"{where}.{rest}") from None
+        if sep and head in VEHICLE_TABLES:
+            where = origins.get(head, {}).get(fld)
+            if where is None:        # a field the campaign does not give (a default, or the guarantee's result)
+                where = next(iter(origins.get(head, {}).values()), head) if head in origins else head
+            raise _err(problem, f"{where}.{rest}") from None
         if sep and key.replace("_", "").isalnum():
             raise _err(problem, f"{path}.{key}") from None
         raise _err(msg, path) from None

@@ -17,12 +17,17 @@ density                     REAL  obstacle volume fraction of the corridor
 obstacles_per_m3            REAL  obstacle count per m³ of corridor
 obstacle_count              INT
 status                      TEXT  success / collision / stuck / timeout / error (runner.py)
-collided … cbf_infeasible_fraction  metrics.json fields of the first vehicle (runner.METRIC_COLUMNS)
+collided … peak_range_error_m  metrics.json fields of the first vehicle (runner.METRIC_COLUMNS)
 end_speed_max_m_s           REAL  largest speed over the final stuck window
 duration_s, steps                 simulated time, controller periods
 metrics                     TEXT  JSON: every metrics.json field of the first vehicle
 error                       TEXT  message of a failed run
 wall_time_s                 REAL  wall time of the run in its worker (not deterministic)
+label                       TEXT  the scene entry's label (NULL: none)
+axes                        TEXT  JSON: the run's grid coordinates (spec.RunSpec.axes)
+vehicle                     TEXT  JSON: the resolved vehicle tables (params, sensor, guarantee)
+detection_range_m, k_g      REAL  the controller's values as run (after the guarantee table)
+start_speed_m_s             REAL  the vehicle's initial speed (approach scenes: after solve_for = "speed")
 =========================== ===== ==========================================================
 
 Table ``campaigns``: name, description, model, methods (JSON), runs (count), first seen.
@@ -40,10 +45,11 @@ __all__ = ["COLUMNS", "open_db", "existing_hashes", "insert_row", "read_rows", "
 
 _INT = {"seed", "obstacle_count", "collided", "steps"}
 _TEXT = {"hash", "campaign", "version", "model", "method", "scene_kind", "scene_params", "params", "status",
-         "metrics", "error"}
+         "metrics", "error", "label", "axes", "vehicle"}
 COLUMNS = (("hash", "campaign", "version", "model", "method", "scene_kind", "seed", "scene_params", "params",
             "density", "obstacles_per_m3", "obstacle_count", "status") + METRIC_COLUMNS +
-           ("end_speed_max_m_s", "duration_s", "steps", "metrics", "error", "wall_time_s"))
+           ("end_speed_max_m_s", "duration_s", "steps", "metrics", "error", "wall_time_s",
+            "label", "axes", "vehicle", "detection_range_m", "k_g", "start_speed_m_s"))
 
 
 def _type(c):

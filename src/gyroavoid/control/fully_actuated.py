@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 
-from .._jit import jit
+from .._jit import hot, jit
 from ..dynamics.actuators import allocate_pinv
 from ..dynamics.bounded_allocation import allocate_bounded_ws
 from ..geometry.vec3 import ZERO3, as_array, matTvec
@@ -52,7 +52,7 @@ def desired_force(mass, k_x, k_v, x, v, xd, vd, ad, f_ext, f_gyro, weight, vd_ru
     return as_array(_desired_force(mass, k_x, k_v, x, v, xd, vd, ad, f_ext, f_gyro, weight, vd_rule, F_x, F_v))
 
 
-@jit
+@hot
 def algorithm1(mass, J, k_x, k_v, K_R, K_w, vd_rule, B_pinv, n_act,
                x, v, R, w, xd, vd, ad, Rd, wd, dwd, f_ext, f_gyro, weight, u,
                F_x, F_v, bounded, B, u_lo, u_hi, alloc_w, work):

@@ -38,7 +38,8 @@ import numpy as np
 
 from .._jit import jit
 from .activation import activation_weight
-from .gyroscopic import D_MIN, gyroscopic_term
+from ..geometry.vec3 import as_array
+from .gyroscopic import D_MIN, _gyro
 
 __all__ = ["AXIS_OWN", "AXIS_RELATIVE", "moving_gyroscopic_term", "moving_gyroscopic_sum"]
 
@@ -52,12 +53,18 @@ _EPS = 1e-9
 def moving_gyroscopic_term(v, u, n, d, k_g, v_max, weight, axis):
     """Γẋ_i (3,) N for an obstacle moving at u (3,) m/s; v (3,) own velocity; n (3,) unit
     normal towards the obstacle; d (m); weight in [0, 1]; axis AXIS_*. Perpendicular to v."""
-    out = np.zeros(3)
+    return as_array(_moving_term(v, u, n, d, k_g, v_max, weight, axis))
+
+
+@jit(inline="always")
+def _moving_term(v, u, n, d, k_g, v_max, weight, axis):
+    """:func:`moving_gyroscopic_term` as a 3-tuple (allocation-free)."""
+    out = (0.0, 0.0, 0.0)
     speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     if speed < _EPS or weight <= 0.0:
         return out
     if axis == AXIS_OWN or (u[0] == 0.0 and u[1] == 0.0 and u[2] == 0.0):
-        return gyroscopic_term(v, n, d, k_g, v_max, weight)
+        return _gyro(v, n, d, k_g, v_max, weight)
     rx = v[0] - u[0]
     ry = v[1] - u[1]
     rz = v[2] - u[2]
@@ -100,7 +107,7 @@ def moving_gyroscopic_term(v, u, n, d, k_g, v_max, weight, axis):
     ps = math.sqrt(px * px + py * py + pz * pz)
     if ps <= _EPS:
         # w is along ẋ_i: no perpendicular force helps; fall back on the paper's axis
-        return gyroscopic_term(v, n, d, k_g, v_max, weight)
+        return _gyro(v, n, d, k_g, v_max, weight)
     px /= ps
     py /= ps
     pz /= ps
@@ -109,10 +116,7 @@ def moving_gyroscopic_term(v, u, n, d, k_g, v_max, weight, axis):
     cy = vz * px - vx * pz
     cz = vx * py - vy * px
     gain = weight * k_g * v_max / max(d, D_MIN)  # eq. (7)
-    out[0] = gain * (cy * v[2] - cz * v[1])
-    out[1] = gain * (cz * v[0] - cx * v[2])
-    out[2] = gain * (cx * v[1] - cy * v[0])
-    return out
+    return (gain * (cy * v[2] - cz * v[1]), gain * (cz * v[0] - cx * v[2]), gain * (cx * v[1] - cy * v[0]))
 
 
 @jit
@@ -124,11 +128,22 @@ def moving_gyroscopic_sum(v, normals, distances, velocities, visible, count, k_g
     bool. The activation weight of each entry uses cos β = nᵀr/‖r‖, r = v − u.
     Returns (force (3,) N, largest weight).
     """
-    f = np.zeros(3)
+    f, wmax = _moving_sum(v, normals, distances, velocities, visible, count, k_g, v_max, detection_range,
+                          activation, distance_band, heading_band, axis)
+    return as_array(f), wmax
+
+
+@jit(inline="always")
+def _moving_sum(v, normals, distances, velocities, visible, count, k_g, v_max, detection_range,
+                activation, distance_band, heading_band, axis):
+    """:func:`moving_gyroscopic_sum` as ((fx, fy, fz), weight), allocation-free."""
+    fx = 0.0
+    fy = 0.0
+    fz = 0.0
     wmax = 0.0
     speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     if speed < _EPS:
-        return f, wmax
+        return (fx, fy, fz), wmax
     for k in range(count):
         if not visible[k]:
             continue
@@ -143,9 +158,10 @@ def moving_gyroscopic_sum(v, normals, distances, velocities, visible, count, k_g
         cosb = (n[0] * rx + n[1] * ry + n[2] * rz) / rs
         wk = activation_weight(activation, distances[k], cosb, detection_range, distance_band, heading_band)
         if wk > 0.0:
-            g = moving_gyroscopic_term(v, u, n, distances[k], k_g, v_max, wk, axis)
-            for c in range(3):
-                f[c] += g[c]
+            gx, gy, gz = _moving_term(v, u, n, distances[k], k_g, v_max, wk, axis)
+            fx += gx
+            fy += gy
+            fz += gz
             if wk > wmax:
                 wmax = wk
-    return f, wmax
+    return (fx, fy, fz), wmax

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 
-from .._jit import jit
+from .._jit import hot, jit
 from .saturation import bounded_goal_force, clamp_thrust_state, limited_spring_potential
 from ..geometry.vec3 import ZERO3, add, axpy, cross, dot, lin2, matTvec, matvec, mul, scale, sub
 
@@ -61,7 +61,7 @@ DERIV_FINITE_DIFFERENCE = 0
 DERIV_EXACT = 1
 
 
-@jit
+@hot
 def algorithm2(mass, J, e, k_x, k_v, k_eta, k_zeta, k_yaw, u_floor, derivatives, h,
                x, v, R, w, xd, vd, ad, jd, sd, f_ext, f_ext_dot, f_gyro, cst,
                F_x=math.inf, F_v=math.inf, u_lo=-math.inf, u_hi=math.inf):

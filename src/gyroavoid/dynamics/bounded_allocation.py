@@ -49,7 +49,7 @@ import math
 
 import numpy as np
 
-from .._jit import jit
+from .._jit import hot, jit
 from .actuators import MAX_ACTUATORS
 
 __all__ = ["LAMBDA_REL", "ALLOC_WORK_SIZE", "MAX_ITER", "allocate_bounded", "allocate_bounded_ws",
@@ -163,7 +163,7 @@ def _free_rhs(A, c, bvec, state, u, rf):
         rf[r] = s
 
 
-@jit
+@hot
 def allocate_bounded_ws(B, n_act, wrench, u_min, u_max, weights, u, warm_start, work):
     """:func:`allocate_bounded` with a caller-provided workspace ``work`` (≥ ALLOC_WORK_SIZE floats)."""
     c = n_act

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from .._jit import jit
+from .._jit import hot, jit
 from .external import ENV_GRAVITY, ENV_ORBIT
 
 __all__ = ["rkmk4_step"]
@@ -91,7 +91,7 @@ def _axpy(y, h, k):
     return (y[0] + h * k[0], y[1] + h * k[1], y[2] + h * k[2])
 
 
-@jit
+@hot
 def rkmk4_step(x, v, R, w, h, mass, J, f_body, tau_body, env_kind, gravity, orbit_rate):
     """Advance the state by h seconds in place.
 

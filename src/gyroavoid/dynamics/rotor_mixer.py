@@ -37,7 +37,7 @@ import math
 
 import numpy as np
 
-from .._jit import jit
+from .._jit import hot, jit
 
 __all__ = ["MIX_EXACT", "MIX_YAW", "MIX_ROLL_PITCH", "MIX_THRUST", "mix_prioritised", "mix_prioritised_level",
            "rotor_wrench"]
@@ -130,13 +130,13 @@ def _mix(k_t, k_m, arm, thrust, tau, speed_min, speed_max, speeds):
     return level, thrust_app, tau_app
 
 
-@jit
+@hot
 def mix_prioritised_level(k_t, k_m, arm, thrust, tau, speed_min, speed_max, speeds):
     """:func:`mix_prioritised` returning the priority level reached (MIX_*) instead of a flag."""
     return _mix(k_t, k_m, arm, thrust, tau, speed_min, speed_max, speeds)
 
 
-@jit
+@hot
 def mix_prioritised(k_t, k_m, arm, thrust, tau, speed_min, speed_max, speeds):
     """Rotor speeds for the command (u, τ) with priority thrust > roll/pitch > yaw.
 
@@ -151,7 +151,7 @@ def mix_prioritised(k_t, k_m, arm, thrust, tau, speed_min, speed_max, speeds):
     return level != MIX_EXACT, thrust_app, tau_app
 
 
-@jit
+@hot
 def rotor_wrench(k_t, k_m, arm, speeds):
     """Eqs. (15)–(16): (thrust N, torque 3-tuple N m) produced by rotor speeds (4,) rad/s."""
     s1 = speeds[0] * speeds[0]

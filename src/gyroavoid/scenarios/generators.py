@@ -1,5 +1,7 @@
 """Seeded random scenes: sphere fields, cylinder forests, boxes, mixed convex shapes, pop-up
-obstacles on a reference path, and "trap" scenes where potential fields have a local minimum.
+obstacles on a reference path, "trap" scenes where potential fields have a local minimum, and
+"approach" scenes: one vehicle already moving towards one obstacle (randomised approaches, for
+the control-bounds and sensing campaigns).
 
 >>> from gyroavoid.scenarios.generators import generate
 >>> scene = generate("sphere-field", seed=3, model="quadrotor", count=10)
@@ -26,6 +28,17 @@ seeded points, ±1 % relative for fractions above 0.05) and as obstacles per m³
 
 Model settings (corridor size, durations, environment) are this module's choices, in
 :data:`MODEL_SETTINGS`.
+
+Vehicle tables (every generator; the same fields as a scenario file's vehicle table, checked
+by the same code, :mod:`gyroavoid.scenarios.loader`): ``vehicle_params`` (fields of the
+model's parameter set, e.g. ``{"thrust_max": 0.5}``), ``sensor`` (``{range, fov_deg,
+noise_std, rate_hz, memory_s, axis, seed}``; ``seed`` defaults to the scene seed, so every
+scene draws its own noise) and ``guarantee`` (``{a_max, d_safe, speed, solve_for,
+obstacle_radius}``, applied with :func:`~gyroavoid.control.guarantee.guaranteed_config` after
+the controller overrides, before any obstacle is placed). The ``approach`` generator also
+takes ``solve_for = "speed"`` (the approach speed is capped at
+:func:`~gyroavoid.control.guarantee.max_speed_for` of the detection range) and fills a missing
+``guarantee.speed`` with its approach speed.
 """
 from __future__ import annotations
 
@@ -42,7 +55,8 @@ from ..simulation.spec import Environment, Goal, ObstacleSpec, Reference, Scenar
 from ..vehicles import QuadrotorParams, SatelliteParams
 
 __all__ = ["MODEL_SETTINGS", "GENERATORS", "GeneratedScene", "generate", "generator_names",
-           "sphere_field", "cylinder_forest", "boxes", "mixed", "popup", "trap", "obstacle_volume_fraction"]
+           "sphere_field", "cylinder_forest", "boxes", "mixed", "popup", "trap", "approach",
+           "obstacle_volume_fraction"]
 
 
 @dataclass(frozen=True)
@@ -128,31 +142,49 @@ def _exact(a, pa, b, pb) -> float:
 class _Builder:
     """Shared corridor, vehicle and placement logic of every generator."""
 
-    def __init__(self, rng, model, kind, params, controller):
+    def __init__(self, rng, model, kind, params, controller, vehicle=None, corridor=True):
         if model not in MODEL_SETTINGS:
             raise ValueError(f"model: must be one of {', '.join(MODEL_SETTINGS)}, got {model!r}")
+        from .loader import _params, _sensor
+        vehicle = dict(vehicle or {})
         self.rng = rng
         self.kind = kind
         self.model = model
         ms = self.ms = MODEL_SETTINGS[model]
-        self.vparams = ms.params()
+        vp = vehicle.get("params")
+        self.vparams = _params(ms.params, dict(vp), None) if vp else ms.params()
         self.vshape = self.vparams.default_shape()
         base = self.vparams.default_controller()
         self.controller = base.with_overrides(**dict(controller or {}))
+        sensor = vehicle.get("sensor")
+        if sensor is not None:
+            sensor = dict(sensor)
+            if "seed" not in sensor and vehicle.get("seed") is not None:
+                sensor["seed"] = int(vehicle["seed"])
+            sensor = _sensor(sensor, None)
+        self.sensor = sensor
+        self.guarantee = dict(vehicle["guarantee"]) if vehicle.get("guarantee") is not None else None
         p = dict(params)
         vr = self.vshape.bounding_radius
         self.used: dict[str, Any] = {}
-        self.length = self._num(p, "length", ms.length)
-        self.width = self._num(p, "width", ms.width)
-        self.height = self._num(p, "height", ms.height)
+        if corridor:
+            self.length = self._num(p, "length", ms.length)
+            self.width = self._num(p, "width", ms.width)
+            self.height = self._num(p, "height", ms.height)
+        else:
+            self.length, self.width, self.height = ms.length, ms.width, ms.height
         self.duration = self._num(p, "duration", ms.duration)
         self.dt = self._num(p, "dt", ms.dt)
-        self.separation = self._num(p, "separation", round(2 * vr + 0.1, 3), minimum=0.0)
+        if corridor:
+            self.separation = self._num(p, "separation", round(2 * vr + 0.1, 3), minimum=0.0)
         self.free_margin = self._num(p, "free_margin", 0.3, minimum=0.0)
-        self.detect_in_time = bool(p.pop("detect_in_time", False))
-        self.used["detect_in_time"] = self.detect_in_time
-        self.jitter = self._num(p, "jitter", 0.2, minimum=0.0)
-        self.end_gap = self._num(p, "end_gap", 1.0, minimum=0.0)
+        if corridor:
+            self.detect_in_time = bool(p.pop("detect_in_time", False))
+            self.used["detect_in_time"] = self.detect_in_time
+            self.jitter = self._num(p, "jitter", 0.2, minimum=0.0)
+            self.end_gap = self._num(p, "end_gap", 1.0, minimum=0.0)
+        else:
+            self.detect_in_time, self.jitter, self.end_gap, self.separation = False, 0.0, 0.0, 0.0
         self.tolerance = self._num(p, "tolerance", ms.tolerance)
         self.max_tries = int(self._num(p, "max_tries", 200))
         self.extra = p
@@ -161,8 +193,40 @@ class _Builder:
         self.hi = np.array([0.5 * self.length, 0.5 * self.width, zc + 0.5 * self.height])
         self.start = np.array([-0.5 * self.length, 0.0, zc])
         self.goal = np.array([0.5 * self.length, 0.0, zc])
+        self.velocity = np.zeros(3)
+        self.attitude = np.eye(3)
+        self.goal_attitude = np.eye(3) if ms.attitude_goal else None
         self.obstacles: list[ObstacleSpec] = []
         self.reference: Reference | None = None
+        self.stop_on_collision = False
+        if corridor:
+            self.apply_guarantee()
+
+    def apply_guarantee(self, speed: float | None = None) -> None:
+        """Apply the ``guarantee`` table to the controller (``speed``: the generator's approach
+        speed, used when the table gives none); then check the sensor range against it."""
+        g = self.guarantee
+        if g is not None:
+            from .loader import _guarantee
+            g = dict(g)
+            if speed is not None:
+                g.setdefault("speed", speed)
+            self.controller = _guarantee(g, None, self.controller, self.vparams, self.vshape, self.dt)
+        self.check_sensor_range()
+
+    def check_sensor_range(self) -> None:
+        s = self.sensor
+        if self.guarantee is not None and s is not None and s.range is not None \
+                and s.range < self.controller.detection_range:
+            raise ValueError(f"sensor.range: {s.range!r} m is below the detection range the guarantee needs "
+                             f"({self.controller.detection_range:.4g} m)")
+
+    @property
+    def sensing_range(self) -> float:
+        """How far the vehicle sees, m: the sensor's range, else the controller's detection range."""
+        if self.sensor is not None and self.sensor.range is not None:
+            return max(float(self.sensor.range), float(self.controller.detection_range))
+        return float(self.controller.detection_range)
 
     def _num(self, p, key, default, minimum=None):
         v = p.pop(key, default)
@@ -211,7 +275,7 @@ class _Builder:
         return self.rng.uniform(lo, hi)
 
     def fits(self, shape, pose: Pose) -> bool:
-        start_need = self.free_margin + (self.controller.detection_range if self.detect_in_time else 0.0)
+        start_need = self.free_margin + (self.sensing_range if self.detect_in_time else 0.0)
         vs = Pose(self.start)
         if _distance(self.vshape, vs, shape, pose) < start_need:
             return False
@@ -234,12 +298,14 @@ class _Builder:
     def build(self, seed, requested: int | None = None) -> GeneratedScene:
         self.finish_params()
         ms = self.ms
-        goal = Goal(self.goal, np.eye(3) if ms.attitude_goal else None, self.tolerance)
+        goal = Goal(self.goal, self.goal_attitude, self.tolerance)
         v = VehicleSpec(name=self.model, params=self.vparams, goal=goal, position=self.start,
-                        controller=self.controller, shape=self.vshape, reference=self.reference)
+                        velocity=self.velocity, attitude=self.attitude, controller=self.controller,
+                        shape=self.vshape, reference=self.reference, sensor=self.sensor)
         name = f"{self.kind}-{self.model}" + (f"-{seed}" if seed is not None else "")
         sc = Scenario(name=name, vehicles=[v], obstacles=self.obstacles, duration=self.duration, dt=self.dt,
-                      environment=ms.environment(), description=f"generated {self.kind} scene ({self.model})")
+                      environment=ms.environment(), description=f"generated {self.kind} scene ({self.model})",
+                      stop_on_collision=self.stop_on_collision)
         vol = float(np.prod(self.hi - self.lo))
         mc = np.random.default_rng(self.rng.integers(2**63))
         frac = obstacle_volume_fraction(self.obstacles, self.lo, self.hi, mc)
@@ -252,9 +318,9 @@ class _Builder:
 
 # --------------------------------------------------------------------------- generators
 
-def sphere_field(rng, model="quadrotor", controller=None, seed=None, **params) -> GeneratedScene:
+def sphere_field(rng, model="quadrotor", controller=None, seed=None, vehicle=None, **params) -> GeneratedScene:
     """``count`` spheres (radius uniform in ``radius`` = [min, max], m), ``on_path`` near the line."""
-    b = _Builder(rng, model, "sphere-field", params, controller)
+    b = _Builder(rng, model, "sphere-field", params, controller, vehicle)
     count = int(b.param("count", 8))
     r_lo, r_hi = b.range_param("radius", b.ms.radius)
     on_path = b.param("on_path", 0.5, minimum=0.0)
@@ -265,10 +331,10 @@ def sphere_field(rng, model="quadrotor", controller=None, seed=None, **params) -
     return b.build(seed, count)
 
 
-def cylinder_forest(rng, model="quadrotor", controller=None, seed=None, **params) -> GeneratedScene:
+def cylinder_forest(rng, model="quadrotor", controller=None, seed=None, vehicle=None, **params) -> GeneratedScene:
     """``count`` cylinders: vertical, 1 m taller than the corridor, for the quadrotor (a forest);
     randomly oriented with length in ``cyl_length`` for the satellite."""
-    b = _Builder(rng, model, "cylinder-forest", params, controller)
+    b = _Builder(rng, model, "cylinder-forest", params, controller, vehicle)
     count = int(b.param("count", 8))
     r_lo, r_hi = b.range_param("radius", (0.5 * b.ms.radius[0], 0.5 * b.ms.radius[1] + 0.1))
     on_path = b.param("on_path", 0.5, minimum=0.0)
@@ -290,9 +356,9 @@ def cylinder_forest(rng, model="quadrotor", controller=None, seed=None, **params
     return b.build(seed, count)
 
 
-def boxes(rng, model="quadrotor", controller=None, seed=None, **params) -> GeneratedScene:
+def boxes(rng, model="quadrotor", controller=None, seed=None, vehicle=None, **params) -> GeneratedScene:
     """``count`` boxes with half sizes uniform in ``radius`` = [min, max], m, randomly rotated."""
-    b = _Builder(rng, model, "boxes", params, controller)
+    b = _Builder(rng, model, "boxes", params, controller, vehicle)
     count = int(b.param("count", 6))
     r_lo, r_hi = b.range_param("radius", b.ms.radius)
     on_path = b.param("on_path", 0.5, minimum=0.0)
@@ -313,10 +379,10 @@ def _random_convex(rng, r_lo, r_hi) -> Shape:
     return ConvexHull(pts - pts.mean(axis=0))
 
 
-def mixed(rng, model="quadrotor", controller=None, seed=None, **params) -> GeneratedScene:
+def mixed(rng, model="quadrotor", controller=None, seed=None, vehicle=None, **params) -> GeneratedScene:
     """``count`` convex obstacles of mixed kinds: convex hulls of random points (half of them),
     ellipsoids, capsules, boxes, cylinders, spheres; randomly rotated."""
-    b = _Builder(rng, model, "mixed", params, controller)
+    b = _Builder(rng, model, "mixed", params, controller, vehicle)
     count = int(b.param("count", 6))
     r_lo, r_hi = b.range_param("radius", b.ms.radius)
     on_path = b.param("on_path", 0.5, minimum=0.0)
@@ -344,7 +410,7 @@ def mixed(rng, model="quadrotor", controller=None, seed=None, **params) -> Gener
     return b.build(seed, count)
 
 
-def popup(rng, model="quadrotor", controller=None, seed=None, **params) -> GeneratedScene:
+def popup(rng, model="quadrotor", controller=None, seed=None, vehicle=None, **params) -> GeneratedScene:
     """The vehicle tracks a straight quintic reference start → goal (peak speed ``ref_speed``
     m/s); ``count`` obstacles (cylinders for the quadrotor, spheres for the satellite) pop up
     on the path, each when the reference point is ``appear_distance`` m before its surface.
@@ -352,7 +418,7 @@ def popup(rng, model="quadrotor", controller=None, seed=None, **params) -> Gener
     quadrotor-popup scenario), unless the controller overrides say otherwise."""
     ctrl = {"desired_velocity": "project"}
     ctrl.update(dict(controller or {}))
-    b = _Builder(rng, model, "popup", params, ctrl)
+    b = _Builder(rng, model, "popup", params, ctrl, vehicle)
     count = int(b.param("count", 1))
     r_lo, r_hi = b.range_param("radius", b.ms.radius)
     ref_speed = b.param("ref_speed", b.ms.ref_speed)
@@ -400,7 +466,7 @@ def popup(rng, model="quadrotor", controller=None, seed=None, **params) -> Gener
     return b.build(seed, count)
 
 
-def trap(rng, model="quadrotor", controller=None, seed=None, **params) -> GeneratedScene:
+def trap(rng, model="quadrotor", controller=None, seed=None, vehicle=None, **params) -> GeneratedScene:
     """The goal straight behind a wide obstacle, start–obstacle–goal aligned.
 
     ``shape = "wall"`` (default): a thin box (``thickness`` m) of ``wall_width`` × ``wall_height``
@@ -410,7 +476,7 @@ def trap(rng, model="quadrotor", controller=None, seed=None, **params) -> Genera
     the attraction's tangential part vanishes at the foot of the goal). ``shape = "sphere"``: a
     sphere of radius ``trap_radius`` m centred on the line (a saddle for potential fields,
     stuck when exactly aligned: jitter 0 there)."""
-    b = _Builder(rng, model, "trap", params, controller)
+    b = _Builder(rng, model, "trap", params, controller, vehicle)
     shape_kind = b.extra.pop("shape", "wall")
     if shape_kind not in ("wall", "sphere"):
         raise ValueError(f"shape: must be 'wall' or 'sphere', got {shape_kind!r}")
@@ -434,6 +500,174 @@ def trap(rng, model="quadrotor", controller=None, seed=None, **params) -> Genera
     return b.build(seed, 1)
 
 
+_APPROACH_OBSTACLES = ("sphere", "wall", "either")
+
+
+def _cap_speed(b: _Builder, speed: float) -> float:
+    """``guarantee.solve_for = "speed"``: the largest approach speed the detection range allows
+    (:func:`~gyroavoid.control.guarantee.max_speed_for`, never above ``speed``), with ``k_g``
+    raised to :func:`~gyroavoid.control.guarantee.gain_for` at that speed if lower."""
+    from ..control.guarantee import backstepping_delay, gain_for, max_speed_for
+    from .loader import _GUARANTEE_KEYS
+
+    g = b.guarantee
+    for k in g:
+        if k not in _GUARANTEE_KEYS:
+            raise ValueError(f"guarantee.{k}: unknown key; allowed keys: {', '.join(sorted(_GUARANTEE_KEYS))}")
+
+    def num(key, required, strict, default=None):
+        if key not in g:
+            if required:
+                raise ValueError(f"guarantee.{key}: missing")
+            return default
+        v = g[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (strict and v == 0):
+            raise ValueError(f"guarantee.{key}: must be a finite number {'> 0' if strict else '>= 0'}, got {v!r}")
+        return float(v)
+
+    a_max = num("a_max", True, True)
+    d_safe = num("d_safe", True, False)
+    radius = num("obstacle_radius", False, True, math.inf)
+    v_cap = num("speed", False, True, speed)
+    c = b.controller
+    f = c.distance_band if c.activation == "smooth" else 0.0
+    delay = b.dt if b.vparams.fully_actuated else backstepping_delay(c.k_eta, c.k_zeta, b.dt, c.activation == "smooth")
+    rv = b.vshape.bounding_radius
+    v_safe = max_speed_for(a_max, c.detection_range, d_safe, f, delay, radius, rv)
+    if not v_safe > 0.0:
+        raise ValueError(f"controller.detection_range: {c.detection_range:g} m leaves no room to turn with "
+                         f"d_safe = {d_safe:g} m (guarantee.solve_for = 'speed')")
+    v = min(speed, v_cap, v_safe)
+    F_lim = c.gyro_force_limit if c.gyro_force_limit > 0 else None
+    try:
+        k_g = gain_for(b.vparams.mass, a_max, v, d_safe, c.v_max, F_lim, delay, radius, rv)
+    except ValueError as err:
+        msg = str(err)
+        if msg.startswith("force_limit: "):
+            raise ValueError("controller.gyro_force_limit: " + msg[len("force_limit: "):]) from None
+        raise
+    b.controller = c.with_overrides(k_g=max(c.k_g, k_g))
+    b.used["guaranteed_speed"] = v
+    return v
+
+
+def approach(rng, model="satellite", controller=None, seed=None, vehicle=None, **params) -> GeneratedScene:
+    """A randomised approach: the vehicle starts moving at ``speed`` m/s straight at one obstacle,
+    the goal behind it (the setting of docs/control-bounds.md §3: does the avoidance turn in time?).
+
+    ``obstacle = "sphere"`` (default): radius uniform in ``radius`` = [min, max] m; the approach
+    line passes the centre at an impact parameter uniform in [0, ``offset`` (ρ + r_v)]
+    (``offset`` ∈ [0, 1], default 0.5; r_v the vehicle's bounding radius) in a random lateral
+    direction, exactly head-on with probability ``head_on`` (default 0.2). ``obstacle = "wall"``:
+    a ``wall_size`` × ``wall_size`` m box ``thickness`` m thick (a plane near the approach),
+    met at an incidence uniform in [0, ``incidence_deg``] (default 60°; head-on with probability
+    ``head_on``). ``obstacle = "either"``: a wall with probability ``wall_probability`` (default
+    0.5), else a sphere, drawn from the scene seed (so every campaign entry with the same seed
+    meets the same obstacle; ``params["obstacle"]`` of the scene says which). Satellite: the approach direction is uniform in 3-D; quadrotor: horizontal
+    (random heading) at the corridor height, the wall vertical.
+
+    Start: on the approach line, with a clearance of at least the sensing range (the larger of
+    the detection range and the sensor's range, after the guarantee table) + ``free_margin``
+    (default 0.3 m), so avoidance begins in free flight; velocity ``speed`` along the line;
+    attitude with body +x along it (the default sensor axis looks ahead). Goal: on the line
+    behind the obstacle with a clearance of at least ``goal_gap`` m (default 1 m); the
+    satellite's goal attitude is its start attitude. Default duration: the start–goal distance /
+    speed + the model's duration (time to pass, then to settle). The run stops at the first
+    contact (``stop_on_collision``): a collision is the outcome, and what follows it (the
+    bodies interpenetrating without contact dynamics) is not simulated. The geometry (direction, radius,
+    offset, incidence) is drawn in the same order whatever the parameters, so a seed gives the
+    same approach for every controller, thrust bound and detection range.
+    """
+    explicit_duration = "duration" in params
+    b = _Builder(rng, model, "approach", params, controller, vehicle, corridor=False)
+    sat = model == "satellite"
+    speed = b.param("speed", 0.25 if sat else 1.0)
+    obstacle = b.extra.pop("obstacle", "sphere")
+    if obstacle not in _APPROACH_OBSTACLES:
+        raise ValueError(f"obstacle: must be one of {', '.join(_APPROACH_OBSTACLES)}, got {obstacle!r}")
+    b.used["obstacle"] = obstacle
+    wall_p = b.param("wall_probability", 0.5, minimum=0.0)
+    if wall_p > 1.0:
+        raise ValueError(f"wall_probability: must be a probability in [0, 1], got {wall_p!r}")
+    r_lo, r_hi = b.range_param("radius", (0.3, 1.0) if sat else (0.3, 0.8))
+    offset = b.param("offset", 0.5, minimum=0.0)
+    if offset > 1.0:
+        raise ValueError(f"offset: must be in [0, 1] (a fraction of the effective radius), got {offset!r}")
+    head_on_p = b.param("head_on", 0.2, minimum=0.0)
+    if head_on_p > 1.0:
+        raise ValueError(f"head_on: must be a probability in [0, 1], got {head_on_p!r}")
+    inc_max = b.param("incidence_deg", 60.0, minimum=0.0)
+    if inc_max >= 90.0:
+        raise ValueError(f"incidence_deg: must be below 90, got {inc_max!r}")
+    thick = b.param("thickness", 0.2)
+    wall_size = b.param("wall_size", 4.0 if sat else 3.0)
+    goal_gap = b.extra.pop("goal_gap", None)     # default: the start's clearance (after the guarantee)
+    if goal_gap is not None:
+        b.extra["goal_gap"] = goal_gap
+        goal_gap = b.param("goal_gap", 1.0)
+    b.finish_params()
+
+    # the random geometry, always drawn in this order
+    Q = _random_rotation(b.rng) if sat else _yaw(b.rng)
+    rho = float(b.rng.uniform(r_lo, r_hi))
+    head_on = bool(b.rng.random() < head_on_p)
+    frac = float(b.rng.uniform(0.0, offset))
+    phi = float(b.rng.uniform(0.0, 2.0 * math.pi))
+    theta = math.radians(float(b.rng.uniform(0.0, inc_max)))
+    wall_draw = float(b.rng.random())
+    if obstacle == "either":
+        obstacle = "wall" if wall_draw < wall_p else "sphere"
+
+    if b.guarantee is not None and b.guarantee.get("solve_for") == "speed":
+        speed = _cap_speed(b, speed)
+        b.check_sensor_range()
+    else:
+        b.apply_guarantee(speed)
+    rv = b.vshape.bounding_radius
+    need = b.sensing_range + b.free_margin
+    if goal_gap is None:
+        goal_gap = need
+        b.used["goal_gap"] = goal_gap
+    centre = np.array([0.0, 0.0, b.ms.z_center])
+    ex = np.array([1.0, 0.0, 0.0])
+    if obstacle == "sphere":
+        imp = 0.0 if head_on else frac * (rho + rv)
+        lateral = imp * np.array([0.0, math.cos(phi), math.sin(phi)])
+        s0 = -math.sqrt((rho + rv + need) ** 2 - imp * imp)
+        s1 = rho + rv + goal_gap
+        shape: Shape = Sphere(rho)
+        R_obs = np.eye(3)
+        b.used["impact_parameter"] = imp
+        b.used["obstacle_radius"] = rho
+    else:
+        th = 0.0 if head_on else theta
+        lateral = np.zeros(3)
+        s0 = -(need + 0.5 * thick + rv) / math.cos(th)
+        s1 = (goal_gap + 0.5 * thick + rv) / math.cos(th)
+        shape = Box([thick, wall_size, wall_size])
+        c, s = math.cos(th), math.sin(th)
+        R_obs = Q @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        b.used["incidence_deg"] = math.degrees(th)
+    b.used["head_on"] = head_on
+    b.used["obstacle"] = obstacle
+    b.used["speed"] = speed
+    b.start = centre + Q @ (lateral + s0 * ex)
+    b.goal = centre + Q @ (lateral + s1 * ex)
+    b.velocity = speed * Q[:, 0]
+    b.attitude = Q
+    b.goal_attitude = Q.copy() if b.ms.attitude_goal else None
+    b.obstacles.append(ObstacleSpec(shape, centre, R_obs, name=f"approach {obstacle}"))
+    b.stop_on_collision = True
+    if not explicit_duration:
+        b.duration = (s1 - s0) / speed + b.ms.duration
+        b.used["duration"] = b.duration
+    pts = np.array([b.start, b.goal, centre])
+    ext = max(rho, 0.5 * wall_size if obstacle == "wall" else 0.0, rv) + 0.5
+    b.lo = pts.min(axis=0) - ext
+    b.hi = pts.max(axis=0) + ext
+    return b.build(seed, 1)
+
+
 GENERATORS: dict[str, Callable[..., GeneratedScene]] = {
     "sphere-field": sphere_field,
     "cylinder-forest": cylinder_forest,
@@ -441,6 +675,7 @@ GENERATORS: dict[str, Callable[..., GeneratedScene]] = {
     "mixed": mixed,
     "popup": popup,
     "trap": trap,
+    "approach": approach,
 }
 
 
@@ -449,13 +684,17 @@ def generator_names() -> list[str]:
 
 
 def generate(kind: str, seed: int | np.random.Generator, model: str = "quadrotor",
-             controller: Mapping[str, Any] | None = None, **params) -> GeneratedScene:
+             controller: Mapping[str, Any] | None = None, *, vehicle_params: Mapping[str, Any] | None = None,
+             sensor: Mapping[str, Any] | None = None, guarantee: Mapping[str, Any] | None = None,
+             **params) -> GeneratedScene:
     """Build a scene of ``kind`` (a key of :data:`GENERATORS`) for ``model``.
 
     ``seed``: an int (→ ``numpy.random.default_rng(seed)``) or a Generator; ``controller``:
     ControllerConfig field overrides over the model's defaults (e.g. ``{"type": "apf"}``);
-    ``params``: generator parameters (see each generator). Raises ValueError naming the
-    parameter on bad input.
+    ``params``: generator parameters (see each generator); ``vehicle_params``, ``sensor``,
+    ``guarantee``: the vehicle tables of a scenario file (module docstring; None: the model's
+    defaults, perfect sensing, no guarantee). Raises ValueError naming the parameter (or the
+    vehicle table's field, e.g. ``params.thrust_max``) on bad input.
     """
     if kind not in GENERATORS:
         raise ValueError(f"kind: must be one of {', '.join(GENERATORS)}, got {kind!r}")
@@ -465,7 +704,8 @@ def generate(kind: str, seed: int | np.random.Generator, model: str = "quadrotor
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ValueError(f"seed: must be an integer >= 0, got {seed!r}")
         rng, s = np.random.default_rng(int(seed)), int(seed)
-    return GENERATORS[kind](rng, model=model, controller=controller, seed=s, **params)
+    vehicle = {"params": vehicle_params, "sensor": sensor, "guarantee": guarantee, "seed": s}
+    return GENERATORS[kind](rng, model=model, controller=controller, seed=s, vehicle=vehicle, **params)
 
 
 # --------------------------------------------------------------------------- density

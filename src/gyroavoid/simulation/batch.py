@@ -46,7 +46,8 @@ class BatchResult:
     t: np.ndarray                      # (T,) s
     records: dict                      # field → (W, T, N=1, …) arrays, see RECORD_FIELDS
     metrics: list = field(default_factory=list)   # one vehicle-metrics dict per world
-    wall_time_s: float = 0.0
+    wall_time_s: float = 0.0          # packing, compiled loop and metrics
+    kernel_time_s: float = 0.0        # the compiled loop alone
     vehicle_steps: int = 0
 
     def __getattr__(self, name):
@@ -152,7 +153,7 @@ def simulate_batch(scenarios: list[Scenario], *, record_every: int | None = None
     u_prev = np.zeros((W, MAX_ACTUATORS))
     status = np.zeros(W, np.int64)
     pos, vel, rot, omg = cat("pos"), cat("vel"), cat("rot"), cat("omg")
-    _world_loop_parallel(
+    args = (
         off, cat("veh"), cat("obs"), np.array([w.n_obs for w in worlds], np.int64), pos, vel, rot, omg,
         cat("cstate"), cat("radii"), np.array([w.margin for w in worlds], float),
         np.array([w.broad for w in worlds], np.int64), np.array([w.axis for w in worlds], np.int64),
@@ -164,6 +165,9 @@ def simulate_batch(scenarios: list[Scenario], *, record_every: int | None = None
         float(s0.dt), int(s0.substeps), total, re,
         r_count, r_t, r_pos, r_vel, r_rot, r_omg, r_clear, r_u, r_force, r_torque, r_weight, r_lyap, r_phase,
         acc, u_prev, cat("sense_mem"), status)
+    t_kernel = time.perf_counter()
+    _world_loop_parallel(*args)
+    t_kernel = time.perf_counter() - t_kernel
     if np.any(status != ST_DONE):
         raise RuntimeError("simulate_batch: a world stopped early (coal pairs or pair capacity): "
                            f"worlds {np.flatnonzero(status != ST_DONE)[:5].tolist()}")
@@ -176,4 +180,5 @@ def simulate_batch(scenarios: list[Scenario], *, record_every: int | None = None
                "avoidance_weight": r_weight, "lyapunov": r_lyap}
     records = {k: v[:, :n] for k, v in records.items() if k in record}
     return BatchResult(scenarios=list(scenarios), t=r_t[0, :n].copy(), records=records, metrics=metrics,
-                       wall_time_s=time.perf_counter() - t0, vehicle_steps=W * total)
+                       wall_time_s=time.perf_counter() - t0, kernel_time_s=t_kernel,
+                       vehicle_steps=W * total)

@@ -21,13 +21,13 @@ import math
 
 import numpy as np
 
-from .._jit import jit
+from .._jit import hot, jit
 from ..control.activation import ACTIVATION_SMOOTH
 from ..control.apf import apf_force
 from ..control.cbf import cbf_filter
 from ..control.fully_actuated import algorithm1
 from ..control.gyroscopic import VD_BRAKE, _admissible, _total_gyroscopic, engagement
-from ..control.moving import moving_gyroscopic_sum
+from ..control.moving import _moving_sum
 from ..control.saturation import limited_spring_potential
 from ..control.underactuated import CS_CLAMPED, CS_FLAG, CS_U, algorithm2
 from ..dynamics.actuators import MAX_ACTUATORS
@@ -41,7 +41,7 @@ from ..dynamics.integrator import rkmk4_step
 from ..geometry.distance_kernels import is_analytic_pair, pair_signed_distance
 from .broadphase import candidate_pairs
 from .latching import PHASE_FREE, PHASE_LATCHED, PHASE_LATCHING, latching_target, update_phase, waiting
-from .world import CTRL_APF, CTRL_GYROSCOPIC, CTRL_NONE, MODEL_FULLY_ACTUATED, VV_ADJACENT, VV_ANALYTIC
+from .world import CTRL_APF, CTRL_CBF, CTRL_GYROSCOPIC, CTRL_NONE, MODEL_FULLY_ACTUATED, VV_ADJACENT, VV_ANALYTIC
 
 __all__ = ["N_ACC", "A_MIN_CLEAR", "A_FIRST_COLL", "A_PATH", "A_EFFORT", "A_ACTIVE", "A_LAST_OUT",
            "A_SAT", "A_STEPS", "A_MIN_CLEAR_T", "A_TRACK_SQ", "A_TRACK_MAX", "A_PEAK_TORQUE", "A_PEAK_DU",
@@ -109,30 +109,16 @@ def new_accumulators(n: int) -> np.ndarray:
     return acc
 
 
-@jit
-def prepare_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, broad,
-                  ob_analytic, ob_dist, ob_normal, ob_meas,
-                  vv_a, vv_b, vv_flag, vv_dist, vv_normal, vv_ptr, vv_idx, vv_sign,
-                  adj_ptr, adj_idx, coal_ob, coal_vv, counts, scratch):
-    """Broad phase and closed-form narrow phase (eq. 5) for the state at time t.
-
-    Vehicle–obstacle pairs: closed-form ones are always measured; coal ones are listed in
-    ``coal_ob`` when their bounding spheres are closer than ``margin`` (else unmeasured).
-    Vehicle–vehicle pairs: the broad-phase candidates (bounding-sphere gap < margin) are
-    written to ``vv_*`` with their CSR index; closed-form ones are measured, the others
-    listed in ``coal_vv``. ``counts`` = (pairs, coal obstacle pairs, coal vehicle pairs,
-    candidates found). Returns False (and writes nothing else) when the candidates do
-    not fit in ``vv_a``: grow to ``counts[3]`` and call again. ``scratch``: (3, 3) floats.
-    """
+@hot
+def measure_static_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, ob_analytic, ob_dist, ob_normal, ob_meas,
+                         coal_ob, scratch):
+    """The vehicle–obstacle part of :func:`prepare_pairs`: closed-form pairs measured, coal
+    pairs within ``margin`` listed in ``coal_ob``; returns how many were listed."""
     N = veh.shape[0]
     M = n_obs
     pa = scratch[0]
     pb = scratch[1]
     nn = scratch[2]
-    nvv = candidate_pairs(broad, pos, radii, margin, vv_a, vv_b) if N > 1 else 0
-    counts[3] = nvv
-    if nvv > vv_a.shape[0]:
-        return False
     nco = 0
     for i in range(N):
         for j in range(M):
@@ -157,6 +143,34 @@ def prepare_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, broad,
                     nco += 1
                 else:
                     ob_meas[p] = 0
+    return nco
+
+
+@jit
+def prepare_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, broad,
+                  ob_analytic, ob_dist, ob_normal, ob_meas,
+                  vv_a, vv_b, vv_flag, vv_dist, vv_normal, vv_ptr, vv_idx, vv_sign,
+                  adj_ptr, adj_idx, coal_ob, coal_vv, counts, scratch):
+    """Broad phase and closed-form narrow phase (eq. 5) for the state at time t.
+
+    Vehicle–obstacle pairs: closed-form ones are always measured; coal ones are listed in
+    ``coal_ob`` when their bounding spheres are closer than ``margin`` (else unmeasured).
+    Vehicle–vehicle pairs: the broad-phase candidates (bounding-sphere gap < margin) are
+    written to ``vv_*`` with their CSR index; closed-form ones are measured, the others
+    listed in ``coal_vv``. ``counts`` = (pairs, coal obstacle pairs, coal vehicle pairs,
+    candidates found). Returns False (and writes nothing else) when the candidates do
+    not fit in ``vv_a``: grow to ``counts[3]`` and call again. ``scratch``: (3, 3) floats.
+    """
+    N = veh.shape[0]
+    pa = scratch[0]
+    pb = scratch[1]
+    nn = scratch[2]
+    nvv = candidate_pairs(broad, pos, radii, margin, vv_a, vv_b) if N > 1 else 0
+    counts[3] = nvv
+    if nvv > vv_a.shape[0]:
+        return False
+    nco = measure_static_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, ob_analytic, ob_dist, ob_normal,
+                               ob_meas, coal_ob, scratch)
     ncv = 0
     for p in range(nvv):
         a = vv_a[p]
@@ -217,13 +231,17 @@ def vehicle_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count,
     f_body = np.zeros(3)
     tau_body = np.zeros(3)
     work = np.empty(WORK_SIZE)
-    wgt, V, sat, thr, _, _, _ = vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count,
-                                                      count, normals, 0, PHASE_FREE, False, env_kind, gravity,
-                                                      orbit_rate, u, f_body, tau_body, work)
+    if rec.controller == CTRL_APF or rec.controller == CTRL_CBF:
+        wgt, V, sat, thr, _, _, _ = _baseline_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count,
+                                                      env_kind, gravity, orbit_rate, u, f_body, tau_body, work)
+    else:
+        wgt, V, sat, thr, _, _, _ = vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible,
+                                                          count, count, normals, 0, PHASE_FREE, False, env_kind,
+                                                          gravity, orbit_rate, u, f_body, tau_body, work)
     return f_body, tau_body, wgt, V, sat, thr
 
 
-@jit
+@hot
 def _apply_model(rec, dt, x, v, R, w, cst, xd, vd, ad, jd, sd, f_ext, f_avoid, weight, env_kind, orbit_rate, u,
                  f_body, tau_body, work):
     """Algorithm 1 or 2 with the avoidance term ``f_avoid`` (activation ``weight``), the control
@@ -304,11 +322,18 @@ def _apply_model(rec, dt, x, v, R, w, cst, xd, vd, ad, jd, sd, f_ext, f_avoid, w
 
 
 @jit
-def _baseline_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count, env_kind, orbit_rate, f_ext, u,
+def _baseline_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count, env_kind, gravity, orbit_rate, u,
                       f_body, tau_body, work):
     """The baselines behind the same interface: the avoidance term of eq. (6)/(19) is the
     APF repulsion (control/apf.py) or the CBF correction (control/cbf.py) instead of Γẋ.
-    Condition (12) is the gyroscopic term's: the desired state is the plain one here."""
+    Condition (12) is the gyroscopic term's: the desired state is the plain one here.
+    Same arguments and results as :func:`vehicle_control_fleet` for static obstacles (the
+    baselines allocate, so they are not ``hot``)."""
+    for i in range(3):
+        f_body[i] = 0.0
+        tau_body[i] = 0.0
+    cst[CS_CBF_INFEASIBLE] = 0.0
+    f_ext = external_force(env_kind, gravity, orbit_rate, rec.mass, x, v)
     xd, vd, ad, jd, sd = desired_state(rec, t, 0.0)
     if rec.controller == CTRL_APF:
         band = rec.distance_band if rec.activation == ACTIVATION_SMOOTH else 0.0
@@ -327,10 +352,11 @@ def _baseline_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, coun
     return weight, V, saturated, thrust_sum, e_w, e_f, e_t
 
 
-@jit
+@hot
 def vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count, n_static, velocities,
                           axis, phase, wait, env_kind, gravity, orbit_rate, u, f_body, tau_body, work):
-    """One controller evaluation for one vehicle of a fleet.
+    """One controller evaluation for one vehicle of a fleet (controller "none" or "gyroscopic";
+    the baselines run through :func:`_baseline_control`).
 
     Entries 0 … n_static − 1 of normals (K, 3), dists (K,), visible (K,) are static
     obstacles (eqs. 7–8); entries n_static … count − 1 are other vehicles moving at
@@ -356,9 +382,6 @@ def vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, 
             V += 0.5 * rec.k_x * (x[i] - xd[i]) ** 2 + 0.5 * rec.mass * (v[i] - vd[i]) ** 2
         return 0.0, V, False, 0.0, 0.0, 0.0, 0.0
     f_ext = external_force(env_kind, gravity, orbit_rate, rec.mass, x, v)
-    if rec.controller != CTRL_GYROSCOPIC:
-        return _baseline_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count,
-                                 env_kind, orbit_rate, f_ext, u, f_body, tau_body, work)
     n_mov = count - n_static
     if n_mov <= 0:
         f_gyro, weight = _total_gyroscopic(v, normals, dists, visible, count, rec.k_g, rec.v_max,
@@ -368,7 +391,7 @@ def vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, 
         f_st, weight = _total_gyroscopic(v, normals, dists, visible, n_static, rec.k_g, rec.v_max,
                                          rec.detection_range, rec.activation,
                                          rec.distance_band, rec.heading_band, 0.0)
-        f_mov, w_mov = moving_gyroscopic_sum(v, normals[n_static:count], dists[n_static:count],
+        f_mov, w_mov = _moving_sum(v, normals[n_static:count], dists[n_static:count],
                                              velocities[n_static:count], visible[n_static:count], n_mov,
                                              rec.k_g, rec.v_max, rec.detection_range, rec.activation,
                                              rec.distance_band, rec.heading_band, axis)
@@ -389,8 +412,7 @@ def vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, 
         # the saturated spring of latching.py (speed-limited), towards the slot or the staging point
         target = rec.stage_pos if wait else rec.goal_pos
         if latching:
-            xd_a, H = latching_target(rec, x, rec.app_speed if phase != PHASE_FREE else rec.cruise_speed, target)
-            xd = (xd_a[0], xd_a[1], xd_a[2])
+            xd, H = latching_target(rec, x, rec.app_speed if phase != PHASE_FREE else rec.cruise_speed, target)
         else:
             xd = (target[0], target[1], target[2])
             for c in range(3):
@@ -452,22 +474,34 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, br
     sc_u = np.zeros((cap, 3))
     sc_vis = np.zeros(cap, np.bool_)
     ready = pairs_ready
+    any_latch = False
+    for i in range(N):
+        any_latch = any_latch or veh[i].latch == 1
     k = k0
     while k < k0 + n_eval:
         t = k * dt
         if not ready:
-            if not prepare_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, broad,
-                                 ob_analytic, ob_dist, ob_normal, ob_meas,
-                                 vv_a, vv_b, vv_flag, vv_dist, vv_normal, vv_ptr, vv_idx, vv_sign,
-                                 adj_ptr, adj_idx, coal_ob, coal_vv, counts, scratch):
+            if N == 1:
+                # one vehicle: no vehicle pairs, only the static ones (vv_ptr stays zero)
+                counts[0] = 0
+                counts[2] = 0
+                counts[3] = 0
+                counts[1] = measure_static_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, ob_analytic,
+                                                 ob_dist, ob_normal, ob_meas, coal_ob, scratch)
+                vv_ptr[0] = 0
+                vv_ptr[1] = 0
+            elif not prepare_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, broad,
+                                   ob_analytic, ob_dist, ob_normal, ob_meas,
+                                   vv_a, vv_b, vv_flag, vv_dist, vv_normal, vv_ptr, vv_idx, vv_sign,
+                                   adj_ptr, adj_idx, coal_ob, coal_vv, counts, scratch):
                 return k, ST_GROW
             if counts[1] + counts[2] > 0:
                 return k, ST_COAL
         ready = False
         # latching phases: all from the same state, before anyone is controlled
-        for i in range(N):
+        for i in range(N if any_latch else 0):
             wait[i] = waiting(phase, adj_idx, adj_inner, adj_ptr[i], adj_ptr[i + 1])
-        for i in range(N):
+        for i in range(N if any_latch else 0):
             old = phase[i]
             new = update_phase(veh[i], old, pos[i], vel[i], rot[i], adj_n, adj_ptr[i], adj_ptr[i + 1], wait[i])
             if new != old:
@@ -575,9 +609,14 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, br
                 u_all[i, c] = u_prev[i, c]     # warm start of the bounded allocation
             f_b = fb[i]
             t_b = tb[i]
-            wgt, V, sat, thr, e_w, e_f, e_t = vehicle_control_fleet(
-                rec, t, dt, pos[i], vel[i], rot[i], omg[i], cstate[i], sc_n, sc_d, sc_vis, cnt, n_static, sc_u,
-                axis, phase[i], wait[i], env_kind, gravity, orbit_rate, u_all[i], f_b, t_b, work)
+            if rec.controller == CTRL_APF or rec.controller == CTRL_CBF:
+                wgt, V, sat, thr, e_w, e_f, e_t = _baseline_control(
+                    rec, t, dt, pos[i], vel[i], rot[i], omg[i], cstate[i], sc_n, sc_d, sc_vis, cnt,
+                    env_kind, gravity, orbit_rate, u_all[i], f_b, t_b, work)
+            else:
+                wgt, V, sat, thr, e_w, e_f, e_t = vehicle_control_fleet(
+                    rec, t, dt, pos[i], vel[i], rot[i], omg[i], cstate[i], sc_n, sc_d, sc_vis, cnt, n_static, sc_u,
+                    axis, phase[i], wait[i], env_kind, gravity, orbit_rate, u_all[i], f_b, t_b, work)
             if e_w > acc[i, A_WRENCH_ERR]:
                 acc[i, A_WRENCH_ERR] = e_w
             if e_f > acc[i, A_FORCE_ERR]:

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._jit import jit
+from .._jit import hot, jit
 
 __all__ = ["Latching", "PHASE_FREE", "PHASE_LATCHING", "PHASE_LATCHED", "slot_adjacency",
            "update_phase", "latching_target", "huber", "outside_adjacent_slots", "latching_rate", "staging", "waiting"]
@@ -200,7 +200,7 @@ def outside_adjacent_slots(rec, x, v, adj_n, lo, hi):
     return True
 
 
-@jit
+@hot
 def waiting(phases, adj_idx, adj_inner, lo, hi):
     """True while some inner adjacent slot (entries lo … hi − 1) is not latched yet."""
     for k in range(lo, hi):
@@ -209,7 +209,7 @@ def waiting(phases, adj_idx, adj_inner, lo, hi):
     return False
 
 
-@jit
+@hot
 def update_phase(rec, phase, x, v, R, adj_n, lo, hi, wait):
     """The next phase of one vehicle (PHASE_*), from its state at the start of a period.
 
@@ -233,9 +233,9 @@ def update_phase(rec, phase, x, v, R, adj_n, lo, hi, wait):
     return PHASE_LATCHED
 
 
-@jit
+@hot
 def latching_target(rec, x, speed, target):
-    """Desired position x_d (3,) of the saturated spring, and its energy k H(x − target), J.
+    """Desired position x_d (3-tuple, m) of the saturated spring, and its energy k H(x − target), J.
 
     The spring of the desired force becomes −k_x (x − x_d) = −k σ_ℓ(x − target) with
     k = min(k_x, k_v² / (4 m)) — critically damped with the vehicle's k_v, so the last
@@ -246,8 +246,4 @@ def latching_target(rec, x, speed, target):
     ell = rec.k_v * speed / k
     s0, s1, s2, H = huber(x[0] - target[0], x[1] - target[1], x[2] - target[2], ell)
     r = k / rec.k_x
-    xd = np.empty(3)
-    xd[0] = x[0] - r * s0
-    xd[1] = x[1] - r * s1
-    xd[2] = x[2] - r * s2
-    return xd, k * H
+    return (x[0] - r * s0, x[1] - r * s1, x[2] - r * s2), k * H

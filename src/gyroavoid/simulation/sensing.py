@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._jit import jit
+from .._jit import hot, jit
 
 __all__ = ["SP_RANGE", "SP_COS_HALF", "SP_AXIS", "SP_SIGMA_R", "SP_SIGMA_B", "SP_EVERY", "SP_MEMORY", "SP_SEED",
            "SP_SIZE", "MEM_D", "MEM_N", "MEM_X", "MEM_T", "MEM_VALID", "MEM_SIZE", "SensorConfig", "new_memory",
@@ -182,7 +182,7 @@ def _perturb(nx, ny, nz, sb, z1, z2):
     return px * q, py * q, pz * q
 
 
-@jit
+@hot
 def sense_obstacles(prm, vehicle, step, t, x, R, true_d, true_n, present, count, mem, out_d, out_n, out_vis):
     """One sensing step for one vehicle: what the controller knows about ``count`` obstacle slots.
 
