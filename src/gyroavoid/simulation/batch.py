@@ -25,8 +25,12 @@ from .._jit import jit_parallel, prange
 from ..dynamics.actuators import MAX_ACTUATORS
 from .kernel import ST_DONE, advance_world, new_accumulators
 from .metrics import vehicle_metrics
+from ..control.moving import AXIS_RELATIVE
+from .broadphase import BROAD_GRID
+from .sensing import MEM_SIZE
 from .spec import Scenario
-from .world import pack_world
+from .world import (CSTATE_SIZE, OBSTACLE_DTYPE, VEHICLE_DTYPE, _pack_latching, _pack_vehicle, analytic_flags,
+                    broad_phase_margin, environment_arrays, pack_obstacles)
 
 __all__ = ["BatchResult", "simulate_batch", "RECORD_FIELDS"]
 
@@ -90,6 +94,69 @@ def _world_loop(off, veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin,
 _world_loop_parallel = jit_parallel(_world_loop)
 
 
+def _pack_batch(scenarios: list[Scenario]) -> dict:
+    """The arrays of :func:`~gyroavoid.simulation.world.pack_world` for W one-vehicle scenarios,
+    concatenated (the per-world offsets in ``off``), built in place: the same record packers
+    (``_pack_vehicle``, ``pack_obstacles``), none of the fleet bookkeeping a lone vehicle
+    does not use (its vehicle-pair arrays have room for one pair and are never touched)."""
+    W = len(scenarios)
+    M = np.array([len(sc.obstacles) for sc in scenarios], np.int64)
+    Mo = np.maximum(M, 1)                      # obstacle records: a dummy row when M = 0
+    sizes = np.zeros((W, 8), np.int64)
+    sizes[:, _F_VEH] = 1
+    sizes[:, _F_OBS] = Mo
+    sizes[:, _F_OB] = M
+    sizes[:, _F_VV] = 1
+    sizes[:, _F_PTR] = 2
+    sizes[:, _F_VVIDX] = 2
+    sizes[:, _F_CNT] = 4
+    sizes[:, _F_ADJ] = 0
+    off = np.zeros((W + 1, 8), np.int64)
+    off[1:] = np.cumsum(sizes, axis=0)
+    nob = int(off[W, _F_OB])
+    veh = np.zeros(W, VEHICLE_DTYPE)
+    obs = np.zeros(int(off[W, _F_OBS]), OBSTACLE_DTYPE)
+    ob_analytic = np.zeros(nob, np.int64)
+    env_kind = np.zeros(W, np.int64)
+    gravity = np.zeros((W, 3))
+    orbit_rate = np.zeros(W)
+    margin = np.zeros(W)
+    for k, sc in enumerate(scenarios):
+        spec = sc.vehicles[0]
+        rec = veh[k]
+        _pack_vehicle(rec, spec, sc.dt, 0)
+        _pack_latching(rec, getattr(sc, "latching", None))
+        rec["stage_pos"] = spec.goal.position          # a lone vehicle's staging point is its slot
+        pack_obstacles(obs[off[k, _F_OBS]:], sc.obstacles)
+        flags = analytic_flags(sc.vehicles, sc.obstacles)
+        if (flags == 0).any():
+            raise ValueError(f"scenarios[{k}]: a pair needs coal (convex hull, ellipsoid, box–box, …); "
+                             "use simulate() for it")
+        ob_analytic[off[k, _F_OB]:off[k + 1, _F_OB]] = flags
+        env_kind[k], gravity[k], orbit_rate[k] = environment_arrays(sc.environment)
+        margin[k] = broad_phase_margin(sc.vehicles)
+    vs = [sc.vehicles[0] for sc in scenarios]
+    return {
+        "off": off, "veh": veh, "obs": obs, "n_obs": M,
+        "pos": np.array([v.position for v in vs], float).reshape(W, 3),
+        "vel": np.array([v.velocity for v in vs], float).reshape(W, 3),
+        "rot": np.array([v.attitude for v in vs], float).reshape(W, 3, 3),
+        "omg": np.array([v.angular_velocity for v in vs], float).reshape(W, 3),
+        "cstate": np.zeros((W, CSTATE_SIZE)),
+        "radii": np.array([v.shape.bounding_radius for v in vs], float),
+        "margin": margin, "broad": np.full(W, BROAD_GRID, np.int64), "axis": np.full(W, AXIS_RELATIVE, np.int64),
+        "ob_analytic": ob_analytic, "ob_dist": np.zeros(nob), "ob_normal": np.zeros((nob, 3)),
+        "ob_meas": np.zeros(nob, np.int64), "vv_a": np.zeros(W, np.int64), "vv_b": np.zeros(W, np.int64),
+        "vv_flag": np.zeros(W, np.int64), "vv_dist": np.zeros(W), "vv_normal": np.zeros((W, 3)),
+        "vv_ptr": np.zeros(2 * W, np.int64), "vv_idx": np.zeros(2 * W, np.int64), "vv_sign": np.zeros(2 * W),
+        "adj_ptr": np.zeros(2 * W, np.int64), "adj_idx": np.zeros(0, np.int64), "adj_n": np.zeros((0, 3)),
+        "adj_inner": np.zeros(0, np.int64), "coal_ob": np.zeros(nob, np.int64), "coal_vv": np.zeros(W, np.int64),
+        "counts": np.zeros(4 * W, np.int64), "phase": np.zeros(W, np.int64),
+        "env_kind": env_kind, "gravity": gravity, "orbit_rate": orbit_rate,
+        "sense_mem": np.zeros((nob, MEM_SIZE)),
+    }
+
+
 def simulate_batch(scenarios: list[Scenario], *, record_every: int | None = None,
                    record: tuple[str, ...] = _DEFAULT_FIELDS, dtype=np.float32) -> BatchResult:
     """Simulate independent single-vehicle scenarios together on every core.
@@ -106,30 +173,18 @@ def simulate_batch(scenarios: list[Scenario], *, record_every: int | None = None
     if unknown:
         raise ValueError(f"record: unknown fields {sorted(unknown)}; known: {', '.join(RECORD_FIELDS)}")
     s0 = scenarios[0]
-    worlds = []
     for k, sc in enumerate(scenarios):
         if len(sc.vehicles) != 1:
             raise ValueError(f"scenarios[{k}]: a batch holds one vehicle per scenario, got {len(sc.vehicles)}")
         if (sc.dt, sc.n_steps, sc.substeps) != (s0.dt, s0.n_steps, s0.substeps):
             raise ValueError(f"scenarios[{k}]: dt, duration and substeps must match scenarios[0]")
-        w = pack_world(sc)
-        if w.needs_coal:
-            raise ValueError(f"scenarios[{k}]: a pair needs coal (convex hull, ellipsoid, box–box, …); "
-                             "use simulate() for it")
-        worlds.append(w)
-    W = len(worlds)
+    W = len(scenarios)
     total = s0.n_steps
     re = int(record_every or s0.record_every)
     T = total // re + 2
-
-    def cat(name):
-        return np.concatenate([getattr(w, name) for w in worlds])
-
-    sizes = np.array([[len(w.veh), len(w.obs), len(w.ob_dist), len(w.vv_a), len(w.vv_ptr), len(w.vv_idx),
-                       len(w.counts), len(w.adj_idx)] for w in worlds], np.int64)
-    off = np.zeros((W + 1, sizes.shape[1]), np.int64)
-    off[1:] = np.cumsum(sizes, axis=0)
-    n_act = int(max(w.veh["n_act"].max() for w in worlds))
+    packed = _pack_batch(scenarios)
+    off = packed.pop("off")
+    n_act = int(packed["veh"]["n_act"].max())
 
     def buf(name, *shape):
         if name not in record:
@@ -152,19 +207,17 @@ def simulate_batch(scenarios: list[Scenario], *, record_every: int | None = None
     acc = new_accumulators(W)
     u_prev = np.zeros((W, MAX_ACTUATORS))
     status = np.zeros(W, np.int64)
-    pos, vel, rot, omg = cat("pos"), cat("vel"), cat("rot"), cat("omg")
+    P = packed
+    pos, vel, rot, omg = P["pos"], P["vel"], P["rot"], P["omg"]
     args = (
-        off, cat("veh"), cat("obs"), np.array([w.n_obs for w in worlds], np.int64), pos, vel, rot, omg,
-        cat("cstate"), cat("radii"), np.array([w.margin for w in worlds], float),
-        np.array([w.broad for w in worlds], np.int64), np.array([w.axis for w in worlds], np.int64),
-        cat("ob_analytic"), cat("ob_dist"), cat("ob_normal"), cat("ob_meas"), cat("vv_a"), cat("vv_b"),
-        cat("vv_flag"), cat("vv_dist"), cat("vv_normal"), cat("vv_ptr"), cat("vv_idx"), cat("vv_sign"),
-        cat("adj_ptr"), cat("adj_idx"), cat("adj_n"), cat("adj_inner"), cat("coal_ob"), cat("coal_vv"),
-        cat("counts"), cat("phase"), np.array([w.env_kind for w in worlds], np.int64),
-        np.array([w.gravity for w in worlds], float), np.array([w.orbit_rate for w in worlds], float),
+        off, P["veh"], P["obs"], P["n_obs"], pos, vel, rot, omg, P["cstate"], P["radii"], P["margin"],
+        P["broad"], P["axis"], P["ob_analytic"], P["ob_dist"], P["ob_normal"], P["ob_meas"], P["vv_a"], P["vv_b"],
+        P["vv_flag"], P["vv_dist"], P["vv_normal"], P["vv_ptr"], P["vv_idx"], P["vv_sign"],
+        P["adj_ptr"], P["adj_idx"], P["adj_n"], P["adj_inner"], P["coal_ob"], P["coal_vv"],
+        P["counts"], P["phase"], P["env_kind"], P["gravity"], P["orbit_rate"],
         float(s0.dt), int(s0.substeps), total, re,
         r_count, r_t, r_pos, r_vel, r_rot, r_omg, r_clear, r_u, r_force, r_torque, r_weight, r_lyap, r_phase,
-        acc, u_prev, cat("sense_mem"), status)
+        acc, u_prev, P["sense_mem"], status)
     t_kernel = time.perf_counter()
     _world_loop_parallel(*args)
     t_kernel = time.perf_counter() - t_kernel

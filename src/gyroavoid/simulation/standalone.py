@@ -111,7 +111,7 @@ class AvoidanceController:
             raise ValueError("AvoidanceController.update: shapes must be position (3,), velocity (3,), "
                              "rotation (3, 3), angular_velocity (3,), distances (K,), normals (K, 3)")
         env_kind, g, rate = self._env
-        code, f_b, t_b, wgt, V, sat = _checked_step(self._rec[0], float(t), self.dt, x, v, R, w, self.memory,
+        code, f_b, t_b, wgt, V, sat = _checked_step(self._rec, float(t), self.dt, x, v, R, w, self.memory,
                                                     d, n, env_kind, g, rate, self._u)
         if code:
             raise ValueError(_ERRORS[code] if code > 0 else f"obstacles[{-code - 1}]: needs a finite distance and a "
@@ -132,8 +132,10 @@ def _finite(a):
 
 
 @jit
-def _checked_step(rec, t, dt, x, v, R, w, memory, d, n, env_kind, g, rate, u):
-    """Validate (error code), normalise the normals, apply the detection range, run the step."""
+def _checked_step(recs, t, dt, x, v, R, w, memory, d, n, env_kind, g, rate, u):
+    """Validate (error code), normalise the normals, apply the detection range, run the step.
+    ``recs``: the (1,) record array (passing the array, not the record, is 2 µs cheaper)."""
+    rec = recs[0]
     z = np.zeros(3)
     if not math.isfinite(t):
         return 5, z, z, 0.0, 0.0, False

@@ -31,7 +31,7 @@ from ..geometry.shapes import Shape
 from .broadphase import BROAD_GRID
 from .latching import Latching, slot_adjacency, staging
 from .reference import pack_reference
-from .sensing import MEM_SIZE, SP_SIZE, SensorConfig
+from .sensing import MEM_SIZE, SP_RANGE, SP_SIZE, SensorConfig
 from .spec import MAX_WAYPOINTS, Scenario
 
 __all__ = [
@@ -92,6 +92,7 @@ OBSTACLE_DTYPE = np.dtype([
     ("appears_at", np.float64), ("bound_r", np.float64),
 ], align=True)
 
+_DEFAULT_SENSOR = SensorConfig().packed(1.0, 1.0)   # range set per vehicle; rate: every period
 INITIAL_PAIR_CAPACITY = 64   # vehicle–vehicle candidate pairs; grown on demand
 
 
@@ -221,9 +222,13 @@ def _pack_vehicle(rec, spec, dt: float, index: int) -> None:
     rec["gyro_force_limit"] = c.gyro_force_limit
     rec["F_x"], rec["F_v"] = c.force_limit_position, c.force_limit_velocity
     rec["torque_reserve"] = c.torque_reserve
-    sensor = spec.sensor if getattr(spec, "sensor", None) is not None else SensorConfig()
-    rec["has_sensor"] = 0 if getattr(spec, "sensor", None) is None else 1
-    rec["sensor"] = sensor.packed(dt, c.detection_range)
+    sensor = getattr(spec, "sensor", None)
+    rec["has_sensor"] = 0 if sensor is None else 1
+    if sensor is not None:
+        rec["sensor"] = sensor.packed(dt, c.detection_range)
+    else:   # the pass-through defaults (never read by the loop when has_sensor = 0)
+        rec["sensor"] = _DEFAULT_SENSOR
+        rec["sensor"][SP_RANGE] = c.detection_range
     rec["index"] = int(index)
     rec["activation"] = ACTIVATION_SMOOTH if c.activation == "smooth" else ACTIVATION_ON_OFF
     rec["distance_band"], rec["heading_band"] = c.distance_band, c.heading_band
@@ -253,6 +258,49 @@ def _pack_latching(rec, latching: Latching | None) -> None:
     rec["cruise_speed"] = latching.cruise_speed
 
 
+def pack_obstacles(obs, obstacles) -> None:
+    """Fill OBSTACLE_DTYPE records ``obs`` (≥ len(obstacles),) from ObstacleSpecs."""
+    for j, o in enumerate(obstacles):
+        r = obs[j]
+        r["kind"] = o.shape.kind
+        r["prm"] = o.shape.params()
+        r["pos"] = o.position
+        r["R"] = o.attitude
+        r["appears_at"] = o.appears_at
+        r["bound_r"] = o.shape.bounding_radius
+
+
+_ANALYTIC: dict[tuple[int, int], bool] = {}
+
+
+def _analytic(kind_a: int, kind_b: int) -> bool:
+    """is_analytic_pair from Python, memoised (a compiled call from Python costs ~1 µs)."""
+    key = (int(kind_a), int(kind_b))
+    if key not in _ANALYTIC:
+        _ANALYTIC[key] = bool(is_analytic_pair(*key))
+    return _ANALYTIC[key]
+
+
+def analytic_flags(vehicles, obstacles) -> np.ndarray:
+    """(N M,) int64: 1 where the vehicle–obstacle pair has a closed form (pair i M + j)."""
+    return np.array([1 if _analytic(v.shape.kind, o.shape.kind) else 0 for v in vehicles for o in obstacles],
+                    dtype=np.int64).reshape(len(vehicles) * len(obstacles))
+
+
+def environment_arrays(env) -> tuple[int, np.ndarray, float]:
+    """(ENV_* kind, gravity (3,) m/s², orbit rate rad/s) of an Environment."""
+    if env.gravity is not None:
+        return ENV_GRAVITY, np.array(env.gravity, float), 0.0
+    if env.orbit_rate is not None:
+        return ENV_ORBIT, np.zeros(3), float(env.orbit_rate)
+    return ENV_NONE, np.zeros(3), 0.0
+
+
+def broad_phase_margin(vehicles) -> float:
+    """R_b: the largest detection (or sensor) range of the vehicles, m."""
+    return max(max(float(v.controller.detection_range), v.sensing_range) for v in vehicles)
+
+
 def pack_world(scenario: Scenario, broad: int = BROAD_GRID, axis: int = AXIS_RELATIVE) -> World:
     """Arrays for the kernels; validates allocation matrices (rank 6).
 
@@ -268,17 +316,10 @@ def pack_world(scenario: Scenario, broad: int = BROAD_GRID, axis: int = AXIS_REL
         _pack_latching(veh[i], latching)
     M = len(scenario.obstacles)
     obs = np.zeros(max(M, 1), OBSTACLE_DTYPE)
-    for j, o in enumerate(scenario.obstacles):
-        obs[j]["kind"] = o.shape.kind
-        obs[j]["prm"] = o.shape.params()
-        obs[j]["pos"] = o.position
-        obs[j]["R"] = o.attitude
-        obs[j]["appears_at"] = o.appears_at
-        obs[j]["bound_r"] = o.shape.bounding_radius
-    ob_analytic = np.array([1 if is_analytic_pair(v.shape.kind, o.shape.kind) else 0
-                            for v in vs for o in scenario.obstacles], dtype=np.int64).reshape(N * M)
+    pack_obstacles(obs, scenario.obstacles)
+    ob_analytic = analytic_flags(vs, scenario.obstacles)
     kinds = sorted({v.shape.kind for v in vs})
-    vehicle_coal = N > 1 and any(not is_analytic_pair(a, b) for a in kinds for b in kinds)
+    vehicle_coal = N > 1 and any(not _analytic(a, b) for a in kinds for b in kinds)
     if latching is not None:
         adj, adj_nrm = slot_adjacency(vs, latching.adjacency_gap)
     else:
@@ -291,13 +332,7 @@ def pack_world(scenario: Scenario, broad: int = BROAD_GRID, axis: int = AXIS_REL
     adj_inner = np.array([f for r in inner for f in r], dtype=np.int64)
     for i in range(N):
         veh[i]["stage_pos"] = stage[i]
-    env = scenario.environment
-    if env.gravity is not None:
-        env_kind, gravity, rate = ENV_GRAVITY, np.array(env.gravity, float), 0.0
-    elif env.orbit_rate is not None:
-        env_kind, gravity, rate = ENV_ORBIT, np.zeros(3), float(env.orbit_rate)
-    else:
-        env_kind, gravity, rate = ENV_NONE, np.zeros(3), 0.0
+    env_kind, gravity, rate = environment_arrays(scenario.environment)
     cap = INITIAL_PAIR_CAPACITY
     w = World(
         veh=veh, obs=obs, n_obs=M,
@@ -307,7 +342,7 @@ def pack_world(scenario: Scenario, broad: int = BROAD_GRID, axis: int = AXIS_REL
         omg=np.array([v.angular_velocity for v in vs], float).reshape(N, 3),
         cstate=np.zeros((N, CSTATE_SIZE)),
         radii=np.array([v.shape.bounding_radius for v in vs], float).reshape(N),
-        margin=max(max(float(v.controller.detection_range), v.sensing_range) for v in vs),
+        margin=broad_phase_margin(vs),
         broad=int(broad), axis=int(axis),
         ob_analytic=ob_analytic, ob_dist=np.zeros(N * M), ob_normal=np.zeros((N * M, 3)),
         ob_meas=np.zeros(N * M, np.int64),
