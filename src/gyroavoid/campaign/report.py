@@ -10,7 +10,8 @@
 - when the runs have grid axes (spec.RunSpec.axes: vehicle tables, controller overrides,
   generator parameters given as ``{ grid = [...] }``): one more table per (label, axis values,
   method) — collision, success, stuck, timeout and error rates, clearance, mean saturated
-  fraction, median detection range and start speed as run — in ``summary.md`` and
+  fraction, largest peak wrench error, median detection range and start speed as run — in
+  ``summary.md`` and
   ``DIR/summary_axes.csv`` (:func:`axes_summary`; every axis of any row is a column, a row
   that does not vary it shows its fixed value, "–" where it has none);
 - ``DIR/summary.csv``: the first table; ``DIR/runs.csv``: every row of the database;
@@ -44,9 +45,12 @@ _GROUP_ORDER = ("label", "scene", "params", "controller", "sensor", "guarantee")
 
 def flat_config(row: dict) -> dict:
     """A row's configuration as flat keys: ``label``, ``scene.X`` (generator parameters),
-    ``controller.X`` (overrides), ``params.X``, ``sensor.X``, ``guarantee.X``, and
-    ``sensor.enabled`` / ``guarantee.enabled`` (whether the table was applied)."""
+    ``controller.X`` (overrides), ``params.X``, ``sensor.X``, ``guarantee.X``,
+    ``sensor.enabled`` / ``guarantee.enabled`` (whether the table was applied) and
+    ``generated.X`` (the scene as generated, e.g. ``generated.obstacle`` of an approach)."""
     out: dict = {"label": row.get("label")}
+    for k, v in json.loads(row.get("generated") or "{}").items():
+        out[f"generated.{k}"] = v
     for col, grp in (("scene_params", "scene"), ("params", "controller")):
         for k, v in json.loads(row.get(col) or "{}").items():
             out[f"{grp}.{k}"] = v
@@ -163,13 +167,15 @@ def axes_markdown(rows: list[dict]) -> str:
         return ""
     names = _axis_names(rows)
     head = names + ["method", "runs", "collision", "success", "stuck", "timeout", "error", "clearance min [m]",
-                    "p5 [m]", "saturated (mean)", "detection range median [m]", "start speed median [m/s]"]
+                    "p5 [m]", "saturated (mean)", "peak wrench error (max)", "detection range median [m]",
+                    "start speed median [m/s]"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for s in stats:
         cells = [_cell(s[n]) for n in names] + [s["method"], str(s["runs"])]
         cells += [_f(s[f"{st}_rate"], pct=True) for st in ("collision", "success", "stuck", "timeout", "error")]
         cells += [_f(s["min_clearance_min_m"], ".3f"), _f(s["min_clearance_p5_m"], ".3f"),
-                  _f(s["saturated_fraction_mean"], pct=True), _f(s["detection_range_median_m"], ".3g"),
+                  _f(s["saturated_fraction_mean"], pct=True), _f(s["peak_wrench_error_max"], ".2g"),
+                  _f(s["detection_range_median_m"], ".3g"),
                   _f(s["start_speed_median_m_s"], ".3g")]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)

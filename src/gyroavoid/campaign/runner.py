@@ -82,6 +82,7 @@ def execute_run(run: RunSpec) -> dict:
             "steps": int(result.metrics["steps"]), "metrics": json.dumps(_plain(m), sort_keys=True),
             "error": None, "detection_range_m": float(v0.controller.detection_range), "k_g": float(v0.controller.k_g),
             "start_speed_m_s": float(np.linalg.norm(v0.velocity)),
+            "generated": json.dumps(_plain(scene.params), sort_keys=True),
         })
         for k in METRIC_COLUMNS:
             v = m.get(k)

@@ -28,6 +28,8 @@ axes                        TEXT  JSON: the run's grid coordinates (spec.RunSpec
 vehicle                     TEXT  JSON: the resolved vehicle tables (params, sensor, guarantee)
 detection_range_m, k_g      REAL  the controller's values as run (after the guarantee table)
 start_speed_m_s             REAL  the vehicle's initial speed (approach scenes: after solve_for = "speed")
+generated                   TEXT  JSON: the scene as generated (GeneratedScene.params: defaults and draws
+                                  included, e.g. the approach's obstacle, impact_parameter, head_on)
 =========================== ===== ==========================================================
 
 Table ``campaigns``: name, description, model, methods (JSON), runs (count), first seen.
@@ -45,11 +47,11 @@ __all__ = ["COLUMNS", "open_db", "existing_hashes", "insert_row", "read_rows", "
 
 _INT = {"seed", "obstacle_count", "collided", "steps"}
 _TEXT = {"hash", "campaign", "version", "model", "method", "scene_kind", "scene_params", "params", "status",
-         "metrics", "error", "label", "axes", "vehicle"}
+         "metrics", "error", "label", "axes", "vehicle", "generated"}
 COLUMNS = (("hash", "campaign", "version", "model", "method", "scene_kind", "seed", "scene_params", "params",
             "density", "obstacles_per_m3", "obstacle_count", "status") + METRIC_COLUMNS +
            ("end_speed_max_m_s", "duration_s", "steps", "metrics", "error", "wall_time_s",
-            "label", "axes", "vehicle", "detection_range_m", "k_g", "start_speed_m_s"))
+            "label", "axes", "vehicle", "detection_range_m", "k_g", "start_speed_m_s", "generated"))
 
 
 def _type(c):

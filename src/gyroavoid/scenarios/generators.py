@@ -208,6 +208,9 @@ class _Builder:
         g = self.guarantee
         if g is not None:
             from .loader import _guarantee
+            if g.get("solve_for") == "speed":
+                raise ValueError(f"guarantee.solve_for: 'speed' needs a generator with an approach speed (approach), "
+                                 f"not {self.kind!r}")
             g = dict(g)
             if speed is not None:
                 g.setdefault("speed", speed)
