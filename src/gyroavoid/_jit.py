@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numba
 
-__all__ = ["jit", "hot", "jit_parallel", "prange"]
+__all__ = ["jit", "hot", "jit_parallel", "prange", "JIT_DISABLED", "records"]
 
 
 def _drop_stale_caches() -> None:
@@ -46,8 +46,19 @@ def _drop_stale_caches() -> None:
         pass
 
 
-if not os.environ.get("NUMBA_DISABLE_JIT"):
+JIT_DISABLED = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
+
+if not JIT_DISABLED:
     _drop_stale_caches()
+
+
+def records(a):
+    """A structured array as the kernels read it: unchanged when compiled; as a ``np.recarray``
+    view when NUMBA_DISABLE_JIT=1, so that ``rec.field`` works in plain Python too."""
+    if JIT_DISABLED:
+        import numpy as np
+        return a.view(np.recarray)
+    return a
 
 prange = numba.prange
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._jit import jit_parallel, prange
+from .._jit import jit_parallel, prange, records
 from ..dynamics.actuators import MAX_ACTUATORS
 from .kernel import ST_DONE, advance_world, new_accumulators
 from .metrics import vehicle_metrics
@@ -137,7 +137,7 @@ def _pack_batch(scenarios: list[Scenario]) -> dict:
         margin[k] = broad_phase_margin(sc.vehicles)
     vs = [sc.vehicles[0] for sc in scenarios]
     return {
-        "off": off, "veh": veh, "obs": obs, "n_obs": M,
+        "off": off, "veh": records(veh), "obs": records(obs), "n_obs": M,
         "pos": np.array([v.position for v in vs], float).reshape(W, 3),
         "vel": np.array([v.velocity for v in vs], float).reshape(W, 3),
         "rot": np.array([v.attitude for v in vs], float).reshape(W, 3, 3),

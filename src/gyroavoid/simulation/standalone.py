@@ -23,7 +23,7 @@ from ..dynamics.actuators import MAX_ACTUATORS
 from ..dynamics.external import ENV_GRAVITY, ENV_NONE, ENV_ORBIT
 from ..geometry.proximity import ProximityResult
 from ..control.underactuated import CS_INIT, CS_U, CS_UDOT
-from .._jit import jit
+from .._jit import jit, records
 from .kernel import vehicle_control
 from .spec import Environment, VehicleSpec
 from .world import CSTATE_SIZE, VEHICLE_DTYPE, _pack_vehicle
@@ -51,7 +51,7 @@ class AvoidanceController:
             raise ValueError(f"dt: must be a finite number > 0, got {dt!r}")
         self.vehicle = vehicle
         self.dt = float(dt)
-        self._rec = np.zeros(1, VEHICLE_DTYPE)
+        self._rec = records(np.zeros(1, VEHICLE_DTYPE))
         _pack_vehicle(self._rec[0], vehicle, self.dt, 0)
         self.n_commands = int(self._rec[0]["n_act"])
         env = environment or Environment()

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._jit import records
 from ..control.activation import ACTIVATION_ON_OFF, ACTIVATION_SMOOTH
 from ..control.gyroscopic import VD_BRAKE, VD_PROJECT
 from ..control.moving import AXIS_RELATIVE
@@ -335,7 +336,7 @@ def pack_world(scenario: Scenario, broad: int = BROAD_GRID, axis: int = AXIS_REL
     env_kind, gravity, rate = environment_arrays(scenario.environment)
     cap = INITIAL_PAIR_CAPACITY
     w = World(
-        veh=veh, obs=obs, n_obs=M,
+        veh=records(veh), obs=records(obs), n_obs=M,
         pos=np.array([v.position for v in vs], float).reshape(N, 3),
         vel=np.array([v.velocity for v in vs], float).reshape(N, 3),
         rot=np.array([v.attitude for v in vs], float).reshape(N, 3, 3),
