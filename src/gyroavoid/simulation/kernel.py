@@ -286,7 +286,9 @@ def _apply_model(rec, dt, x, v, R, w, cst, xd, vd, ad, jd, sd, f_ext, f_avoid, w
         thrust_sum = 0.0
         for c in range(rec.n_act):
             thrust_sum += abs(u[c])
-        saturated = bounded and err_w > 1e-9 * (1.0 + math.sqrt(w_n))
+        # saturated: the box left a wrench error above 1e-6 of the (weighted) command; the active-set
+        # solve is exact to ~1e-8 relative when its free set is nearly rank-deficient (Tikhonov bias)
+        saturated = bounded and err_w > 1e-6 * (1.0 + math.sqrt(w_n))
         V = spring
         for i in range(3):
             V += 0.5 * rec.mass * (v[i] - vd_eff[i]) ** 2
