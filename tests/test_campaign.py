@@ -249,3 +249,17 @@ def test_small_builtin_campaign_with_baselines(tmp_path, model):
     assert trap["gyroscopic"]["status"] == "success"
     # CBF infeasibility is counted (the lead adds the metric when wiring the filter)
     assert all(r["cbf_infeasible_fraction"] is not None for r in rows if r["method"] == "cbf")
+
+
+def test_bounded_chain_campaign_flies_the_comparison_scenes():
+    """gyro-bounded-quadrotor: the gyroscopic runs of gyro-vs-apf-vs-cbf-quadrotor, scene for
+    scene, with the bounded chain's three controller settings and nothing else changed."""
+    import gyroavoid.campaign.spec as spec_mod
+    ref = spec_mod.load_campaign("gyro-vs-apf-vs-cbf-quadrotor")
+    bounded = spec_mod.load_campaign("gyro-bounded-quadrotor")
+    key = lambda r: (r.kind, r.seed, repr(sorted(r.scene_params.items())))   # noqa: E731
+    ref_g = sorted(key(r) for r in ref.runs if r.method == "gyroscopic")
+    assert sorted(key(r) for r in bounded.runs) == ref_g and len(ref_g) == 1200
+    assert all(r.controller == {"type": "gyroscopic", "force_limit_position": 1.5, "force_limit_velocity": 1.5,
+                                "torque_reserve": 0.05}
+               for r in bounded.runs)
