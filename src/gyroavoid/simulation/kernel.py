@@ -529,7 +529,7 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, br
         ri = r_count[0]
         for i in range(N):
             rec = veh[i]
-            cnt = 0
+            cnt = np.int64(0)   # not the literal 0: numba would also compile the callees for Literal[int](0)
             clear = math.inf       # everything the vehicle is not latching with
             clear_mate = math.inf  # its latching mates
             sensing = rec.has_sensor == 1 and M > 0
