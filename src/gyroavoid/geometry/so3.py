@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .._jit import jit
 
@@ -165,12 +164,14 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
         raise ValueError("quaternion must be finite and non-zero")
     q = q / n
     xyzw = np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
+    from scipy.spatial.transform import Rotation   # imported when used: 0.2 s at start-up otherwise
     return Rotation.from_quat(xyzw.reshape(-1, 4)).as_matrix().reshape(q.shape[:-1] + (3, 3))
 
 
 def matrix_to_quat(R: np.ndarray) -> np.ndarray:
     """Rotation matrices (..., 3, 3) → unit quaternions (w, x, y, z), (..., 4), with w ≥ 0."""
     R = np.asarray(R, dtype=float)
+    from scipy.spatial.transform import Rotation
     xyzw = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat()
     q = np.concatenate([xyzw[:, 3:], xyzw[:, :3]], axis=-1)
     q *= np.where(q[:, :1] < 0.0, -1.0, 1.0)
