@@ -30,11 +30,12 @@ def _print(rows, label="target"):
 
 
 def main(argv=None) -> int:
-    from . import batch, closed_loop, fleet, latency
+    from . import animation, batch, closed_loop, fleet, latency
     print(f"machine: {machine()}; load average {os.getloadavg()[0]:.2f} at start", flush=True)
     _print(latency.run())
     _print(closed_loop.run())
     _print(batch.run())
+    _print(animation.run())
     # fleet scaling (benchmarks/fleet.py): steps/s and cost per vehicle-step for 7 … 200 vehicles
     _print(fleet.run(), label="")
     return 0

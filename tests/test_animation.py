@@ -1,7 +1,6 @@
 """Animations: frame count, size, formats, speed-up, timing; gyroavoid animate."""
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pytest
@@ -89,16 +88,11 @@ def test_bad_arguments(tmp_path):
         save_animation(run, tmp_path / "a.mp4", fps=0)
 
 
-def test_render_time_20s_at_20fps(tmp_path):
-    """The budget of the issue: a 20 s run at 20 fps (401 frames) in about 10 s or less."""
+def test_20s_at_20fps_gives_401_frames(tmp_path):
+    """A 20 s run at 20 fps is 401 frames, first and last time included (render time: benchmarks)."""
     run = synthetic_run(duration=20.0, dt=0.01, n_vehicles=1)
-    save_animation(synthetic_run(duration=0.2), tmp_path / "warm.mp4")
-    t0 = time.perf_counter()
     info = save_animation(run, tmp_path / "long.mp4", fps=20)
-    wall = time.perf_counter() - t0
-    assert info.frames == 401
-    print(f"\n20 s run, 20 fps, 960x540: {info.frames} frames in {wall:.2f} s")
-    assert wall < 30.0          # ~7 s on this 2-core machine; loose for loaded machines
+    assert info.frames == 401 and (tmp_path / "long.mp4").stat().st_size > 0
 
 
 def test_cli_animate_on_a_saved_run(tmp_path, capsys):

@@ -76,8 +76,8 @@ def hot(fn=None, **kwargs):
     """``jit`` for the per-step kernels: compiled without numba's reference counting (NRT).
 
     A numba function that takes arrays increfs and decrefs each of them on every call
-    (≈ 12 ns per array argument on this project's machine, measured in a loop of 2e6 calls;
-    28 arrays: 358 ns per call, 5 ns without NRT). The per-step kernels take many arrays and
+    (≈ 13 ns per array argument on this project's machine; 28 arrays: 378 ns per call, 9 ns
+    without NRT — ``python -m benchmarks.call_overhead``). The per-step kernels take many arrays and
     run millions of times, so they are compiled without NRT. The price is a rule the
     compiler enforces: a ``hot`` function, and everything it calls, never allocates or
     returns an array (scratch space is passed in; small vectors travel as tuples).

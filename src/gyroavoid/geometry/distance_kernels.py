@@ -226,8 +226,8 @@ def pair_signed_distance(kind_a, prm_a, pos_a, R_a, kind_b, prm_b, pos_b, R_b, p
 
     With a sphere on one side the answer is the other shape's distance field at the sphere's
     centre, less the radius: one field evaluation. Written as scalar code with one inlined
-    copy of the shape kernels and one block of writes at the end (≈ 40 ns per pair inlined in the loop,
-    against 110 for a version with a call per case and 67 for this one not inlined).
+    copy of the shape kernels and one block of writes at the end, and inlined into the loop:
+    both measurably cut its cost there (``python -m benchmarks.breakdown``, the obstacle part).
     """
     A = (_t4(prm_a), _t3(pos_a), _t9(R_a))
     B = (_t4(prm_b), _t3(pos_b), _t9(R_b))

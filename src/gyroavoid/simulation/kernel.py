@@ -484,7 +484,10 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, br
         t = k * dt
         if not ready:
             if N == 1:
-                # one vehicle: no vehicle pairs, only the static ones (vv_ptr stays zero)
+                # one vehicle: no vehicle pairs, only the static ones (vv_ptr stays zero). Kept
+                # apart from prepare_pairs on purpose: calling it (27 arrays, NRT: it runs the
+                # allocating broad phase), or moving the broad phase and vehicle-pair call sites
+                # into this loop, measured 0.76 → 0.99-1.5 µs per batch vehicle-step
                 counts[0] = 0
                 counts[2] = 0
                 counts[3] = 0
