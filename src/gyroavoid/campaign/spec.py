@@ -513,7 +513,7 @@ def _defaults(model: str) -> tuple[dict, dict, dict]:
         return out
 
     params = MODEL_SETTINGS[model].params()
-    return plain(params), plain(params.default_controller()), plain(SensorConfig())
+    return plain(params), plain(params.default_controller(DEFAULT_PROFILE)), plain(SensorConfig())
 
 
 # --------------------------------------------------------------------------- the spec

@@ -10,15 +10,29 @@ factor of a skew map, it keeps ẋᵀ(wΓ)ẋ = 0. It is a product of two quinti
 
 with R the detection range, d_full = (1 − distance_band) R the distance at which the weight
 reaches 1, and cos_full = heading_band the value of cos β at which it reaches 1.
+
+That heading factor (``ACTIVATION_SMOOTH``, version 0.2, kept for the ``paper`` profile) fades
+the term while the vehicle still closes in (cos β → 0⁺), so the normal speed is never driven
+to zero and a goal pull into a flat face presses the vehicle in (docs/paper-notes.md, "A
+pitfall"; a 0.5 × 100 × 100 m wall is hit). ``ACTIVATION_TANGENT`` (the ``safe`` profile's
+smooth weight) keeps the term whole until the velocity is tangent and fades it only on the
+side where the vehicle already moves away:
+
+    w = S((R − d) / (R − d_full)) · S((cos β + b) / b),   b = heading_band,
+
+which is C², equals the on/off weight's distance-1 value for every cos β ≥ 0, and is zero
+for cos β ≤ −b. While moving away the term still turns the velocity further from n, which
+does no work and is harmless.
 """
 from __future__ import annotations
 
 from .._jit import jit
 
-__all__ = ["ACTIVATION_ON_OFF", "ACTIVATION_SMOOTH", "smoothstep5", "activation_weight"]
+__all__ = ["ACTIVATION_ON_OFF", "ACTIVATION_SMOOTH", "ACTIVATION_TANGENT", "smoothstep5", "activation_weight", "distance_weight"]
 
 ACTIVATION_ON_OFF = 0
-ACTIVATION_SMOOTH = 1
+ACTIVATION_SMOOTH = 1    # v0.2 heading factor S(cos β / b): the paper profile
+ACTIVATION_TANGENT = 2   # full until tangency, S((cos β + b) / b): the safe profile
 
 
 @jit(inline="always")
@@ -38,11 +52,23 @@ def activation_weight(kind, distance, cos_beta, detection_range, distance_band, 
     kind: ACTIVATION_*; distance d (m); cos_beta = nᵀẋ/‖ẋ‖ (cos of the angle β of eq. 8);
     detection_range R (m); distance_band, heading_band: see the module docstring.
     """
-    if distance >= detection_range or cos_beta <= 0.0:
+    if distance >= detection_range:
         return 0.0
-    if kind == ACTIVATION_ON_OFF:
+    if kind == ACTIVATION_TANGENT:
+        if cos_beta <= -heading_band:
+            return 0.0
+        wh = smoothstep5((cos_beta + heading_band) / heading_band)
+    elif cos_beta <= 0.0:
+        return 0.0
+    elif kind == ACTIVATION_ON_OFF:
         return 1.0
+    else:
+        wh = smoothstep5(cos_beta / heading_band)
+    return distance_weight(distance, detection_range, distance_band) * wh
+
+
+@jit(inline="always")
+def distance_weight(distance, detection_range, distance_band):
+    """S((R − d) / (R − d_full)), d_full = (1 − distance_band) R: the distance factor, in [0, 1]."""
     d_full = (1.0 - distance_band) * detection_range
-    wd = smoothstep5((detection_range - distance) / (detection_range - d_full))
-    wh = smoothstep5(cos_beta / heading_band)
-    return wd * wh
+    return smoothstep5((detection_range - distance) / (detection_range - d_full))

@@ -1,20 +1,39 @@
 """Controller configuration: which law a vehicle runs and its gains, as a frozen dataclass.
 
-Every field has a unit. Vehicle models (:mod:`gyroavoid.vehicles`) supply defaults; a
-scenario overrides any subset. The compiled kernels read the packed form
-(:data:`CONTROL_FIELDS` in :mod:`gyroavoid.simulation.world`).
+Every field has a unit. Vehicle models (:mod:`gyroavoid.vehicles`) supply defaults for each
+profile (``default_controller(profile)``); a scenario overrides any subset. The compiled
+kernels read the packed record (``VEHICLE_DTYPE`` in :mod:`gyroavoid.simulation.world`).
+
+Profiles (``profile``):
+
+- ``"safe"`` (the default): the rules that keep the promise "never collide, always arrive"
+  outside the paper's 10 m scenes (docs/paper-notes.md, "Never collide, always arrive"): the
+  smooth activation stays whole until the velocity is tangent (control/activation.py,
+  ``ACTIVATION_TANGENT``); the goal terms are bounded so that the speed settles at the cruise
+  speed (``cruise_speed``, default v_max: what the detection range and k_g are sized for),
+  see :meth:`ControllerConfig.goal_force_limits`; the turn axis is biased near head-on
+  (``head_on_band``); and the goal pull follows the boundary of an obstacle it presses into
+  (``boundary_follow``, control/boundary_follow.py).
+- ``"paper"``: version 0.2's rules, the paper's law as printed with this project's documented
+  departures (errata, smooth activation for the quadrotor): linear goal terms unless
+  ``force_limit_*`` are given, the paper's axis of eq. (8), no boundary following. The
+  reproductions of Fig. 2, 3 and 4 use it.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
 
-__all__ = ["CONTROLLER_TYPES", "ACTIVATIONS", "DESIRED_VELOCITY_RULES", "DERIVATIVES", "ControllerConfig"]
+__all__ = ["CONTROLLER_TYPES", "ACTIVATIONS", "DESIRED_VELOCITY_RULES", "DERIVATIVES", "PROFILES", "DEFAULT_PROFILE",
+           "CRUISE_DAMPING_RATIO", "ControllerConfig"]
 
 CONTROLLER_TYPES = ("none", "gyroscopic", "apf", "cbf")
 ACTIVATIONS = ("on-off", "smooth")
 DESIRED_VELOCITY_RULES = ("brake", "project")
 DERIVATIVES = ("finite-difference", "exact")
+PROFILES = ("safe", "paper")
+DEFAULT_PROFILE = "safe"
+CRUISE_DAMPING_RATIO = 3.0   # safe profile: F_v = 3 k_v v_c when force_limit_velocity is not given
 
 
 @dataclass(frozen=True)
@@ -49,6 +68,35 @@ class ControllerConfig:
     force_limit_position: float = 0.0         # F_x: bound on the position term k_x Δx, N (0: unbounded)
     force_limit_velocity: float = 0.0         # F_v: bound on the velocity term k_v Δẋ, N (0: unbounded)
     torque_reserve: float = 0.0               # τ_r: quadrotor roll/pitch torque kept available at any thrust, N m
+    # Profile (module docstring): "safe" (default) or "paper" (version 0.2's rules, Fig. 2–4)
+    profile: str = DEFAULT_PROFILE
+    cruise_speed: float = 0.0                 # safe: speed the bounded goal terms settle at, m/s (0: v_max)
+    head_on_band: float = 0.1                 # safe: sin β below which the turn axis is biased (control/gyroscopic.py)
+    boundary_follow: bool = True              # safe: follow the boundary of an obstacle the goal lies behind
+    follow_band: float = 0.2                  # safe: h over which boundary following fades in (boundary_follow.py)
+
+    @property
+    def safe(self) -> bool:
+        return self.profile == "safe"
+
+    def goal_force_limits(self) -> tuple[float, float]:
+        """(F_x, F_v) N of the bounded goal terms the loop uses (0: unbounded, linear).
+
+        Given ``force_limit_position``/``force_limit_velocity`` are used as they are. Under the
+        safe profile a missing F_v is 3 k_v v_c and a missing F_x is φ_{F_v}(k_v v_c) =
+        k_v v_c / √(1 + (k_v v_c / F_v)²), with v_c = ``cruise_speed`` (or v_max): far from
+        the goal the position term is F_x and the speed settles where the velocity term
+        balances it, at exactly v_c, from below (a first-order lag from rest).
+        """
+        F_x, F_v = float(self.force_limit_position), float(self.force_limit_velocity)
+        if not self.safe:
+            return F_x, F_v
+        vc = self.cruise_speed if self.cruise_speed > 0.0 else self.v_max
+        if F_v == 0.0:
+            F_v = CRUISE_DAMPING_RATIO * self.k_v * vc
+        if F_x == 0.0:
+            F_x = self.k_v * vc / math.sqrt(1.0 + (self.k_v * vc / F_v) ** 2)
+        return F_x, F_v
 
     def with_overrides(self, **kwargs) -> "ControllerConfig":
         return replace(self, **kwargs).validated()
@@ -62,6 +110,10 @@ class ControllerConfig:
         if self.desired_velocity not in DESIRED_VELOCITY_RULES:
             raise ValueError("controller.desired_velocity: must be one of "
                              f"{', '.join(DESIRED_VELOCITY_RULES)}, got {self.desired_velocity!r}")
+        if self.profile not in PROFILES:
+            raise ValueError(f"controller.profile: must be one of {', '.join(PROFILES)}, got {self.profile!r}")
+        if not isinstance(self.boundary_follow, bool):
+            raise ValueError(f"controller.boundary_follow: must be true or false, got {self.boundary_follow!r}")
         if self.derivatives not in DERIVATIVES:
             raise ValueError(f"controller.derivatives: must be one of {', '.join(DERIVATIVES)}, got {self.derivatives!r}")
         for f in fields(self):
@@ -73,12 +125,12 @@ class ControllerConfig:
                     _check_positive(f"controller.{f.name}", x)
             elif isinstance(v, float) or isinstance(v, int) and not isinstance(v, bool):
                 if f.name in ("k_g", "gyro_force_limit", "cbf_margin", "cbf_force_limit", "force_limit_position",
-                              "force_limit_velocity", "torque_reserve"):
+                              "force_limit_velocity", "torque_reserve", "cruise_speed", "head_on_band"):
                     if not math.isfinite(v) or v < 0.0:
                         raise ValueError(f"controller.{f.name}: must be a finite number >= 0, got {v!r}")
                 else:
                     _check_positive(f"controller.{f.name}", v)
-        for name in ("distance_band", "heading_band"):
+        for name in ("distance_band", "heading_band", "follow_band", "head_on_band"):
             if getattr(self, name) > 1.0:
                 raise ValueError(f"controller.{name}: must be in (0, 1], got {getattr(self, name)!r}")
         if self.type == "apf" and self.apf_range > self.detection_range:

@@ -2,15 +2,19 @@
 
     Γ(s) = (k_g v_max / d) ĉ,   c = (n × ẋ) / ‖n × ẋ‖   when moving towards the obstacle.
 
-Γ is skew, so Γẋ ⟂ ẋ and the term does no work: ẋᵀΓẋ = 0 (NOTES.md, item 8). Its closed
+Γ is skew, so Γẋ ⟂ ẋ and the term does no work: ẋᵀΓẋ = 0 (docs/paper-notes.md, item 8). Its closed
 form is −(k_g v_max ‖ẋ‖ / d) n⊥/‖n⊥‖ with n⊥ the part of n normal to ẋ: it turns the
 velocity away from the obstacle without changing the speed.
 
 Where this departs from, or completes, the paper:
-- β (eq. 8) is arccos(nᵀẋ/‖ẋ‖) ∈ [0, π]; the sgn(arcsin‖c'‖) factor is always +1 (NOTES.md 4).
+- β (eq. 8) is arccos(nᵀẋ/‖ẋ‖) ∈ [0, π]; the sgn(arcsin‖c'‖) factor is always +1 (docs/paper-notes.md 4).
 - Head-on (ẋ ∥ n, c' = 0, c undefined): c is the world vertical e_z made normal to n, so the
   vehicle turns in the horizontal plane (to its left when looking along ẋ with z up); when n
-  is itself vertical, e_x is used instead. Deterministic, never NaN (NOTES.md 5).
+  is itself vertical, e_x is used instead. Deterministic, never NaN (docs/paper-notes.md 5).
+- Near head-on (the ``safe`` profile, ``head_on_band`` > 0): a tiny velocity component
+  (1e-5 m/s vertical) must not choose the turn plane, so within sin β < head_on_band the axis
+  is biased continuously towards a preferred one (the boundary-following axis, else the
+  head-on axis above); see :func:`_gyro_biased`.
 - ẋ = 0: the term is zero.
 - d ≤ D_MIN (contact or penetration): d is replaced by D_MIN = 1 mm, so the term stays
   finite (and is then at its largest, k_g v_max ‖ẋ‖ / D_MIN).
@@ -24,7 +28,7 @@ import math
 import numpy as np
 
 from .._jit import jit
-from ..geometry.vec3 import as_array, axpy, dot, scale
+from ..geometry.vec3 import ZERO3, as_array, axpy, dot, scale
 from .activation import ACTIVATION_ON_OFF, activation_weight, smoothstep5
 
 __all__ = [
@@ -42,8 +46,28 @@ W_ENGAGE = 0.1  # activation weight above which condition (12) is enforced in fu
 
 
 @jit(inline="always")
-def _gyro(v, n, d, k_g, v_max, weight):
-    """Γ(s)ẋ as a 3-tuple: the one implementation behind every entry point below."""
+def _head_on_axis(n):
+    """The deterministic head-on axis: world z made normal to n (turn left, z up), or world x
+    when n is vertical. A unit 3-tuple normal to n (docs/paper-notes.md 5)."""
+    if abs(n[2]) < 0.9:
+        cx, cy, cz = -n[2] * n[0], -n[2] * n[1], 1.0 - n[2] * n[2]
+    else:
+        cx, cy, cz = 1.0 - n[0] * n[0], -n[0] * n[1], -n[0] * n[2]
+    m = math.sqrt(cx * cx + cy * cy + cz * cz)
+    return cx / m, cy / m, cz / m
+
+
+@jit(inline="always")
+def _gyro_biased(v, n, d, k_g, v_max, weight, pref, band):
+    """Γ(s)ẋ as a 3-tuple: the one implementation behind every entry point below.
+
+    ``band`` = 0: the paper's axis c = c'/‖c'‖ of eq. (8) (head-on: :func:`_head_on_axis`).
+    ``band`` > 0 (the safe profile): within the near-head-on cone ‖c'‖ = sin β < band the axis
+    is biased towards ``pref`` (a 3-tuple; zero: the head-on axis), made normal to n:
+    c = (c' + (band − ‖c'‖) p̂) / ‖·‖. The bias vanishes at ‖c'‖ = band, so c is continuous
+    there; c is still a unit axis, so Γ stays skew and the term does no work. The one
+    direction where the sum cancels (c' = −band/2 p̂) repels: the term turns ẋ along c.
+    """
     speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     if speed < _SPEED_EPS or weight <= 0.0:
         return 0.0, 0.0, 0.0
@@ -52,23 +76,33 @@ def _gyro(v, n, d, k_g, v_max, weight):
     cy = (n[2] * v[0] - n[0] * v[2]) / speed
     cz = (n[0] * v[1] - n[1] * v[0]) / speed
     s = math.sqrt(cx * cx + cy * cy + cz * cz)
+    if band > 0.0 and s < band:
+        pn = pref[0] * n[0] + pref[1] * n[1] + pref[2] * n[2]
+        px, py, pz = pref[0] - pn * n[0], pref[1] - pn * n[1], pref[2] - pn * n[2]
+        pm = math.sqrt(px * px + py * py + pz * pz)
+        if pm < 1e-9:
+            px, py, pz = _head_on_axis(n)
+            pm = 1.0
+        k = (band - s) / pm
+        cx += k * px
+        cy += k * py
+        cz += k * pz
+        s = math.sqrt(cx * cx + cy * cy + cz * cz)
     if s > _AXIS_EPS:
         cx /= s
         cy /= s
         cz /= s
     else:
-        # head-on: world z made normal to n, or world x if n is vertical
-        if abs(n[2]) < 0.9:
-            cx, cy, cz = -n[2] * n[0], -n[2] * n[1], 1.0 - n[2] * n[2]
-        else:
-            cx, cy, cz = 1.0 - n[0] * n[0], -n[0] * n[1], -n[0] * n[2]
-        m = math.sqrt(cx * cx + cy * cy + cz * cz)
-        cx /= m
-        cy /= m
-        cz /= m
+        cx, cy, cz = _head_on_axis(n)
     gain = weight * k_g * v_max / max(d, D_MIN)  # eq. (7)
     # Γẋ = gain · c × ẋ
     return (gain * (cy * v[2] - cz * v[1]), gain * (cz * v[0] - cx * v[2]), gain * (cx * v[1] - cy * v[0]))
+
+
+@jit(inline="always")
+def _gyro(v, n, d, k_g, v_max, weight):
+    """Γ(s)ẋ with the paper's axis (no head-on bias), as a 3-tuple."""
+    return _gyro_biased(v, n, d, k_g, v_max, weight, ZERO3, 0.0)
 
 
 @jit
@@ -84,22 +118,24 @@ def gyroscopic_term(v, n, d, k_g, v_max, weight):
 
 @jit
 def total_gyroscopic_force(v, normals, distances, visible, count, k_g, v_max, detection_range,
-                           activation, distance_band, heading_band, force_limit):
+                           activation, distance_band, heading_band, force_limit, pref=ZERO3, head_on_band=0.0):
     """Sum of weighted gyroscopic terms over the visible obstacles, and the largest weight.
 
     normals (K, 3), distances (K,), visible (K,) bool for the first ``count`` entries;
     force_limit F_max (N): when > 0 the total F is smoothly bounded, F / √(1 + (‖F‖/F_max)²)
     (a C^∞ scalar factor, so the result is still ⟂ ẋ and does no work); 0 means no bound.
+    pref (3,), head_on_band: the head-on bias of :func:`_gyro_biased` (0: the paper's axis).
     Returns (force (3,) N, max weight in [0, 1]).
     """
     f, wmax = _total_gyroscopic(v, normals, distances, visible, count, k_g, v_max, detection_range,
-                                activation, distance_band, heading_band, force_limit)
+                                activation, distance_band, heading_band, force_limit,
+                                (pref[0], pref[1], pref[2]), head_on_band)
     return as_array(f), wmax
 
 
 @jit(inline="always")
 def _total_gyroscopic(v, normals, distances, visible, count, k_g, v_max, detection_range,
-                      activation, distance_band, heading_band, force_limit):
+                      activation, distance_band, heading_band, force_limit, pref, head_on_band):
     """The allocation-free form of :func:`total_gyroscopic_force`: ((fx, fy, fz), weight)."""
     fx = 0.0
     fy = 0.0
@@ -114,7 +150,7 @@ def _total_gyroscopic(v, normals, distances, visible, count, k_g, v_max, detecti
             cosb = (n[0] * v[0] + n[1] * v[1] + n[2] * v[2]) / speed
             wk = activation_weight(activation, distances[k], cosb, detection_range, distance_band, heading_band)
             if wk > 0.0:
-                gx, gy, gz = _gyro(v, n, distances[k], k_g, v_max, wk)
+                gx, gy, gz = _gyro_biased(v, n, distances[k], k_g, v_max, wk, pref, head_on_band)
                 fx += gx
                 fy += gy
                 fz += gz

@@ -48,7 +48,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from ..control.config import ControllerConfig
+from ..control.config import DEFAULT_PROFILE, ControllerConfig
 from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, Pose, Shape, Sphere
 from ..geometry.so3 import quat_to_matrix
 from ..simulation.spec import Environment, Goal, ObstacleSpec, Reference, Scenario, VehicleSpec
@@ -154,8 +154,9 @@ class _Builder:
         vp = vehicle.get("params")
         self.vparams = _params(ms.params, dict(vp), None) if vp else ms.params()
         self.vshape = self.vparams.default_shape()
-        base = self.vparams.default_controller()
-        self.controller = base.with_overrides(**dict(controller or {}))
+        overrides = dict(controller or {})
+        base = self.vparams.default_controller(overrides.get("profile", DEFAULT_PROFILE))
+        self.controller = base.with_overrides(**overrides)
         sensor = vehicle.get("sensor")
         if sensor is not None:
             sensor = dict(sensor)

@@ -29,6 +29,7 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
+from ..control.config import DEFAULT_PROFILE, PROFILES
 from ..errors import ScenarioError
 
 __all__ = [
@@ -499,7 +500,12 @@ def _model_parts(tbl: Mapping, model: str, path: str, dt: float):
     from ..vehicles import MODELS
     params = _params(MODELS[model], tbl.get("params", {}), path)
     with _reraise(path, "controller"):
-        default_ctrl = params.default_controller()
+        ctbl = tbl.get("controller", {})
+        profile = ctbl.get("profile", DEFAULT_PROFILE) if isinstance(ctbl, dict) else DEFAULT_PROFILE
+        if profile not in PROFILES:
+            raise ScenarioError(f"must be one of {', '.join(PROFILES)}, got {_describe(profile)}",
+                                _join(path, "controller.profile"))
+        default_ctrl = params.default_controller(profile)
     controller = _controller(default_ctrl, tbl.get("controller", {}), path)
     shape = shape_tbl = None
     if "shape" in tbl:

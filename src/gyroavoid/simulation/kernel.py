@@ -22,9 +22,10 @@ import math
 import numpy as np
 
 from .._jit import hot, jit
-from ..control.activation import ACTIVATION_SMOOTH
+from ..control.activation import ACTIVATION_ON_OFF
 from ..control.apf import apf_force
 from ..control.cbf import cbf_filter
+from ..control.boundary_follow import follow_subgoal
 from ..control.fully_actuated import algorithm1
 from ..control.gyroscopic import VD_BRAKE, _admissible, _total_gyroscopic, engagement
 from ..control.moving import _moving_sum
@@ -32,7 +33,7 @@ from ..control.saturation import limited_spring_potential
 from ..control.underactuated import CS_CLAMPED, CS_FLAG, CS_U, algorithm2
 from ..dynamics.actuators import MAX_ACTUATORS
 from ..dynamics.bounded_allocation import ALLOC_WORK_SIZE
-from ..dynamics.external import external_force, external_force_rate
+from ..dynamics.external import ENV_GRAVITY, external_force, external_force_rate
 from ..dynamics.rotor_mixer import mix_prioritised
 from ..geometry.vec3 import ZERO3, matTvec, matvec, scale
 from .reference import _reference_state, desired_state
@@ -338,7 +339,7 @@ def _baseline_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, coun
     f_ext = external_force(env_kind, gravity, orbit_rate, rec.mass, x, v)
     xd, vd, ad, jd, sd = desired_state(rec, t, 0.0)
     if rec.controller == CTRL_APF:
-        band = rec.distance_band if rec.activation == ACTIVATION_SMOOTH else 0.0
+        band = rec.distance_band if rec.activation != ACTIVATION_ON_OFF else 0.0
         f_avoid, weight = apf_force(normals, dists, visible, count, rec.apf_gain, rec.apf_range, band)
     else:
         f_nom = np.empty(3)
@@ -385,14 +386,25 @@ def vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, 
         return 0.0, V, False, 0.0, 0.0, 0.0, 0.0
     f_ext = external_force(env_kind, gravity, orbit_rate, rec.mass, x, v)
     n_mov = count - n_static
+    latching = phase != PHASE_FREE or (rec.latch == 1 and rec.cruise_speed > 0.0 and rec.ref_kind == 0)
+    # boundary following (safe profile, fixed goals): a sub-goal along the obstacle the goal lies
+    # behind, and the preferred turn axis for the head-on bias (control/boundary_follow.py)
+    follow = rec.follow == 1 and rec.ref_kind == 0 and rec.F_x > 0.0 and not (latching or wait)
+    x_sub = ZERO3
+    pref = ZERO3
+    if follow:
+        x_sub, _, pref = follow_subgoal(x, rec.goal_pos, normals, dists, visible, n_static, rec.detection_range,
+                                        rec.distance_band, rec.follow_band, rec.k_x, rec.F_x,
+                                        env_kind == ENV_GRAVITY, cst)
     if n_mov <= 0:
         f_gyro, weight = _total_gyroscopic(v, normals, dists, visible, count, rec.k_g, rec.v_max,
                                            rec.detection_range, rec.activation,
-                                           rec.distance_band, rec.heading_band, rec.gyro_force_limit)
+                                           rec.distance_band, rec.heading_band, rec.gyro_force_limit,
+                                           pref, rec.head_on_band)
     else:
         f_st, weight = _total_gyroscopic(v, normals, dists, visible, n_static, rec.k_g, rec.v_max,
                                          rec.detection_range, rec.activation,
-                                         rec.distance_band, rec.heading_band, 0.0)
+                                         rec.distance_band, rec.heading_band, 0.0, pref, rec.head_on_band)
         f_mov, w_mov = _moving_sum(v, normals[n_static:count], dists[n_static:count],
                                              velocities[n_static:count], visible[n_static:count], n_mov,
                                              rec.k_g, rec.v_max, rec.detection_range, rec.activation,
@@ -408,7 +420,6 @@ def vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, 
             gy *= q
             gz *= q
         f_gyro = (gx, gy, gz)
-    latching = phase != PHASE_FREE or (rec.latch == 1 and rec.cruise_speed > 0.0 and rec.ref_kind == 0)
     H = 0.0
     if latching or wait:
         # the saturated spring of latching.py (speed-limited), towards the slot or the staging point
@@ -426,6 +437,8 @@ def vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, 
         sd = ZERO3
     else:
         xd, vd, ad, jd, sd = desired_state(rec, t, weight)
+        if follow:
+            xd = x_sub
     V, saturated, thrust_sum, e_w, e_f, e_t = _apply_model(rec, dt, x, v, R, w, cst, xd, vd, ad, jd, sd, f_ext,
                                                            f_gyro, weight, env_kind, orbit_rate, u, f_body,
                                                            tau_body, work)

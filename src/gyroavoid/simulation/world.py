@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._jit import records
-from ..control.activation import ACTIVATION_ON_OFF, ACTIVATION_SMOOTH
+from ..control.activation import ACTIVATION_ON_OFF, ACTIVATION_SMOOTH, ACTIVATION_TANGENT
 from ..control.gyroscopic import VD_BRAKE, VD_PROJECT
 from ..control.moving import AXIS_RELATIVE
 from ..dynamics.actuators import MAX_ACTUATORS, allocation_pseudo_inverse
@@ -46,8 +46,8 @@ CTRL_NONE = 0
 CTRL_GYROSCOPIC = 1
 CTRL_APF = 2       # baseline: artificial potential field (control/apf.py)
 CTRL_CBF = 3       # baseline: control barrier function safety filter (control/cbf.py)
-CSTATE_SIZE = 18   # per-vehicle controller memory (Algorithm 2: f_d, c, u, u̇, ...; 16: CBF infeasible flag;
-                   # 17: thrust clamped to the envelope)
+CSTATE_SIZE = 22   # per-vehicle controller memory (Algorithm 2: f_d, c, u, u̇, ...; 16: CBF infeasible flag;
+                   # 17: thrust clamped to the envelope; 18–21: boundary following, control/boundary_follow.py)
 _CTRL_CODES = {"none": CTRL_NONE, "gyroscopic": CTRL_GYROSCOPIC, "apf": CTRL_APF, "cbf": CTRL_CBF}
 VV_ANALYTIC = 1    # vv_flag bit: the closed-form kernel handles the pair
 VV_ADJACENT = 2    # vv_flag bit: the two vehicles' slots are adjacent (they may latch together)
@@ -62,6 +62,9 @@ VEHICLE_DTYPE = np.dtype([
     ("k_eta", np.float64), ("k_zeta", np.float64),
     ("k_g", np.float64), ("v_max", np.float64), ("detection_range", np.float64), ("gyro_force_limit", np.float64),
     ("activation", np.int64), ("distance_band", np.float64), ("heading_band", np.float64),
+    # safe profile (control/config.py): head-on bias of the turn axis (0: the paper's axis) and
+    # boundary following (follow = 0: off; control/boundary_follow.py)
+    ("head_on_band", np.float64), ("follow", np.int64), ("follow_band", np.float64),
     ("apf_gain", np.float64), ("apf_range", np.float64), ("cbf_alpha0", np.float64), ("cbf_alpha1", np.float64),
     ("cbf_margin", np.float64), ("cbf_force_limit", np.float64),
     ("vd_rule", np.int64), ("derivatives", np.int64),
@@ -221,7 +224,7 @@ def _pack_vehicle(rec, spec, dt: float, index: int) -> None:
     rec["k_eta"], rec["k_zeta"] = c.k_eta, c.k_zeta
     rec["k_g"], rec["v_max"], rec["detection_range"] = c.k_g, c.v_max, c.detection_range
     rec["gyro_force_limit"] = c.gyro_force_limit
-    rec["F_x"], rec["F_v"] = c.force_limit_position, c.force_limit_velocity
+    rec["F_x"], rec["F_v"] = c.goal_force_limits()
     rec["torque_reserve"] = c.torque_reserve
     sensor = getattr(spec, "sensor", None)
     rec["has_sensor"] = 0 if sensor is None else 1
@@ -231,7 +234,13 @@ def _pack_vehicle(rec, spec, dt: float, index: int) -> None:
         rec["sensor"] = _DEFAULT_SENSOR
         rec["sensor"][SP_RANGE] = c.detection_range
     rec["index"] = int(index)
-    rec["activation"] = ACTIVATION_SMOOTH if c.activation == "smooth" else ACTIVATION_ON_OFF
+    if c.activation == "smooth":
+        rec["activation"] = ACTIVATION_TANGENT if c.safe else ACTIVATION_SMOOTH
+    else:
+        rec["activation"] = ACTIVATION_ON_OFF
+    rec["head_on_band"] = c.head_on_band if c.safe else 0.0
+    rec["follow"] = 1 if c.safe and c.boundary_follow else 0
+    rec["follow_band"] = c.follow_band
     rec["distance_band"], rec["heading_band"] = c.distance_band, c.heading_band
     rec["vd_rule"] = VD_PROJECT if c.desired_velocity == "project" else VD_BRAKE
     rec["derivatives"] = 1 if c.derivatives == "exact" else 0

@@ -43,10 +43,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..control.config import ControllerConfig
+from ..control.config import DEFAULT_PROFILE, PROFILES, ControllerConfig
 from ..geometry.shapes import Shape, Sphere
 
-__all__ = ["QuadrotorParams"]
+__all__ = ["QuadrotorParams", "SAFE_BANDWIDTH"]
+
+SAFE_BANDWIDTH = 1.2   # rad/s: the safe profile's position-loop bandwidth ω (ζ = 1)
 
 
 @dataclass(frozen=True)
@@ -134,12 +136,34 @@ class QuadrotorParams:
     def default_shape(self) -> Shape:
         return Sphere(self.arm + self.rotor_radius)
 
-    @staticmethod
-    def default_controller() -> ControllerConfig:
+    def default_controller(self, profile: str = DEFAULT_PROFILE) -> ControllerConfig:
+        """The default gains; ``profile`` "paper" (version 0.2, Fig. 4: the numbers above) or "safe".
+
+        Safe (control/config.py): the speed is bounded at the cruise speed v_max = 1 m/s, so the
+        position loop need not be slow to meet obstacles gently; its gains come from the mass and
+        a stated bandwidth, k_x = m ω², k_v = 2ζ m ω with ω = 1.2 rad/s, ζ = 1 (0.72 N/m and
+        1.2 N s/m for 0.5 kg), five times below the backstepping chain (k_η = 6 1/s); the
+        avoidance gain k_g = 10 m (k_g v_max = 10 m‖ẋ‖ at cruise, as in Fig. 4) with the bound
+        gyro_force_limit = 0.3 m g. The CBF baseline uses a double root p = 1.5 1/s (α₀ = 2.25 1/s²,
+        α₁ = 3 1/s) so that its own assumption ψ₁ = ḣ + p h ≥ 0 holds at first detection
+        (h = R − d_safe = 0.9 m) up to 1.35 m/s, above the cruise speed (the paper profile's p = 1
+        fails it from 0.9 m/s); its force bound is 2 m g.
+        """
+        if profile not in PROFILES:
+            raise ValueError(f"controller.profile: must be one of {', '.join(PROFILES)}, got {profile!r}")
+        if profile == "paper":
+            return ControllerConfig(
+                type="gyroscopic", k_x=0.15, k_v=0.5, k_eta=6.0, k_zeta=12.0,
+                k_g=5.0, v_max=1.0, gyro_force_limit=1.5, detection_range=1.0, activation="smooth",
+                apf_gain=0.02, apf_range=0.8, cbf_alpha0=1.0, cbf_alpha1=2.0, cbf_margin=0.1, cbf_force_limit=9.81,
+                profile="paper")
+        m = self.mass
+        w, zeta = SAFE_BANDWIDTH, 1.0
         return ControllerConfig(
-            type="gyroscopic", k_x=0.15, k_v=0.5, k_eta=6.0, k_zeta=12.0,
-            k_g=5.0, v_max=1.0, gyro_force_limit=1.5, detection_range=1.0, activation="smooth",
-            apf_gain=0.02, apf_range=0.8, cbf_alpha0=1.0, cbf_alpha1=2.0, cbf_margin=0.1, cbf_force_limit=9.81)
+            type="gyroscopic", k_x=m * w * w, k_v=2.0 * zeta * m * w, k_eta=6.0, k_zeta=12.0,
+            k_g=10.0 * m, v_max=1.0, gyro_force_limit=0.3 * m * 9.81, detection_range=1.0, activation="smooth",
+            apf_gain=0.04 * m, apf_range=0.8, cbf_alpha0=2.25, cbf_alpha1=3.0, cbf_margin=0.1,
+            cbf_force_limit=2.0 * m * 9.81, profile="safe")
 
     def pack(self, rec) -> None:
         """Fill the quadrotor fields of a VEHICLE_DTYPE record."""

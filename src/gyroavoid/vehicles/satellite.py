@@ -35,12 +35,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..control.config import ControllerConfig
+from ..control.config import DEFAULT_PROFILE, PROFILES, ControllerConfig
+
+SAFE_BANDWIDTH = 0.6   # rad/s: the safe profile's position-loop bandwidth ω (ζ = 1)
 from ..dynamics.actuators import MAX_ACTUATORS
 from ..dynamics.bounded_allocation import bounded_allocation, force_priority_weights
 from ..geometry.shapes import Box, Shape
 
-__all__ = ["SatelliteParams", "satellite_allocation_matrix"]
+__all__ = ["SatelliteParams", "satellite_allocation_matrix", "SAFE_BANDWIDTH"]
 
 
 def satellite_allocation_matrix(a: float, h: float) -> np.ndarray:
@@ -155,12 +157,33 @@ class SatelliteParams:
     def default_shape(self) -> Shape:
         return Box(self.size)
 
-    @staticmethod
-    def default_controller() -> ControllerConfig:
+    def default_controller(self, profile: str = DEFAULT_PROFILE) -> ControllerConfig:
+        """The default gains; ``profile`` "paper" (version 0.2, Fig. 2: the numbers above, the on/off
+        switch) or "safe".
+
+        Safe (control/config.py): speed bounded at the cruise speed v_max = 0.5 m/s, the smooth
+        tangent activation, boundary following; position gains from the mass and a stated
+        bandwidth, k_x = m ω², k_v = 2ζ m ω with ω = 0.6 rad/s, ζ = 1 (1.8 N/m, 6 N s/m for 5 kg);
+        k_g = 2 m (k_g v_max = m v_max · 2: the turn radius m‖ẋ‖d/(k_g v_max) is d/2 at cruise,
+        docs/paper-notes.md "The scale of k_g"). The CBF baseline's α₀ = 0.25, α₁ = 1 (double root
+        p = 0.5 1/s) satisfy its own assumption ψ₁ = ḣ + p h ≥ 0 at first detection for approach
+        speeds up to p (R − d_safe) = 0.95 m/s, above the cruise speed.
+        """
+        if profile not in PROFILES:
+            raise ValueError(f"controller.profile: must be one of {', '.join(PROFILES)}, got {profile!r}")
+        if profile == "paper":
+            return ControllerConfig(
+                type="gyroscopic", k_x=1.0, k_v=3.0, K_R=(0.2, 0.2, 0.2), K_omega=(0.3, 0.3, 0.3),
+                k_g=10.0, v_max=0.5, detection_range=2.0, activation="on-off",
+                apf_gain=0.5, apf_range=1.5, cbf_alpha0=0.25, cbf_alpha1=1.0, cbf_margin=0.1, cbf_force_limit=0.0,
+                profile="paper")
+        m = self.mass
+        w, zeta = SAFE_BANDWIDTH, 1.0
         return ControllerConfig(
-            type="gyroscopic", k_x=1.0, k_v=3.0, K_R=(0.2, 0.2, 0.2), K_omega=(0.3, 0.3, 0.3),
-            k_g=10.0, v_max=0.5, detection_range=2.0, activation="on-off",
-            apf_gain=0.5, apf_range=1.5, cbf_alpha0=0.25, cbf_alpha1=1.0, cbf_margin=0.1, cbf_force_limit=0.0)
+            type="gyroscopic", k_x=m * w * w, k_v=2.0 * zeta * m * w, K_R=(0.2, 0.2, 0.2), K_omega=(0.3, 0.3, 0.3),
+            k_g=2.0 * m, v_max=0.5, detection_range=2.0, activation="smooth",
+            apf_gain=0.1 * m, apf_range=1.5, cbf_alpha0=0.25, cbf_alpha1=1.0, cbf_margin=0.1, cbf_force_limit=0.0,
+            profile="safe")
 
 
 def _is_scalar(x) -> bool:

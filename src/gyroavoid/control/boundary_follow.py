@@ -1,0 +1,141 @@
+"""Boundary following: a sub-goal that turns the goal pull along an obstacle it presses into.
+
+Why (docs/paper-notes.md, "Never collide, always arrive"): the gyroscopic term Γẋ does no work
+and is proportional to the speed. Where the goal lies behind a convex obstacle, the goal pull
+restricted to the obstacle's surface has a minimum (a saddle on a sphere, a true constrained
+minimum on a wall, a box face or along a cylinder). Near it the tangential speed, and with it
+Γẋ, go to zero while the pull keeps pressing: the vehicle creeps, stalls, or (on a wide flat
+face) is pressed into the obstacle. A workless term cannot leave such a point; the goal term
+must change. The paper's own remedy is re-targeting, x_d = x_r(t_g) (§III): a new desired
+position. This module builds one every period.
+
+The law. For each static obstacle j within the detection range, with distance d_j, unit normal
+n_j (vehicle → obstacle) and goal offset g = x_g − x:
+
+    h_j = (n_jᵀg − max(d_j, 0)) / ‖g‖      how far the goal lies beyond the obstacle's
+                                            supporting plane, in units of ‖g‖ (> 0: behind)
+    λ_j = S_d(d_j) · S(h_j / b)             S_d the activation's distance factor, b = follow_band
+
+(S the quintic smoothstep, C²). The obstacle with the largest λ = λ_j* is followed: the goal
+force f_g = φ_F(k_x g) of the bounded goal term (control/saturation.py) is replaced by
+
+    f_b = (1 − λ) f_g + λ ‖f_g‖ t,   t = a × n / ‖a × n‖,
+
+a force of the same size along the tangent t of a circulation around a fixed axis a: the
+direction the vehicle goes round the obstacle, chosen once when the obstacle starts being
+followed (hysteresis) and kept while λ > 0:
+
+- under gravity (multirotors) a = ±e_z: round the obstacle in the horizontal plane, on the side
+  the goal's tangential direction p = ĝ − (nᵀĝ)n points to (left when it points to neither);
+- otherwise a = n × p̂, the plane that contains n and the goal; when ‖p‖ < 0.05 (goal almost
+  straight behind) a is the head-on axis of control/gyroscopic.py (world z made normal to n).
+
+f_b is delivered through a sub-goal x_s = x + y / k_x, y = f_b / √(1 − ‖f_b‖²/F²) (the inverse of
+φ_F; ‖f_b‖ ≤ ‖f_g‖ < F), so Algorithms 1 and 2 run unchanged with x_d = x_s.
+
+What it guarantees, and what not (the argument is in docs/paper-notes.md): with λ = 1 the goal
+force is tangent to the supporting plane, so it never presses into the followed obstacle, and
+its constant size keeps the vehicle moving at the cruise speed, which keeps Γẋ, and its
+1/d growth, alive. λ falls to 0 exactly when the goal is no longer beyond the supporting plane
+(h ≤ 0): then the whole segment to the goal lies on the vehicle's side of that plane, so the
+plain goal pull no longer presses into that (convex) obstacle; f_d stays continuous at the
+switch (λ is C² in the state, and the axis is chosen where λ = 0). Going round a bounded convex
+obstacle in a fixed plane, the supporting plane turns until the goal is in front of it, so
+each obstacle is followed once per encounter. Not guaranteed: several obstacles that touch
+(concave corners), and obstacles that move (fleets use the plain term).
+"""
+from __future__ import annotations
+
+import math
+
+from .._jit import jit
+from .activation import distance_weight, smoothstep5
+from .gyroscopic import _head_on_axis
+
+__all__ = ["CS_FOLLOW", "CS_AXIS", "follow_subgoal"]
+
+# controller-memory slots (cst) of this law
+CS_FOLLOW = 18   # 1 + index of the static obstacle being followed; 0: none
+CS_AXIS = 19     # its circulation axis a (3), world frame
+
+_P_MIN = 0.05    # ‖p‖ below this: the goal is almost straight behind, use the head-on axis
+
+
+@jit(inline="always")
+def _choose_axis(n, gx, gy, gz, vertical):
+    """The circulation axis a for normal n and unit goal direction ĝ = (gx, gy, gz)."""
+    ng = n[0] * gx + n[1] * gy + n[2] * gz
+    px, py, pz = gx - ng * n[0], gy - ng * n[1], gz - ng * n[2]
+    if vertical and abs(n[2]) < 0.9:
+        # t = e_z × n = (−n_y, n_x, 0): going round to the left; the goal's side decides
+        side = -n[1] * px + n[0] * py
+        return (0.0, 0.0, -1.0) if side < -1e-3 else (0.0, 0.0, 1.0)
+    pm = math.sqrt(px * px + py * py + pz * pz)
+    if pm < _P_MIN:
+        return _head_on_axis(n)
+    ax = (n[1] * pz - n[2] * py) / pm
+    ay = (n[2] * px - n[0] * pz) / pm
+    az = (n[0] * py - n[1] * px) / pm
+    m = math.sqrt(ax * ax + ay * ay + az * az)
+    return ax / m, ay / m, az / m
+
+
+@jit(inline="always")
+def follow_subgoal(x, goal, normals, dists, visible, count, detection_range, distance_band, follow_band,
+                   k_x, F, vertical, cst):
+    """The sub-goal of boundary following for one vehicle among static obstacles.
+
+    x, goal (3,) m; normals (K, 3) unit, vehicle → obstacle; dists (K,) m (signed); visible
+    (K,) bool, the first ``count`` entries used; detection_range m; distance_band (the
+    activation's); follow_band b (in units of h); k_x N/m; F = F_x N (finite, > 0) of the
+    bounded goal term; vertical: circulate about ±e_z (under gravity); cst: controller memory
+    (slots CS_FOLLOW, CS_AXIS updated). Returns (x_s 3-tuple m, λ in [0, 1], axis a 3-tuple:
+    the preferred turn axis for the gyroscopic term's head-on bias, zero when λ = 0).
+    """
+    gx = goal[0] - x[0]
+    gy = goal[1] - x[1]
+    gz = goal[2] - x[2]
+    gn = math.sqrt(gx * gx + gy * gy + gz * gz)
+    best = 0.0
+    jb = -1
+    if gn > 1e-9:
+        for j in range(count):
+            if not visible[j]:
+                continue
+            n = normals[j]
+            h = (n[0] * gx + n[1] * gy + n[2] * gz - max(dists[j], 0.0)) / gn
+            if h <= 0.0:
+                continue
+            lam = distance_weight(dists[j], detection_range, distance_band) * smoothstep5(h / follow_band)
+            if lam > best:
+                best = lam
+                jb = j
+    if jb < 0:
+        cst[CS_FOLLOW] = 0.0
+        return (goal[0], goal[1], goal[2]), 0.0, (0.0, 0.0, 0.0)
+    n = normals[jb]
+    if cst[CS_FOLLOW] != jb + 1.0:
+        a = _choose_axis(n, gx / gn, gy / gn, gz / gn, vertical)
+        cst[CS_FOLLOW] = jb + 1.0
+        for c in range(3):
+            cst[CS_AXIS + c] = a[c]
+    ax, ay, az = cst[CS_AXIS], cst[CS_AXIS + 1], cst[CS_AXIS + 2]
+    tx, ty, tz = ay * n[2] - az * n[1], az * n[0] - ax * n[2], ax * n[1] - ay * n[0]
+    tm = math.sqrt(tx * tx + ty * ty + tz * tz)
+    if tm < 1e-6:
+        # n turned parallel to a (the vehicle went over a pole of the circulation): new axis
+        ax, ay, az = _choose_axis(n, gx / gn, gy / gn, gz / gn, False)
+        cst[CS_AXIS], cst[CS_AXIS + 1], cst[CS_AXIS + 2] = ax, ay, az
+        tx, ty, tz = ay * n[2] - az * n[1], az * n[0] - ax * n[2], ax * n[1] - ay * n[0]
+        tm = math.sqrt(tx * tx + ty * ty + tz * tz)
+    # the bounded goal force φ_F(k_x g) and its size
+    q = k_x / math.sqrt(1.0 + (k_x * gn / F) ** 2)
+    fgx, fgy, fgz = q * gx, q * gy, q * gz
+    fg = q * gn
+    s = best * fg / tm
+    bx = (1.0 - best) * fgx + s * tx
+    by = (1.0 - best) * fgy + s * ty
+    bz = (1.0 - best) * fgz + s * tz
+    # x_s with φ_F(k_x (x_s − x)) = f_b
+    r = 1.0 / (k_x * math.sqrt(max(1.0 - (bx * bx + by * by + bz * bz) / (F * F), 1e-12)))
+    return (x[0] + r * bx, x[1] + r * by, x[2] + r * bz), best, (ax, ay, az)
