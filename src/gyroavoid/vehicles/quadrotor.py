@@ -48,7 +48,7 @@ from ..geometry.shapes import Shape, Sphere
 
 __all__ = ["QuadrotorParams", "SAFE_BANDWIDTH"]
 
-SAFE_BANDWIDTH = 1.2   # rad/s: the safe profile's position-loop bandwidth ω (ζ = 1)
+SAFE_BANDWIDTH = 1.5   # rad/s: the safe profile's position-loop bandwidth ω (ζ = 1)
 
 
 @dataclass(frozen=True)
@@ -141,8 +141,9 @@ class QuadrotorParams:
 
         Safe (control/config.py): the speed is bounded at the cruise speed v_max = 1 m/s, so the
         position loop need not be slow to meet obstacles gently; its gains come from the mass and
-        a stated bandwidth, k_x = m ω², k_v = 2ζ m ω with ω = 1.2 rad/s, ζ = 1 (0.72 N/m and
-        1.2 N s/m for 0.5 kg), five times below the backstepping chain (k_η = 6 1/s); the
+        a stated bandwidth, k_x = m ω², k_v = 2ζ m ω with ω = 1.5 rad/s, ζ = 1 (1.125 N/m and
+        1.5 N s/m for 0.5 kg), four times below the backstepping chain (k_η = 6 1/s; chosen in the
+        head-on cylinder scene: ω = 1.2 reached 2 cm at 16.5 s, 1.5 at 14.4 s, 1.8 at 13.0 s); the
         avoidance gain k_g = 10 m (k_g v_max = 10 m‖ẋ‖ at cruise, as in Fig. 4) with the bound
         gyro_force_limit = 0.3 m g. The CBF baseline uses a double root p = 1.5 1/s (α₀ = 2.25 1/s²,
         α₁ = 3 1/s) so that its own assumption ψ₁ = ḣ + p h ≥ 0 holds at first detection

@@ -1,0 +1,234 @@
+"""The safe profile (issue 15): never collide, always arrive — checked against physics and outcomes.
+
+Laws: the tangent activation is whole until tangency and C²; the head-on bias keeps the term
+workless and continuous at the band's edge; boundary following delivers a tangent force of
+the goal force's size; the cruise bound settles the speed at exactly v_c.
+Outcomes (the issue's list): far goals behind large obstacles without collision and within
+10 % of v_max; the 0.5 × 100 × 100 m wall for both vehicles over 300 s without collision; the
+head-on cylinder within 2 cm by 15 s.
+"""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from conftest import quad_scenario, satellite_scenario
+from gyroavoid.control.activation import ACTIVATION_ON_OFF, ACTIVATION_TANGENT, activation_weight
+from gyroavoid.control.boundary_follow import CS_AXIS, CS_FOLLOW, follow_subgoal
+from gyroavoid.control.config import ControllerConfig
+from gyroavoid.control.gyroscopic import total_gyroscopic_force
+from gyroavoid.geometry import Box, Cylinder, Sphere
+from gyroavoid.simulation import ObstacleSpec, simulate
+from gyroavoid.vehicles import QuadrotorParams, SatelliteParams
+
+
+# --------------------------------------------------------------------------- the laws
+
+def test_tangent_activation_is_whole_until_tangency_and_zero_moving_away():
+    R, band, hb = 2.0, 0.5, 0.5
+    for cosb in (1.0, 0.5, 1e-3, 0.0):
+        assert activation_weight(ACTIVATION_TANGENT, 0.5, cosb, R, band, hb) == 1.0
+    assert activation_weight(ACTIVATION_TANGENT, 0.5, -0.5, R, band, hb) == 0.0
+    assert activation_weight(ACTIVATION_TANGENT, 0.5, -0.9, R, band, hb) == 0.0
+    assert 0.0 < activation_weight(ACTIVATION_TANGENT, 0.5, -0.25, R, band, hb) < 1.0
+    # the on/off switch (the paper) is 0 on the same side
+    assert activation_weight(ACTIVATION_ON_OFF, 0.5, -0.25, R, band, hb) == 0.0
+
+
+def test_tangent_activation_is_c2_in_heading():
+    """Second differences of w(cos β) stay bounded across the fade (no kink or jump)."""
+    c = np.linspace(-0.7, 0.2, 9001)
+    w = np.array([activation_weight(ACTIVATION_TANGENT, 0.5, x, 2.0, 0.5, 0.5) for x in c])
+    h = c[1] - c[0]
+    d1 = np.diff(w) / h
+    d2 = np.diff(w, 2) / h ** 2
+    assert np.abs(np.diff(w)).max() < 2e-3          # continuous
+    assert np.abs(np.diff(d1)).max() < 1e-2          # C¹: no kink
+    assert np.abs(d2).max() < 30.0                   # C²: bounded curvature (S'' ≤ 5.8 / b²)
+
+
+_unit = st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 3).filter(lambda v: np.linalg.norm(v) > 1e-3)
+
+
+@settings(max_examples=300, deadline=None)
+@given(v=st.tuples(*[st.floats(-3, 3, allow_nan=False)] * 3), n=_unit, pref=_unit,
+       band=st.sampled_from([0.0, 0.05, 0.1, 0.3]), d=st.floats(1e-4, 3.0))
+def test_head_on_bias_does_no_work(v, n, pref, band, d):
+    v = np.array(v)
+    n = np.array(n) / np.linalg.norm(n)
+    f, _ = total_gyroscopic_force(v, n[None, :], np.array([d]), np.array([True]), 1, 10.0, 0.5, 5.0,
+                                  ACTIVATION_TANGENT, 0.5, 0.5, 0.0, np.array(pref), band)
+    assert np.all(np.isfinite(f))
+    assert abs(f @ v) <= 1e-9 * (1.0 + np.linalg.norm(f) * np.linalg.norm(v))
+
+
+def _force(v, n, band, pref=(0.0, 0.0, 1.0)):
+    f, _ = total_gyroscopic_force(np.array(v, float), np.array([n], float), np.array([1.0]), np.array([True]), 1,
+                                  10.0, 0.5, 5.0, ACTIVATION_ON_OFF, 0.5, 0.5, 0.0, np.array(pref, float), band)
+    return f
+
+
+def test_head_on_bias_turns_to_the_preferred_side_and_is_continuous_at_the_band_edge():
+    n = (1.0, 0.0, 0.0)
+    # head-on with a tiny vertical velocity: the paper's axis turns the vehicle vertically,
+    # the biased one horizontally (to the left for pref = +z)
+    v = (1.0, 0.0, 1e-5)
+    f_paper = _force(v, n, 0.0)
+    f_safe = _force(v, n, 0.1)
+    assert abs(f_paper[2]) > 0.99 * np.linalg.norm(f_paper)
+    assert f_safe[1] > 0.99 * np.linalg.norm(f_safe)
+    # continuity where the bias ends, sin β = band, on the side opposite to pref
+    for s in (0.1 - 1e-7, 0.1 + 1e-7):
+        v = (math.sqrt(1 - s * s), -s, 0.0)
+        assert np.allclose(_force(v, n, 0.1), _force(v, n, 0.0), atol=1e-4)
+
+
+def _follow(x, goal, n, d, vertical, cst=None, R=2.0, F=1.5, k_x=1.0):
+    cst = np.zeros(22) if cst is None else cst
+    xs, lam, a = follow_subgoal(np.array(x, float), np.array(goal, float), np.array([n], float), np.array([d]),
+                                np.array([True]), 1, R, 0.5, 0.2, k_x, F, vertical, cst)
+    fb = k_x * (np.array(xs) - np.array(x))
+    fb = fb / math.sqrt(1.0 + (np.linalg.norm(fb) / F) ** 2)       # φ_F(k_x (x_s − x)): the force it makes
+    fg = k_x * (np.array(goal, float) - x)
+    fg = fg / math.sqrt(1.0 + (np.linalg.norm(fg) / F) ** 2)
+    return fb, fg, lam, np.array(a), cst
+
+
+def test_boundary_following_gives_a_tangent_force_of_the_goal_force_size():
+    # goal straight behind a wall 0.3 m ahead: λ = 1, the force is tangent and as large as the pull
+    fb, fg, lam, a, cst = _follow((0, 0, 1), (3, 0, 1), (1, 0, 0), 0.3, vertical=True)
+    assert lam == 1.0
+    assert abs(fb[0]) < 1e-12 and abs(fb[2]) < 1e-12
+    assert np.linalg.norm(fb) == pytest.approx(np.linalg.norm(fg), rel=1e-9)
+    assert fb[1] > 0.0                              # left (z up), deterministically
+    assert cst[CS_FOLLOW] == 1.0 and tuple(cst[CS_AXIS:CS_AXIS + 3]) == (0.0, 0.0, 1.0)
+    # the goal slightly to the right: it goes round on the right
+    fb, _, _, _, _ = _follow((0, 0, 1), (3, -0.5, 1), (1, 0, 0), 0.3, vertical=True)
+    assert fb[1] < 0.0
+
+
+def test_boundary_following_keeps_its_axis_and_releases_when_the_goal_is_in_front():
+    cst = np.zeros(22)
+    _follow((0, 0, 0), (3, -0.5, 0), (1, 0, 0), 0.3, vertical=True, cst=cst)
+    axis = cst[CS_AXIS:CS_AXIS + 3].copy()
+    # the goal moves to the other side: the circulation does not flip (hysteresis)
+    fb, _, lam, _, _ = _follow((0, 0, 0), (3, 0.5, 0), (1, 0, 0), 0.3, vertical=True, cst=cst)
+    assert lam == 1.0 and np.array_equal(cst[CS_AXIS:CS_AXIS + 3], axis) and fb[1] < 0.0
+    # the goal in front of the supporting plane: no following, the plain pull, memory cleared
+    fb, fg, lam, a, _ = _follow((0, 0, 0), (-3, 1, 0), (1, 0, 0), 0.3, vertical=True, cst=cst)
+    assert lam == 0.0 and np.allclose(fb, fg, rtol=1e-12) and cst[CS_FOLLOW] == 0.0 and not a.any()
+
+
+def test_boundary_following_is_continuous_where_it_fades_in():
+    """f_b → f_g as the goal approaches the supporting plane (h → 0⁺) and at the detection range."""
+    x, n = np.zeros(3), (1.0, 0.0, 0.0)
+    for goal in [(0.3 + 1e-7, 3.0, 0.0), (0.3 + 1e-4, 3.0, 0.0)]:
+        fb, fg, lam, _, _ = _follow(x, goal, n, 0.3, vertical=False)
+        assert lam < 1e-9 and np.allclose(fb, fg, atol=1e-8)
+    fb, fg, lam, _, _ = _follow(x, (3, 0, 0), n, 2.0 - 1e-6, vertical=False)
+    assert lam < 1e-12 and np.allclose(fb, fg, atol=1e-9)
+
+
+def test_cruise_bound_settles_the_speed_at_v_max_in_free_space():
+    """Far goal, no obstacle: the speed rises monotonically to v_c = v_max and stays below it."""
+    sc = satellite_scenario(start=(-60.0, 0.0, 0.0), duration=60.0, orbit_rate=0.0, profile="safe")
+    r = simulate(sc)
+    speed = np.linalg.norm(r.velocity[:, 0], axis=1)
+    cfg = sc.vehicles[0].controller
+    assert speed.max() <= cfg.v_max * (1 + 1e-6)
+    assert speed[r.t > 20.0].min() > 0.99 * cfg.v_max     # settled at the cruise speed (τ = m/k_v ≈ 0.8 s)
+    F_x, F_v = cfg.goal_force_limits()
+    assert F_v == pytest.approx(3.0 * cfg.k_v * cfg.v_max)
+    assert F_x / math.sqrt(1 - (F_x / F_v) ** 2) == pytest.approx(cfg.k_v * cfg.v_max)
+
+
+def test_paper_profile_keeps_the_linear_law():
+    assert SatelliteParams().default_controller("paper").goal_force_limits() == (0.0, 0.0)
+    assert ControllerConfig(profile="paper", force_limit_position=1.0).goal_force_limits() == (1.0, 0.0)
+    with pytest.raises(ValueError, match="controller.profile"):
+        QuadrotorParams().default_controller("fast")
+
+
+# --------------------------------------------------------------------------- outcomes
+
+def _run(sc):
+    r = simulate(sc)
+    m = r.metrics["vehicles"][0]
+    return r, m, np.linalg.norm(r.velocity[:, 0], axis=1)
+
+
+FAR = [  # (start, goal, obstacle): goals 20–60 m away behind obstacles of 5–25 m
+    ((-18.0, 0.1, 1.0), (18.0, 0.0, 1.0), ObstacleSpec(Cylinder(radius=15.0, length=100.0), position=[0, 0, 1])),
+    ((-28.0, 0.1, 0.0), (28.0, 0.0, 0.0), ObstacleSpec(Sphere(25.0), position=[0, 0, 0])),
+    ((-12.0, 0.0, 2.0), (12.0, 0.0, 2.0), ObstacleSpec(Box(size=(5.0, 5.0, 5.0)), position=[0, 0, 2.5])),
+]
+
+
+@pytest.mark.parametrize("start,goal,obstacle", FAR)
+def test_far_goal_quadrotor_default_settings(start, goal, obstacle):
+    sc = quad_scenario([obstacle], start=start, goal=goal, duration=120.0, dt=0.004, record_every=5,
+                       profile="safe")
+    r, m, speed = _run(sc)
+    assert not m["collided"] and m["min_clearance_m"] > 0.2
+    assert speed.max() <= 1.1 * sc.vehicles[0].controller.v_max
+
+
+@pytest.mark.parametrize("start,goal,obstacle", FAR)
+def test_far_goal_satellite_default_settings(start, goal, obstacle):
+    sc = satellite_scenario([obstacle], start=start, goal=goal, duration=150.0, dt=0.02, profile="safe")
+    r, m, speed = _run(sc)
+    assert not m["collided"] and m["min_clearance_m"] > 0.2
+    assert speed.max() <= 1.1 * sc.vehicles[0].controller.v_max
+
+
+WALL = ObstacleSpec(Box(size=(0.5, 100.0, 100.0)), position=[0.0, 0.0, 0.0])
+
+
+def test_wide_wall_quadrotor_300_s_no_collision():
+    sc = quad_scenario([WALL], start=(-4.0, 0.0, 1.0), goal=(3.0, 0.0, 1.0), duration=300.0, dt=0.004,
+                       record_every=25, profile="safe")
+    r, m, speed = _run(sc)
+    assert not m["collided"] and m["min_clearance_m"] > 0.3
+    assert speed.max() <= 1.1
+
+
+def test_wide_wall_satellite_300_s_no_collision():
+    sc = satellite_scenario([WALL], start=(-4.0, 0.0, 0.0), goal=(3.0, 0.0, 0.0), duration=300.0, dt=0.02,
+                            orbit_rate=0.0, profile="safe")
+    r, m, speed = _run(sc)
+    assert not m["collided"] and m["min_clearance_m"] > 0.3
+
+
+@pytest.mark.parametrize("profile", ["paper", "safe"])
+def test_wide_wall_paper_profile_collides_safe_does_not(profile):
+    """The issue's defect, kept visible: the paper profile's smooth weight is pressed into the wall."""
+    sc = quad_scenario([WALL], start=(-4.0, 0.0, 1.0), goal=(3.0, 0.0, 1.0), duration=60.0, dt=0.004,
+                       record_every=25, profile=profile)
+    _, m, _ = _run(sc)
+    assert m["collided"] == (profile == "paper")
+
+
+def test_head_on_cylinder_arrives_within_2_cm_by_15_s():
+    pole = ObstacleSpec(Cylinder(radius=0.3, length=3.0), position=[3.0, 0.0, 1.5])
+    sc = quad_scenario([pole], start=(0.0, 0.0, 1.0), goal=(6.0, 0.0, 1.0), duration=15.0, profile="safe")
+    r, m, _ = _run(sc)
+    assert not m["collided"]
+    err = np.linalg.norm(r.position[-1, 0] - np.array([6.0, 0.0, 1.0]))
+    assert err < 0.02
+    # it went round horizontally, not down the cylinder
+    assert np.abs(r.position[:, 0, 2] - 1.0).max() < 0.05
+
+
+@pytest.mark.parametrize("model", ["quad", "sat"])
+def test_goal_straight_behind_a_sphere_arrives(model):
+    """The saddle of a sphere with the goal exactly behind: the plain term stalls there."""
+    if model == "quad":
+        sc = quad_scenario([ObstacleSpec(Sphere(1.0), position=[0.0, 0.0, 1.0])], start=(-4.0, 0.0, 1.0),
+                           goal=(3.0, 0.0, 1.0), duration=40.0, profile="safe")
+    else:
+        sc = satellite_scenario([ObstacleSpec(Sphere(1.0), position=[0.0, 0.0, 0.0])], start=(-5.0, 0.0, 0.0),
+                                goal=(3.0, 0.0, 0.0), duration=60.0, orbit_rate=0.0, profile="safe")
+    r, m, _ = _run(sc)
+    assert not m["collided"]
+    assert m["final_position_error_m"] < 0.02
