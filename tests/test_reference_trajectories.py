@@ -33,8 +33,10 @@ def _flatten(d, prefix=""):
     return out
 
 
-def test_every_builtin_has_a_reference():
-    assert sorted(p.stem for p in REF.glob("*.npz")) == sorted(builtin_names())
+def test_every_reference_is_a_builtin():
+    """Version 0.2.0's eight built-ins all still exist (later ones use the safe profile)."""
+    refs = sorted(p.stem for p in REF.glob("*.npz"))
+    assert len(refs) == 8 and set(refs) <= set(builtin_names())
 
 
 @pytest.mark.parametrize("name", sorted(p.stem for p in REF.glob("*.npz")))

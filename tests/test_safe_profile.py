@@ -96,13 +96,18 @@ def _follow(x, goal, n, d, vertical, cst=None, R=2.0, F=1.5, k_x=1.0):
 
 
 def test_boundary_following_gives_a_tangent_force_of_the_goal_force_size():
-    # goal straight behind a wall 0.3 m ahead: λ = 1, the force is tangent and as large as the pull
-    fb, fg, lam, a, cst = _follow((0, 0, 1), (3, 0, 1), (1, 0, 0), 0.3, vertical=True)
+    # goal straight behind a wall at the follow distance R/2: λ = 1, the force is tangent and as large as the pull
+    fb, fg, lam, a, cst = _follow((0, 0, 1), (3, 0, 1), (1, 0, 0), 1.0, vertical=True)
     assert lam == 1.0
     assert abs(fb[0]) < 1e-12 and abs(fb[2]) < 1e-12
     assert np.linalg.norm(fb) == pytest.approx(np.linalg.norm(fg), rel=1e-9)
     assert fb[1] > 0.0                              # left (z up), deterministically
     assert cst[CS_FOLLOW] == 1.0 and tuple(cst[CS_AXIS:CS_AXIS + 3]) == (0.0, 0.0, 1.0)
+    # closer than R/2 it pushes away from the obstacle, farther it pulls towards R/2; same size
+    for d, sign in ((0.3, -1.0), (1.6, 1.0)):
+        fb, fg, lam, _, _ = _follow((0, 0, 1), (3, 0, 1), (1, 0, 0), d, vertical=True)
+        assert lam == 1.0 and np.sign(fb[0]) == sign and fb[1] > 0.0
+        assert np.linalg.norm(fb) == pytest.approx(np.linalg.norm(fg), rel=1e-9)
     # the goal slightly to the right: it goes round on the right
     fb, _, _, _, _ = _follow((0, 0, 1), (3, -0.5, 1), (1, 0, 0), 0.3, vertical=True)
     assert fb[1] < 0.0

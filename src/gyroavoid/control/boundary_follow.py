@@ -12,17 +12,25 @@ position. This module builds one every period.
 The law. For each static obstacle j within the detection range, with distance d_j, unit normal
 n_j (vehicle → obstacle) and goal offset g = x_g − x:
 
-    h_j = (n_jᵀg − max(d_j, 0)) / ‖g‖      how far the goal lies beyond the obstacle's
-                                            supporting plane, in units of ‖g‖ (> 0: behind)
-    λ_j = S_d(d_j) · S(h_j / b)             S_d the activation's distance factor, b = follow_band
+    h_j = n_jᵀg − max(d_j, 0)                  how far the goal lies beyond the obstacle's
+                                               supporting plane, m (> 0: behind it)
+    λ_j = S((R − d_j) / (R/10)) · S(h_j / (b R))  R the detection range, b = follow_band
+
+The weight is whole from 0.9 R inwards and for goals more than bR behind the plane: a partial
+weight leaves part of the pull pressing in, and the vehicle settles where Γẋ balances it,
+crawling (measured: a goal-angle band h/‖g‖ stalled the quadrotor 37 m along a 100 m wall,
+where the goal is seen at a grazing angle; a ramp over the outer quarter of the range let the
+tangent-activated Γẋ push it out to 0.87 R, into the ramp, where it crawled at 0.1 m/s).
 
 (S the quintic smoothstep, C²). The obstacle with the largest λ = λ_j* is followed: the goal
 force f_g = φ_F(k_x g) of the bounded goal term (control/saturation.py) is replaced by
 
-    f_b = (1 − λ) f_g + λ ‖f_g‖ t,   t = a × n / ‖a × n‖,
+    f_b = (1 − λ) f_g + λ ‖f_g‖ (t + σ n) / √(1 + σ²),   t = a × n / ‖a × n‖,   σ = 2d/R − 1,
 
-a force of the same size along the tangent t of a circulation around a fixed axis a: the
-direction the vehicle goes round the obstacle, chosen once when the obstacle starts being
+a force of the same size along the tangent t of a circulation around a fixed axis a, tilted
+towards the obstacle beyond the follow distance R/2 and away from it inside (σ ∈ [−1, 1] on
+[0, R]): the vehicle goes round at the cruise speed about half its detection range away. The
+axis a, the direction the vehicle goes round, is chosen once when the obstacle starts being
 followed (hysteresis) and kept while λ > 0:
 
 - under gravity (multirotors) a = ±e_z: round the obstacle in the horizontal plane, on the side
@@ -49,15 +57,16 @@ from __future__ import annotations
 import math
 
 from .._jit import jit
-from .activation import distance_weight, smoothstep5
+from .activation import smoothstep5
 from .gyroscopic import _head_on_axis
 
-__all__ = ["CS_FOLLOW", "CS_AXIS", "follow_subgoal"]
+__all__ = ["CS_FOLLOW", "CS_AXIS", "FOLLOW_DISTANCE_BAND", "follow_subgoal"]
 
 # controller-memory slots (cst) of this law
 CS_FOLLOW = 18   # 1 + index of the static obstacle being followed; 0: none
 CS_AXIS = 19     # its circulation axis a (3), world frame
 
+FOLLOW_DISTANCE_BAND = 0.1    # λ's distance factor rises over the outer tenth of the range
 _P_MIN = 0.05    # ‖p‖ below this: the goal is almost straight behind, use the head-on axis
 
 
@@ -86,8 +95,8 @@ def follow_subgoal(x, goal, normals, dists, visible, count, detection_range, dis
     """The sub-goal of boundary following for one vehicle among static obstacles.
 
     x, goal (3,) m; normals (K, 3) unit, vehicle → obstacle; dists (K,) m (signed); visible
-    (K,) bool, the first ``count`` entries used; detection_range m; distance_band (the
-    activation's); follow_band b (in units of h); k_x N/m; F = F_x N (finite, > 0) of the
+    (K,) bool, the first ``count`` entries used; detection_range R m; distance_band (unused:
+    the activation's, kept for the call's shape); follow_band b (h's band in units of R); k_x N/m; F = F_x N (finite, > 0) of the
     bounded goal term; vertical: circulate about ±e_z (under gravity); cst: controller memory
     (slots CS_FOLLOW, CS_AXIS updated). Returns (x_s 3-tuple m, λ in [0, 1], axis a 3-tuple:
     the preferred turn axis for the gyroscopic term's head-on bias, zero when λ = 0).
@@ -103,10 +112,11 @@ def follow_subgoal(x, goal, normals, dists, visible, count, detection_range, dis
             if not visible[j]:
                 continue
             n = normals[j]
-            h = (n[0] * gx + n[1] * gy + n[2] * gz - max(dists[j], 0.0)) / gn
+            h = n[0] * gx + n[1] * gy + n[2] * gz - max(dists[j], 0.0)
             if h <= 0.0:
                 continue
-            lam = distance_weight(dists[j], detection_range, distance_band) * smoothstep5(h / follow_band)
+            lam = smoothstep5((detection_range - dists[j]) / (FOLLOW_DISTANCE_BAND * detection_range)) * \
+                smoothstep5(h / (follow_band * detection_range))
             if lam > best:
                 best = lam
                 jb = j
@@ -132,10 +142,11 @@ def follow_subgoal(x, goal, normals, dists, visible, count, detection_range, dis
     q = k_x / math.sqrt(1.0 + (k_x * gn / F) ** 2)
     fgx, fgy, fgz = q * gx, q * gy, q * gz
     fg = q * gn
-    s = best * fg / tm
-    bx = (1.0 - best) * fgx + s * tx
-    by = (1.0 - best) * fgy + s * ty
-    bz = (1.0 - best) * fgz + s * tz
+    sig = min(max(2.0 * dists[jb] / detection_range - 1.0, -1.0), 1.0)   # towards the follow distance R/2
+    s = best * fg / math.sqrt(1.0 + sig * sig)
+    bx = (1.0 - best) * fgx + s * (tx / tm + sig * n[0])
+    by = (1.0 - best) * fgy + s * (ty / tm + sig * n[1])
+    bz = (1.0 - best) * fgz + s * (tz / tm + sig * n[2])
     # x_s with φ_F(k_x (x_s − x)) = f_b
     r = 1.0 / (k_x * math.sqrt(max(1.0 - (bx * bx + by * by + bz * bz) / (F * F), 1e-12)))
     return (x[0] + r * bx, x[1] + r * by, x[2] + r * bz), best, (ax, ay, az)

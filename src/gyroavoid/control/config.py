@@ -73,7 +73,7 @@ class ControllerConfig:
     cruise_speed: float = 0.0                 # safe: speed the bounded goal terms settle at, m/s (0: v_max)
     head_on_band: float = 0.1                 # safe: sin β below which the turn axis is biased (control/gyroscopic.py)
     boundary_follow: bool = True              # safe: follow the boundary of an obstacle the goal lies behind
-    follow_band: float = 0.2                  # safe: h over which boundary following fades in (boundary_follow.py)
+    follow_band: float = 0.2                  # safe: band of h (goal beyond the plane), in detection ranges (boundary_follow.py)
 
     @property
     def safe(self) -> bool:

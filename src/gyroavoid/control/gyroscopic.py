@@ -170,7 +170,7 @@ def engagement(weight):
 
     σ = 1 for w ≥ W_ENGAGE, so (12) holds exactly there; for 0 < w < W_ENGAGE the correction
     fades in smoothly instead of jumping at w = 0⁺, and the left-over term of eq. (11),
-    −ẋ_dᵀΓẋ, is bounded by W_ENGAGE ‖ẋ_d‖ ‖Γ₀ẋ‖ (Γ₀ the unweighted term). With the paper's
+    −ẋ_dᵀΓẋ, is bounded by 0.027 ‖ẋ_d‖ ‖Γ₀ẋ‖ (the maximum of w (1 − S(w/W_ENGAGE)); Γ₀ the unweighted term). With the paper's
     on/off activation w ∈ {0, 1}, so σ = w and the rule is exactly the paper's.
     """
     return smoothstep5(weight / W_ENGAGE)

@@ -14,7 +14,7 @@ Two axes are offered (``AXIS_*``):
 - ``AXIS_OWN``: c = n × ẋ_i / ‖n × ẋ_i‖, the paper's axis of eq. (8). The force is
   −(k_g v_max ‖ẋ_i‖ / d) n⊥ (n⊥: the part of n normal to ẋ_i), so it always lowers nᵀẋ_i,
   the vehicle's own speed towards j. When both vehicles run it, the gyroscopic part of
-  d(nᵀr)/dt is −g_i ‖ẋ_i‖ ‖n⊥_i‖² − g_j ‖ẋ_j‖ ‖n⊥_j‖² ≤ 0: each vehicle removes its own
+  d(nᵀr)/dt is −g_i ‖ẋ_i‖ ‖n⊥_i‖ − g_j ‖ẋ_j‖ ‖n⊥_j‖ ≤ 0: each vehicle removes its own
   share of the closing speed, and the two never work against each other.
 - ``AXIS_RELATIVE`` (the simulator's default): the direction the *relative* velocity should turn, w = −m/‖m‖ with
   m = n − (nᵀr̂) r̂, is projected onto the plane normal to ẋ_i (p) and c = ẋ̂_i × p̂, so the
