@@ -360,7 +360,7 @@ def point_mass_run(scene, method, dt=0.01, duration=None):
 @pytest.mark.parametrize("seed", [0, 1])
 def test_trap_apf_gets_stuck_and_gyroscopic_does_not_point_mass(model, seed):
     from gyroavoid.scenarios.generators import generate
-    scene = generate("trap", seed, model)
+    scene = generate("trap", seed, model, controller={"profile": "paper"})   # the point-mass loop is the paper law
     clear, err, speed, _ = point_mass_run(scene, "apf")
     assert clear > 0.0                      # APF does not collide ...
     assert err > 1.0 and speed < 0.01       # ... it stops in front of the wall: a local minimum

@@ -456,7 +456,8 @@ def test_packed_satellite_record():
     np.testing.assert_array_equal(r["alloc_w"], [2, 2, 2, 30, 30, 30])
     np.testing.assert_array_equal(r2["alloc_w"], [1, 1, 1, 100, 100, 100])
     assert (r["F_x"], r["F_v"], r["torque_reserve"]) == (1.5, 0.5, 0.0)
-    assert (r2["F_x"], r2["F_v"]) == (0.0, 0.0)
+    # the second satellite gives no force limits: the safe profile derives them from the cruise speed
+    assert (r2["F_x"], r2["F_v"]) == s.vehicles[1].controller.goal_force_limits() and r2["F_x"] > 0.0
     assert (r["env_lo"], r["env_hi"]) == (0.0, 0.0)
     assert r["has_sensor"] == 1 and r2["has_sensor"] == 0
     np.testing.assert_array_equal(r["sensor"], s.vehicles[0].sensor.packed(0.01, 2.0))

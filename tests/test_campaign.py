@@ -29,6 +29,8 @@ methods = ["gyroscopic", "none"]
 seeds = {seeds}
 [run]
 duration = {duration}
+[controller]
+profile = "paper"
 [controller.gyroscopic]
 k_g = {{ grid = [5.0, 10.0] }}
 [[scenes]]
@@ -260,6 +262,7 @@ def test_bounded_chain_campaign_flies_the_comparison_scenes():
     key = lambda r: (r.kind, r.seed, repr(sorted(r.scene_params.items())))   # noqa: E731
     ref_g = sorted(key(r) for r in ref.runs if r.method == "gyroscopic")
     assert sorted(key(r) for r in bounded.runs) == ref_g and len(ref_g) == 1200
-    assert all(r.controller == {"type": "gyroscopic", "force_limit_position": 1.5, "force_limit_velocity": 1.5,
-                                "torque_reserve": 0.05}
+    # (and version 0.2's rules, profile = "paper", which that campaign documents)
+    assert all(r.controller == {"type": "gyroscopic", "profile": "paper", "force_limit_position": 1.5,
+                                "force_limit_velocity": 1.5, "torque_reserve": 0.05}
                for r in bounded.runs)

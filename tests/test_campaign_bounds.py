@@ -238,7 +238,7 @@ def test_approach_speed_solved_by_the_guarantee():
     g = {"a_max": 0.05, "d_safe": 0.1, "solve_for": "speed"}
     for R, capped in ((0.5, True), (2.0, False)):
         scene = generate("approach", 3, "satellite", obstacle="wall", speed=0.25,
-                         controller={"detection_range": R, "gyro_force_limit": 0.4}, guarantee=g)
+                         controller={"profile": "paper", "detection_range": R, "gyro_force_limit": 0.4}, guarantee=g)
         v = scene.scenario.vehicles[0]
         expect = max_speed_for(0.05, R, 0.1, 0.0, 0.01, math.inf, v.shape.bounding_radius)
         assert np.linalg.norm(v.velocity) == pytest.approx(min(0.25, expect))

@@ -84,10 +84,11 @@ def test_activation_uses_the_relative_velocity():
 
 # --------------------------------------------------------------------------- pairs of vehicles
 
-def _pair(axis, shape=None, L=3.0, duration=40.0):
+def _pair(axis, shape=None, L=3.0, duration=40.0, profile="paper"):
     d = _unit(axis)
-    a = VehicleSpec(name="a", params=SAT, goal=Goal(L * d, np.eye(3), 0.01), position=-L * d, shape=shape)
-    b = VehicleSpec(name="b", params=SAT, goal=Goal(-L * d, np.eye(3), 0.01), position=L * d, shape=shape)
+    c = SAT.default_controller(profile)
+    a = VehicleSpec(name="a", params=SAT, goal=Goal(L * d, np.eye(3), 0.01), position=-L * d, shape=shape, controller=c)
+    b = VehicleSpec(name="b", params=SAT, goal=Goal(-L * d, np.eye(3), 0.01), position=L * d, shape=shape, controller=c)
     return Scenario(name="head-on", vehicles=[a, b], duration=duration, dt=0.01)
 
 

@@ -11,6 +11,7 @@ from gyroavoid.geometry.proximity import proximity
 from gyroavoid.geometry.shapes import Box, Pose, Sphere
 from gyroavoid.scenarios.generators import GENERATORS, MODEL_SETTINGS, generate, obstacle_volume_fraction
 from gyroavoid.simulation import ObstacleSpec
+from gyroavoid.vehicles import SatelliteParams
 
 KINDS = list(GENERATORS)
 MODELS = list(MODEL_SETTINGS)
@@ -104,7 +105,7 @@ def test_trap_geometry_aligns_start_obstacle_goal():
 def test_controller_overrides_and_bad_parameters():
     s = generate("sphere-field", 0, "satellite", controller={"type": "apf", "apf_gain": 0.3})
     c = s.scenario.vehicles[0].controller
-    assert c.type == "apf" and c.apf_gain == 0.3 and c.k_x == 1.0
+    assert c.type == "apf" and c.apf_gain == 0.3 and c.k_x == SatelliteParams().default_controller().k_x
     with pytest.raises(ValueError, match="kind: must be one of"):
         generate("maze", 0)
     with pytest.raises(ValueError, match="model: must be one of"):

@@ -76,7 +76,7 @@ def test_input_validation_names_the_argument():
 
 def test_guaranteed_config_sets_the_missing_parameter():
     p = SatelliteParams()
-    base = p.default_controller().with_overrides(gyro_force_limit=2.5, k_g=1.0)
+    base = p.default_controller("paper").with_overrides(gyro_force_limit=2.5, k_g=1.0)   # on/off: f = 0
     c = guaranteed_config(base, mass=p.mass, a_max=0.4, speed=0.8, d_safe=0.1, dt=0.01, radius=1.0,
                           vehicle_radius=0.15)
     assert c.k_g == pytest.approx(gain_for(p.mass, 0.4, 0.8, 0.1, base.v_max, 2.5, 0.01, 1.0, 0.15))

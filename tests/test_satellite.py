@@ -74,10 +74,10 @@ def test_lyapunov_non_increasing_in_random_sphere_fields(seed):
 def test_applied_force_is_the_force_law_and_allocation_is_exact():
     """The thrusters' wrench B u equals [τ_d; Rᵀ f_d] with f_d of eq. (6) built independently."""
     p = SatelliteParams()
-    spec = VehicleSpec(name="s", params=p, goal=Goal([0, 0, 0], np.eye(3)), position=[-2, 0, 0])
+    cfg = p.default_controller("paper")   # the linear law of eq. (6) (the safe profile bounds its goal terms)
+    spec = VehicleSpec(name="s", params=p, goal=Goal([0, 0, 0], np.eye(3)), position=[-2, 0, 0], controller=cfg)
     rate = 0.0011
     ctrl = AvoidanceController(spec, 0.01, Environment(orbit_rate=rate))
-    cfg = p.default_controller()
     rng = np.random.default_rng(0)
     B = p.allocation_matrix()
     for _ in range(50):

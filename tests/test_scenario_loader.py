@@ -87,7 +87,7 @@ def test_paper_satellite_fields():
     np.testing.assert_array_equal(v.goal.position, np.zeros(3))
     np.testing.assert_allclose(v.goal.attitude, np.eye(3))
     assert v.goal.tolerance == 0.01
-    assert v.controller == SatelliteParams.default_controller()
+    assert v.controller == SatelliteParams().default_controller("paper")   # the file pins profile = "paper"
     assert v.shape == SatelliteParams().default_shape()
     (o,) = s.obstacles
     assert o.shape == Sphere(1.0) and o.name == "sphere" and o.appears_at == 0.0
@@ -148,7 +148,7 @@ velocity = [0.1, 0.0, 0.0]
 angular_velocity = [0.0, 0.0, 0.2]
 """))
     v = s.vehicles[0]
-    default = SatelliteParams.default_controller()
+    default = SatelliteParams(mass=6.0, inertia=(0.1, 0.2, 0.3)).default_controller()   # safe gains scale with mass
     assert v.controller == dataclasses.replace(default, k_g=3.0, K_R=(0.5, 0.5, 0.5), K_omega=(0.1, 0.2, 0.3),
                                                activation="smooth")
     assert v.controller.k_x == default.k_x          # merged over the model's default
@@ -463,9 +463,8 @@ def test_model_errors_without_the_params_prefix_are_prefixed(monkeypatch):
         def default_shape(self):
             return Sphere(0.1)
 
-        @staticmethod
-        def default_controller():
-            return ControllerConfig()
+        def default_controller(self, profile="safe"):
+            return ControllerConfig(profile=profile)
 
     monkeypatch.setitem(MODELS, "fake", FakeParams)
     text = scenario_text(second_extra="params = { mass = -1.0 }\n").replace(

@@ -447,6 +447,7 @@ def _positive(v, path):
 def _table_fields(group: str, model: str) -> tuple[str, ...]:
     from ..scenarios.generators import MODEL_SETTINGS
     from ..scenarios.loader import _GUARANTEE_KEYS
+    from ..control.config import DEFAULT_PROFILE
     from ..simulation.sensing import SensorConfig
     if group == "params":
         return tuple(f.name for f in dataclasses.fields(MODEL_SETTINGS[model].params) if f.init)
@@ -503,6 +504,7 @@ def _controller_tables(ctrl, methods, path: str):
 def _defaults(model: str) -> tuple[dict, dict, dict]:
     """The model's parameter set, default controller and the default sensor as JSON-like dicts."""
     from ..scenarios.generators import MODEL_SETTINGS
+    from ..control.config import DEFAULT_PROFILE
     from ..simulation.sensing import SensorConfig
 
     def plain(obj):
