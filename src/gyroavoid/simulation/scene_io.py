@@ -19,7 +19,13 @@ lightweight :class:`Scene`; renderers call :func:`as_scene` and accept either.
      "vehicles": [{"name", "model", "shape", "position", "attitude",
                    "goal": {"position", "attitude" (or null), "tolerance"},
                    "detection_range", "fully_actuated", "n_controls",
-                   "control_name", "control_unit", "control_limits" ([lo, hi] or null)}, ...]}
+                   "control_name", "control_unit", "control_limits" ([lo, hi] or null),
+                   "rotor_positions" ((n, 3) body frame, m, or absent), "rotor_radius" (m, or absent)}, ...]}
+
+A multirotor's rotor positions come from its parameters (``params.rotor_positions`` when the
+model has it, else the "+" layout of eq. (15) at ``params.arm``); a file without them that
+describes a ``quadrotor`` gets the "+" layout sized from its bounding sphere (arm 0.63 r,
+rotor radius 0.37 r: the default parameters' proportions).
 """
 from __future__ import annotations
 
@@ -36,7 +42,7 @@ from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, Sha
 
 __all__ = ["Scene", "SceneVehicle", "SceneObstacle", "SceneGoal", "SavedRun", "RunLoadError",
            "describe_scenario", "as_scene", "scene_to_dict", "scene_from_dict", "write_scene", "load_run",
-           "SCENE_FILE", "SCENE_FORMAT", "SCENE_VERSION"]
+           "SCENE_FILE", "SCENE_FORMAT", "SCENE_VERSION", "plus_rotor_layout"]
 
 SCENE_FILE = "scene.json"
 SCENE_FORMAT = "gyroavoid-scene"
@@ -82,6 +88,8 @@ class SceneVehicle:
     control_name: str                    # "thrust", "rotor speed", ...
     control_unit: str                    # "N", "rad/s", ...
     control_limits: tuple[float, float] | None = None
+    rotor_positions: np.ndarray | None = None   # (n, 3) body frame, m; None: not a multirotor
+    rotor_radius: float | None = None           # m
 
     @property
     def controller(self):
@@ -112,6 +120,22 @@ def _control_info(params) -> dict:
                 control_limits=(float(lo), float(hi)) if lo is not None and hi is not None else None)
 
 
+def plus_rotor_layout(arm: float) -> np.ndarray:
+    a = float(arm)   # rotor 1 on body +x, 2 on -y, 3 on -x, 4 on +y (dynamics/rotor_mixer.py)
+    return np.array([[a, 0.0, 0.0], [0.0, -a, 0.0], [-a, 0.0, 0.0], [0.0, a, 0.0]])
+
+
+def _rotor_info(params) -> dict:
+    """Rotor positions (n, 3) m and radius m of a multirotor parameter set; {} for other models."""
+    pos = getattr(params, "rotor_positions", None)
+    if pos is None and getattr(params, "fully_actuated", True) is False and hasattr(params, "arm"):
+        pos = plus_rotor_layout(params.arm)
+    if pos is None:
+        return {}
+    rr = getattr(params, "rotor_radius", None)
+    return dict(rotor_positions=np.asarray(pos, float).reshape(-1, 3), rotor_radius=None if rr is None else float(rr))
+
+
 def describe_scenario(scenario) -> Scene:
     """The drawing description of a live :class:`~gyroavoid.simulation.Scenario`."""
     vehicles = []
@@ -122,7 +146,8 @@ def describe_scenario(scenario) -> Scene:
             goal=SceneGoal(np.asarray(v.goal.position, float),
                            None if v.goal.attitude is None else np.asarray(v.goal.attitude, float),
                            float(v.goal.tolerance)),
-            detection_range=float(v.controller.detection_range), **_control_info(v.params)))
+            detection_range=float(v.controller.detection_range), **_control_info(v.params),
+            **_rotor_info(v.params)))
     obstacles = [SceneObstacle(o.shape, np.asarray(o.position, float), np.asarray(o.attitude, float),
                                float(o.appears_at), o.name) for o in scenario.obstacles]
     return Scene(scenario.name, tuple(vehicles), tuple(obstacles), getattr(scenario, "description", "") or "",
@@ -191,6 +216,8 @@ def scene_to_dict(scene) -> dict:
             "detection_range": v.detection_range, "fully_actuated": v.fully_actuated,
             "n_controls": v.n_controls, "control_name": v.control_name, "control_unit": v.control_unit,
             "control_limits": None if v.control_limits is None else list(v.control_limits),
+            **({} if v.rotor_positions is None else {"rotor_positions": _m(v.rotor_positions),
+                                                     "rotor_radius": v.rotor_radius}),
         } for v in sc.vehicles],
     }
 
@@ -219,15 +246,25 @@ def scene_from_dict(d: dict) -> Scene:
     for v in d["vehicles"]:
         g = v["goal"]
         lim = v.get("control_limits")
+        shape = _shape_from_dict(v["shape"])
+        rotors, rr = v.get("rotor_positions"), v.get("rotor_radius")
+        if rotors is not None:
+            rotors = np.asarray(rotors, float).reshape(-1, 3)
+            if not np.all(np.isfinite(rotors)) or len(rotors) > 64:
+                raise ValueError("rotor_positions: at most 64 finite (x, y, z) rows")
+        elif str(v.get("model", "")) == "quadrotor":
+            rotors, rr = plus_rotor_layout(0.63 * shape.bounding_radius), 0.37 * shape.bounding_radius
+        rr = None if rr is None else float(rr)
         vehicles.append(SceneVehicle(
-            name=str(v["name"]), model=str(v.get("model", "")), shape=_shape_from_dict(v["shape"]),
+            name=str(v["name"]), model=str(v.get("model", "")), shape=shape,
             position=_vec(v["position"]), attitude=_rot(v["attitude"]),
             goal=SceneGoal(_vec(g["position"]), None if g.get("attitude") is None else _rot(g["attitude"]),
                            float(g.get("tolerance", 0.05))),
             detection_range=float(v["detection_range"]), fully_actuated=bool(v["fully_actuated"]),
             n_controls=int(v["n_controls"]), control_name=str(v.get("control_name", "control")),
             control_unit=str(v.get("control_unit", "")),
-            control_limits=None if lim is None else (float(lim[0]), float(lim[1]))))
+            control_limits=None if lim is None else (float(lim[0]), float(lim[1])),
+            rotor_positions=rotors, rotor_radius=rr))
     if not vehicles:
         raise ValueError("no vehicles")
     num = lambda x: None if x is None else float(x)  # noqa: E731

@@ -31,6 +31,7 @@ from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
 from ..geometry.so3 import rotation_angle_deg
 from ..simulation.scene_io import Scene, as_scene
+from .glyphs import AXIS_COLORS, ROLE_COLORS, part_rgba, vehicle_glyph
 from .meshes import shape_mesh, silhouette_edges, sphere_wireframe
 
 __all__ = ["run_figure", "save_run_figure", "vehicle_colors", "FIGSIZE", "MAX_POINTS"]
@@ -56,15 +57,21 @@ _RC = {
 # ----------------------------------------------------------------------------- public API
 
 
-def run_figure(result) -> Figure:
-    """The figure of one :class:`~gyroavoid.simulation.SimulationResult` (Agg canvas attached)."""
+def run_figure(result, *, show_collision: bool = False) -> Figure:
+    """The figure of one :class:`~gyroavoid.simulation.SimulationResult` (Agg canvas attached).
+
+    ``show_collision``: also draw each multirotor's collision sphere (dotted wireframe).
+    The 3-D axes keep what they show of each vehicle in ``ax._gyroavoid_vehicles``: a list of
+    (vehicle index, sample index, position (3,) m, rotation (3, 3)).
+    """
     import matplotlib as mpl
 
     with mpl.rc_context(_RC):
-        return _build(result)
+        return _build(result, show_collision=show_collision)
 
 
-def save_run_figure(result, path, *, dpi: int = 110, fmt: str | None = None) -> Path:
+def save_run_figure(result, path, *, dpi: int = 110, fmt: str | None = None,
+                    show_collision: bool = False) -> Path:
     """Write the run figure to ``path``; PNG unless the suffix or ``fmt`` says PDF or SVG.
 
     The PNG is exactly ``FIGSIZE * dpi`` pixels. The file is written next to its final
@@ -82,7 +89,7 @@ def save_run_figure(result, path, *, dpi: int = 110, fmt: str | None = None) -> 
     tmp = path.with_name(path.name + ".tmp")
     try:
         with mpl.rc_context(_RC):
-            fig = _build(result)
+            fig = _build(result, show_collision=show_collision)
             with open(tmp, "wb") as fh:
                 fig.savefig(fh, format=fmt, dpi=dpi, metadata=_metadata(fmt))
         os.replace(tmp, path)
@@ -198,7 +205,7 @@ class _Series:
 # ----------------------------------------------------------------------------- the figure
 
 
-def _build(result) -> Figure:
+def _build(result, show_collision: bool = False) -> Figure:
     sc = _scene(result)
     vehicles = list(sc.vehicles)
     N = len(vehicles)
@@ -212,8 +219,8 @@ def _build(result) -> Figure:
 
     has_att = any(v.goal.attitude is not None for v in vehicles)
     panels = ["clearance", "position", *(["attitude"] if has_att else []), "speed", "controls", "lyapunov"]
-    gl = fig.add_gridspec(1, 1, left=0.0, right=0.585, top=0.94, bottom=0.0)
-    gr = fig.add_gridspec(len(panels), 1, left=0.662, right=0.988, top=0.905, bottom=0.065, hspace=0.14)
+    gl = fig.add_gridspec(1, 1, left=0.0, right=0.585, top=0.915, bottom=0.075)
+    gr = fig.add_gridspec(len(panels), 1, left=0.662, right=0.925, top=0.86, bottom=0.065, hspace=0.42)
     ax3 = fig.add_subplot(gl[0, 0], projection="3d")
     axes = []
     for k in range(len(panels)):
@@ -222,7 +229,7 @@ def _build(result) -> Figure:
     w = np.nan_to_num(np.asarray(result.avoidance_weight, dtype=float), nan=0.0)
     active = w > 0.0
 
-    _draw_scene(ax3, result, colors, active)
+    _draw_scene(ax3, result, colors, active, show_collision=show_collision)
     _draw_series(axes, panels, result, colors, active)
 
     title = sc.name
@@ -342,7 +349,7 @@ def _add_surfaces(ax, tris: list, cols: list, zorder: float, antialiased: bool =
                                          antialiased=antialiased, zorder=zorder))
 
 
-def _draw_scene(ax, result, colors, active):
+def _draw_scene(ax, result, colors, active, show_collision=False):
     sc = _scene(result)
     vehicles = list(sc.vehicles)
     N = len(vehicles)
@@ -396,46 +403,89 @@ def _draw_scene(ax, result, colors, active):
             det_drawn = True
 
     # paths, coloured by avoidance activity: one vehicle blue/orange; several vehicles in
-    # their own colours over an orange halo where avoidance is on
+    # their own colours over an orange halo where avoidance is on. A segment that an obstacle
+    # hides from the viewer is drawn dashed *below* the obstacle's translucent surface.
+    occ = _occluders(sc)
     idx = _sample_index(T, MAX_POINTS if N <= 8 else max(200, MAX_POINTS * 8 // N))
-    segs, segc, halo = [], [], []
+    segs, segc, halo, hid = [], [], [], []
     lw = 1.8 if N == 1 else 1.4 if N <= 8 else 0.8
     for i in range(N):
         p = pos[idx, i]
         if len(p) < 2:
             continue
         act = _window_reduce(active[:, i], idx, np.logical_or)[:-1]
+        hidden = hidden_points(p, occ)
+        hseg = hidden[:-1] | hidden[1:]
         sg = np.stack([p[:-1], p[1:]], axis=1)
-        segs.append(sg)
         c = np.tile(np.asarray(to_rgba(INACTIVE) if N == 1 else colors[i]), (len(sg), 1))
         if N == 1:
             c[act] = to_rgba(ACTIVE)
         else:
-            halo.append(sg[act])
-        segc.append(c)
+            halo.append(sg[act & ~hseg])
+        segs.append(sg[~hseg])
+        segc.append(c[~hseg])
+        hid.append((sg[hseg], c[hseg]))
+    if hid and sum(len(h[0]) for h in hid):
+        ax.add_collection3d(Line3DCollection(np.concatenate([h[0] for h in hid]),
+                                             colors=np.concatenate([h[1] for h in hid]), linewidths=lw,
+                                             linestyles=(0, (2.0, 1.6)), zorder=0.9, gid="path-hidden"))
     if halo and sum(map(len, halo)):
         ax.add_collection3d(Line3DCollection(np.concatenate(halo), colors=[to_rgba(ACTIVE, 0.45)],
                                              linewidths=lw + (3.5 if N <= 8 else 2.0), capstyle="round",
                                              zorder=1.9))
-    if segs:
+    if segs and sum(map(len, segs)):
         ax.add_collection3d(Line3DCollection(np.concatenate(segs), colors=np.concatenate(segc),
-                                             linewidths=lw, capstyle="round", zorder=2))
+                                             linewidths=lw, capstyle="round", zorder=2, gid="path"))
+    any_hidden = bool(hid and sum(len(h[0]) for h in hid))
 
-    # the vehicles' own shapes at a few instants along their paths
+    # the vehicles as drawn from their geometry (glyphs.py) at a few instants along their
+    # paths, each with its body axes; one hidden by an obstacle is drawn below it
     n_snap = 5 if N == 1 else 4 if N <= 3 else 3 if N <= 8 else 2
     res_veh = 16 if N <= 8 else 10
-    v_tri, v_col, v_edges = [], [], []
+    drawn = []           # (vehicle, sample, position, rotation): what the artists show
+    layers = {False: ([], [], [], []), True: ([], [], [], [])}   # hidden -> tris, cols, edges, axes
     for i, v in enumerate(vehicles):
         body = colors[i] if N > 1 else to_rgba("#3b5b8c")
+        g = vehicle_glyph(v, resolution=res_veh)
+        tri_local = g.vertices()[g.triangles()]
+        part_col = np.array([part_rgba(pt.role, body, 0.92) for pt in g.parts])[g.part_of_triangle()]
         for k in _snapshot_indices(pos[:, i], n_snap, v.shape.bounding_radius):
-            m = shape_mesh(v.shape, pos[k, i], rot[k, i], resolution=res_veh)
-            v_tri.append(m.polygons())
-            v_col.append(np.tile(to_rgba(body, 0.9), (len(m.triangles), 1)))
-            v_edges += _outline(m, v.shape)
-    _add_surfaces(ax, v_tri, v_col, zorder=3)
-    if v_edges:
-        ax.add_collection3d(Line3DCollection(np.concatenate(v_edges), colors=[to_rgba("0.1", 0.8)],
-                                             linewidths=0.4 if N > 8 else 0.5, zorder=3.1))
+            R = _finite_rot(rot[k, i])
+            if not np.all(np.isfinite(pos[k, i])):
+                continue
+            h = bool(hidden_points(pos[k, i][None], occ)[0])
+            tris, cols, edges, axs = layers[h]
+            tris.append(tri_local @ R.T + pos[k, i])
+            cols.append(part_col)
+            if g.kind == "body":
+                m = shape_mesh(v.shape, pos[k, i], R, resolution=res_veh)
+                edges += _outline(m, v.shape)
+            axs.append(g.axes @ R.T + pos[k, i])
+            drawn.append((i, int(k), pos[k, i].copy(), R.copy()))
+    for h, (tris, cols, edges, axs) in layers.items():
+        z = 0.95 if h else 3
+        _add_surfaces(ax, tris, cols, zorder=z)
+        if edges:
+            ax.add_collection3d(Line3DCollection(np.concatenate(edges), colors=[to_rgba("0.1", 0.8)],
+                                                 linewidths=0.4 if N > 8 else 0.5, zorder=z + 0.1))
+        if axs:
+            ax.add_collection3d(Line3DCollection(np.concatenate(axs), colors=[to_rgba(c) for c in AXIS_COLORS] * len(axs),
+                                                 linewidths=0.8 if N > 8 else 1.3, zorder=z + 0.2,
+                                                 gid="vehicle-axes-hidden" if h else "vehicle-axes"))
+    if show_collision:
+        wires = []
+        for i, v in enumerate(vehicles):
+            if vehicle_glyph(v).collision is None:
+                continue
+            for (j, k, p, R) in drawn:
+                if j == i:
+                    wires.append(shape_mesh(v.shape, p, R, resolution=16).wire_segments())
+        if wires:
+            ax.add_collection3d(Line3DCollection(np.concatenate(wires), colors=[to_rgba("#7048e8", 0.45)],
+                                                 linewidths=0.5, linestyles=(0, (1.5, 1.5)), zorder=3.3,
+                                                 gid="collision-shape"))
+    ax._gyroavoid_vehicles = drawn
+    any_multirotor = any(vehicle_glyph(v).kind == "multirotor" for v in vehicles)
 
     start = pos[0]
     goals = np.array([v.goal.position for v in vehicles])
@@ -465,13 +515,15 @@ def _draw_scene(ax, result, colors, active):
         axis._axinfo["grid"]["color"] = (0.85, 0.85, 0.85, 1.0)
         axis._axinfo["grid"]["linewidth"] = 0.5
 
-    # legend
+    # legend: below the 3-D view, never over it
     if N == 1:
         handles = [Line2D([], [], color=INACTIVE, lw=1.8, label="path, avoidance off"),
                    Line2D([], [], color=ACTIVE, lw=1.8, label="path, avoidance on")]
     else:
         handles = [Line2D([], [], color="0.45", lw=1.4, label="path (vehicle colour)"),
                    Line2D([], [], color=to_rgba(ACTIVE, 0.45), lw=4.9, label="avoidance on")]
+    if any_hidden:
+        handles.append(Line2D([], [], color="0.35", lw=1.4, ls=(0, (2.0, 1.6)), label="path behind an obstacle"))
     handles += [Line2D([], [], ls="none", marker="o", mfc=INACTIVE if N == 1 else "0.6", mec="k", mew=0.5,
                        ms=5, label="start"),
                 Line2D([], [], ls="none", marker="*", mfc="gold", mec="k", mew=0.6, ms=10, label="goal")]
@@ -483,8 +535,89 @@ def _draw_scene(ax, result, colors, active):
     if det_drawn:
         handles.append(Line2D([], [], color=to_rgba(ACTIVE, 0.5), lw=0.8,
                               label="detection range (first activation)"))
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.02, 0.98), frameon=True, framealpha=0.85,
-              edgecolor="0.8", fontsize=7.5, borderaxespad=0.3)
+    handles.append(Line2D([], [], color=AXIS_COLORS[0], lw=1.3, label="body axes x / y / z"))
+    handles.append(Line2D([], [], color=AXIS_COLORS[1], lw=1.3, label="_"))
+    handles.append(Line2D([], [], color=AXIS_COLORS[2], lw=1.3, label="_"))
+    handles = [h for h in handles if h.get_label() != "_"]
+    if any_multirotor:
+        handles.append(Patch(facecolor=ROLE_COLORS["front-rotor"], edgecolor="none", label="rotor 1 (body +x)"))
+    if show_collision:
+        handles.append(Line2D([], [], color=to_rgba("#7048e8", 0.7), lw=0.8, ls=(0, (1.5, 1.5)),
+                              label="collision sphere"))
+    handles.append(Patch(facecolor=to_rgba("#3b5b8c" if N == 1 else "0.6", 0.9), edgecolor="none",
+                         label="vehicle at evenly spaced instants"))
+    ax.figure.legend(handles=handles, loc="lower left", bbox_to_anchor=(0.008, 0.004), ncol=4, frameon=False,
+                     fontsize=7.2, handlelength=1.8, columnspacing=1.2, borderaxespad=0.2)
+
+
+def _finite_rot(R) -> np.ndarray:
+    R = np.asarray(R, dtype=float)
+    return R if np.all(np.isfinite(R)) else np.eye(3)
+
+
+def _screen_basis() -> np.ndarray:
+    """(2, 3) unit vectors spanning the view plane of the orthographic 3-D panel."""
+    e = _eye()
+    u = np.cross([0.0, 0.0, 1.0], e)
+    u /= np.linalg.norm(u)
+    return np.stack([u, np.cross(e, u)])
+
+
+def _occluders(sc) -> list:
+    """(triangles (F, 3, 3), 2-D outline Path, 2-D bounding box) of every obstacle, in the view."""
+    from matplotlib.path import Path as MPath
+    from scipy.spatial import ConvexHull as Hull
+
+    B = _screen_basis()
+    out = []
+    for o in sc.obstacles:
+        m = shape_mesh(o.shape, o.position, o.attitude, resolution=20)
+        q = m.vertices @ B.T
+        if not np.all(np.isfinite(q)):
+            continue
+        try:
+            hull = Hull(q)
+        except Exception:    # a degenerate (flat) outline hides nothing
+            continue
+        out.append((m.polygons(), MPath(q[hull.vertices]), (q.min(axis=0), q.max(axis=0))))
+    return out
+
+
+def hidden_points(points: np.ndarray, occluders: list) -> np.ndarray:
+    """(P,) True where an obstacle lies between the point (P, 3) m and the viewer of the 3-D
+    panel (orthographic, elevation ELEV, azimuth AZIM): the ray from the point towards the
+    viewer enters one of the ``occluders`` (:func:`_occluders`) meshes."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    hidden = np.zeros(len(pts), dtype=bool)
+    if not occluders or not len(pts):
+        return hidden
+    ok = np.all(np.isfinite(pts), axis=1)
+    e = _eye()
+    q = pts @ _screen_basis().T
+    for tri, outline, (lo, hi) in occluders:
+        cand = ok & ~hidden & np.all((q >= lo) & (q <= hi), axis=1)
+        if not cand.any():
+            continue
+        ci = np.nonzero(cand)[0]
+        ci = ci[outline.contains_points(q[ci])]
+        if not len(ci):
+            continue
+        # Möller–Trumbore: does p + s e (s > 0) cross a triangle?
+        v0, e1, e2 = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+        pv = np.cross(e, e2)                               # (F, 3)
+        det = np.einsum("ij,ij->i", e1, pv)
+        good = np.abs(det) > 1e-14
+        v0, e1, e2, pv, inv = v0[good], e1[good], e2[good], pv[good], 1.0 / det[good]
+        for c0 in range(0, len(ci), 512):
+            c = ci[c0:c0 + 512]
+            tv = pts[c][:, None, :] - v0[None]             # (C, F, 3)
+            u = np.einsum("cfk,fk->cf", tv, pv) * inv
+            qv = np.cross(tv, e1[None])
+            w = (qv @ e) * inv
+            s = np.einsum("cfk,fk->cf", qv, e2) * inv
+            hit = (u >= 0) & (w >= 0) & (u + w <= 1) & (s > 1e-9)
+            hidden[c[hit.any(axis=1)]] = True
+    return hidden
 
 
 _LIGHT = np.array([-0.45, -0.55, 0.70]) / np.linalg.norm([-0.45, -0.55, 0.70])
@@ -551,6 +684,30 @@ def _draw_limits(ax, vehicles):
             bbox=dict(boxstyle="square,pad=0.15", facecolor="white", edgecolor="none", alpha=0.75))
 
 
+def envelope(t: np.ndarray, y: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A line (T,) decimated to the windows that start at ``idx`` without losing extremes:
+    each window contributes its minimum and its maximum (NaN ignored) at its start time,
+    so the drawn line reaches exactly the recorded minimum and maximum. Returns (t', y');
+    the line itself when no decimation is needed."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if len(idx) >= len(t):
+        return t, y
+    with np.errstate(invalid="ignore"):
+        lo = np.fmin.reduceat(y, idx)
+        hi = np.fmax.reduceat(y, idx)
+    return np.repeat(t[idx], 2), np.column_stack([lo, hi]).ravel()
+
+
+def _lyapunov_label(vehicles) -> str:
+    kinds = {bool(v.fully_actuated) for v in vehicles}
+    if kinds == {True}:
+        return "V of eq. (9)"
+    if kinds == {False}:
+        return "V₂ of eq. (26)"
+    return "V of eq. (9) / (26)"
+
+
 def _draw_series(axes, panels, result, colors, active):
     sc = _scene(result)
     vehicles = list(sc.vehicles)
@@ -566,12 +723,16 @@ def _draw_series(axes, panels, result, colors, active):
     n_ctrl = [_n_controls(v) for v in vehicles]
     n_lines = {"controls": max(sum(n_ctrl), 1)}
     idx_cache = {}
+    decimated = []
 
     def sample(kind):
+        """Window starts: half the point budget, as each window draws its min and max."""
         n = n_lines.get(kind, N)
-        budget = int(min(MAX_POINTS, max(200, _MAX_SEGMENT_POINTS // n)))
+        budget = int(min(MAX_POINTS, max(200, _MAX_SEGMENT_POINTS // n))) // 2
         if budget not in idx_cache:
             idx_cache[budget] = _sample_index(T, budget)
+        if len(idx_cache[budget]) < T:
+            decimated.append(kind)
         return idx_cache[budget]
 
     ax_by = dict(zip(panels, axes))
@@ -582,20 +743,21 @@ def _draw_series(axes, panels, result, colors, active):
         for s in ("top", "right"):
             ax.spines[s].set_visible(False)
 
+    def explain(ax, text):
+        ax.set_title(text, loc="left", fontsize=7, color="0.3", pad=2.5)
+
+    fleet = N > 1
     # --- clearance
     ax = ax_by["clearance"]
     idx = sample("clearance")
-    ts = t[idx]
     clr = np.asarray(result.clearance, dtype=float)
     clr = np.where(np.isfinite(clr), clr, np.nan)
     s = _Series()
-    with np.errstate(invalid="ignore"):
-        cmin = _window_reduce(np.where(np.isnan(clr), np.inf, clr), idx, np.minimum)
-    cmin = np.where(np.isfinite(cmin), cmin, np.nan)
     for i in range(N):
-        s.add(ts, cmin[:, i], col[i], lw)
+        s.add(*envelope(t, clr[:, i], idx), col[i], lw)
     det = sorted({float(v.controller.detection_range) for v in vehicles})
     cap = 4.0 * max(det) if det else None
+    gaps = bool(np.isnan(clr).any() and np.isfinite(clr).any())
     if s.draw(ax, ylim=(None, cap), empty="nothing to collide with"):
         ax.axhline(0.0, color="k", lw=0.8)
         lo = ax.get_ylim()[0]
@@ -609,22 +771,26 @@ def _draw_series(axes, panels, result, colors, active):
     for o in sc.obstacles:
         if o.appears_at > 0:
             ax.axvline(o.appears_at, color="#5e5180", lw=0.8, ls=":")
-            ax.text(o.appears_at, 0.04, " obstacle appears", transform=ax.get_xaxis_transform(),
-                    fontsize=7, color="#5e5180", va="bottom", ha="left")
+    if any(o.appears_at > 0 for o in sc.obstacles):
+        ax.plot([], [], color="#5e5180", lw=0.8, ls=":", label="obstacle appears")
+    what = "obstacle or vehicle" if fleet else "obstacle"
+    explain(ax, f"clearance: distance from the vehicle to the nearest {what} (< 0: contact)"
+            + ("; gaps: none measured (out of range)" if gaps else ""))
     ax.set_ylabel("clearance\n[m]")
 
     # --- position error
     ax = ax_by["position"]
     idx = sample("position")
     goals = np.array([v.goal.position for v in vehicles])
-    err = np.linalg.norm(pos[idx] - goals[None], axis=2)
+    err = np.linalg.norm(pos - goals[None], axis=2)
     s = _Series(log=True)
     for i in range(N):
-        s.add(t[idx], err[:, i], col[i], lw)
+        s.add(*envelope(t, err[:, i], idx), col[i], lw)
     if s.draw(ax, floor=1e-6):
         tols = sorted({float(v.goal.tolerance) for v in vehicles})
         for k, tol in enumerate(tols):
-            ax.axhline(tol, color="0.3", lw=0.8, ls="--", label="goal tolerance" if k == 0 else None)
+            ax.axhline(tol, color="0.3", lw=0.8, ls=":", label="goal tolerance" if k == 0 else None)
+    explain(ax, "position error ‖x − x_goal‖ (log scale; dotted: goal tolerance)")
     ax.set_ylabel("position\nerror [m]")
 
     # --- attitude error
@@ -635,18 +801,20 @@ def _draw_series(axes, panels, result, colors, active):
         s = _Series()
         for i, v in enumerate(vehicles):
             if v.goal.attitude is not None:
-                s.add(t[idx], rotation_angle_deg(rot[idx, i], v.goal.attitude), col[i], lw)
+                s.add(*envelope(t, rotation_angle_deg(rot[:, i], v.goal.attitude), idx), col[i], lw)
         s.draw(ax, ylim=(0.0, None), min_span=1.0)
+        explain(ax, "attitude error: rotation angle from the goal attitude")
         ax.set_ylabel("attitude\nerror [deg]")
 
     # --- speed
     ax = ax_by["speed"]
     idx = sample("speed")
-    spd = np.linalg.norm(vel[idx], axis=2)
+    spd = np.linalg.norm(vel, axis=2)
     s = _Series()
     for i in range(N):
-        s.add(t[idx], spd[:, i], col[i], lw)
+        s.add(*envelope(t, spd[:, i], idx), col[i], lw)
     s.draw(ax, ylim=(0.0, None), min_span=1e-3)
+    explain(ax, "speed ‖ẋ‖")
     ax.set_ylabel("speed\n[m/s]")
 
     # --- controls
@@ -660,20 +828,26 @@ def _draw_series(axes, panels, result, colors, active):
         C = n_ctrl[0]
         cmap = colormaps["tab10" if C <= 10 else "tab20"]
         for j in range(min(C, u.shape[2])):
-            s.add(t[idx], u[idx, 0, j], cmap(j % cmap.N), 0.9)
+            s.add(*envelope(t, u[:, 0, j], idx), cmap(j % cmap.N), 0.9)
     else:
         for i in range(N):
             for j in range(min(n_ctrl[i], u.shape[2])):
-                s.add(t[idx], u[idx, i, j], to_rgba(colors[i], 0.75 if N <= 8 else 0.4),
+                s.add(*envelope(t, u[:, i, j], idx), to_rgba(colors[i], 0.75 if N <= 8 else 0.4),
                       0.7 if N <= 8 else 0.35)
     drawn = s.draw(ax)
     ax.set_ylabel(_control_label(vehicles))
+    kinds = {v.control_name for v in vehicles}
+    name = kinds.pop() if len(kinds) == 1 else "actuator command"
+    symbol = "ω_i" if name == "rotor speed" else "u_i"
+    explain(ax, f"{name}s {symbol} as applied" + (" (per window: min and max)" if "controls" in decimated else ""))
     if drawn:
         _draw_limits(ax, vehicles)
     if N == 1 and n_ctrl[0] <= 12 and s.lines:
-        hs = [Line2D([], [], color=c, lw=1.2, label=f"u{j + 1}") for j, c in enumerate(s.colors)]
-        ax.legend(handles=hs, loc="upper right", ncol=min(len(hs), 6), fontsize=6.5, frameon=False,
-                  handlelength=1.2, columnspacing=0.8, handletextpad=0.4, borderaxespad=0.1)
+        pre = "ω" if name == "rotor speed" else "u"
+        hs = [Line2D([], [], color=c, lw=1.2, label=f"{pre}{j + 1}") for j, c in enumerate(s.colors)]
+        ax.legend(handles=hs, loc="upper left", bbox_to_anchor=(1.01, 1.05), ncol=1 if len(hs) <= 5 else 2,
+                  fontsize=6.5, frameon=False, handlelength=1.0, columnspacing=0.6, handletextpad=0.3,
+                  borderaxespad=0.0, labelspacing=0.25)
 
     # --- Lyapunov function
     ax = ax_by["lyapunov"]
@@ -681,8 +855,9 @@ def _draw_series(axes, panels, result, colors, active):
     V = np.asarray(result.lyapunov, dtype=float)
     s = _Series(log=True)
     for i in range(N):
-        s.add(t[idx], V[idx, i], col[i], lw)
+        s.add(*envelope(t, V[:, i], idx), col[i], lw)
     s.draw(ax, floor=1e-12, empty="V = 0 throughout")
+    explain(ax, f"Lyapunov function {_lyapunov_label(vehicles)} (log scale): decreases when no obstacle acts")
     ax.set_ylabel("Lyapunov\nfunction V")
 
     # --- shared decorations
@@ -694,6 +869,8 @@ def _draw_series(axes, panels, result, colors, active):
     for ax in axes:
         ax.yaxis.set_label_coords(-0.085, 0.5)
 
+    # one legend for the panels, above them (never on the data)
+    hs = []
     if N == 1 and T > 1:
         idx = sample("position")
         act = _window_reduce(active[:, 0], idx, np.logical_or)
@@ -701,17 +878,15 @@ def _draw_series(axes, panels, result, colors, active):
             for ax in axes:
                 ax.fill_between(t[idx], 0, 1, where=act, step="post", transform=ax.get_xaxis_transform(),
                                 color=ACTIVE, alpha=0.10, lw=0)
-            h = Patch(facecolor=to_rgba(ACTIVE, 0.25), label="avoidance on")
-            top = ax_by["clearance"]
-            hs, _ = top.get_legend_handles_labels()
-            top.legend(handles=[*hs, h], loc="best", fontsize=7, frameon=True, framealpha=0.8, edgecolor="none",
-                       ncol=2, borderaxespad=0.1)
+            hs.append(Patch(facecolor=to_rgba(ACTIVE, 0.25), label="avoidance on"))
     elif 1 < N <= 8:
         hs = [Line2D([], [], color=colors[i], lw=1.4, label=v.name) for i, v in enumerate(vehicles)]
-        top = ax_by["clearance"]
-        extra, _ = top.get_legend_handles_labels()
-        top.legend(handles=[*hs, *extra], loc="upper right", fontsize=7, frameon=False,
-                   ncol=min(len(hs) + len(extra), 5), borderaxespad=0.1, handlelength=1.4, columnspacing=0.9)
     elif N > 8:
-        ax_by["clearance"].text(0.99, 0.95, f"{N} vehicles, one colour each", transform=ax_by["clearance"].transAxes,
-                                ha="right", va="top", fontsize=7, color="0.3")
+        hs = [Line2D([], [], color=colors[0], lw=1.0, label=f"{N} vehicles, one colour each")]
+    for name in ("clearance", "position"):
+        extra, _ = ax_by[name].get_legend_handles_labels()
+        hs += extra
+    if hs:
+        axes[0].figure.legend(handles=hs, loc="lower right", bbox_to_anchor=(0.925, 0.895), fontsize=7,
+                              frameon=False, ncol=min(len(hs), 6), borderaxespad=0.0, handlelength=1.4,
+                              columnspacing=0.9)
