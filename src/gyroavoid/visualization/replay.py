@@ -29,11 +29,17 @@ from matplotlib.colors import to_hex
 
 from .figure import (ACTIVE, AZIM, ELEV, INACTIVE, LATE_OBSTACLE, OBSTACLE, _sample_index, _scene, vehicle_colors,
                      _summary as _fig_summary)
+from .glyphs import AXIS_COLORS, part_rgba, vehicle_glyph
 from .meshes import shape_mesh
 
 __all__ = ["save_replay", "replay_html", "MAX_FRAMES"]
 
 MAX_FRAMES = 200
+SCENE_DOMAIN_X = (0.0, 0.62)   # paper fractions of the 3-D scene
+SCENE_DOMAIN_Y = (0.09, 1.0)
+CAMERA_DISTANCE = 2.0          # |eye| in plotly's normalised scene units
+SCENE_ZOOM = 1.0               # initial scale of the aspect ratio (in an orthographic view it sets the zoom)
+SCENE_FILL = 0.86              # at load the view is zoomed so the scene box spans this fraction of it
 _DECIMALS = 4            # coordinates rounded to 0.1 mm
 _SERIES_POINTS = 1500    # samples per time-series line, at most
 
@@ -65,12 +71,90 @@ def _mesh_trace(mesh, name, role, color, opacity, **extra) -> dict:
             "lightposition": {"x": -1e5, "y": -1.2e5, "z": 1.6e5}, "hoverinfo": "name", **extra}
 
 
+_PLOTLY_GZ: str | None = None
+
+
+def _gz64(text: str) -> str:
+    import base64
+    import gzip
+
+    return base64.b64encode(gzip.compress(text.encode("utf-8"), compresslevel=9, mtime=0)).decode("ascii")
+
+
+def _plotly_gz() -> str:
+    """plotly.js (the copy the plotly package ships), gzip-compressed and base64-encoded; once per process."""
+    global _PLOTLY_GZ
+    if _PLOTLY_GZ is None:
+        from plotly.offline import get_plotlyjs
+
+        _PLOTLY_GZ = _gz64(get_plotlyjs())
+    return _PLOTLY_GZ
+
+
+_LOADER = """
+// The page carries plotly.js and the run gzip-compressed (base64); the browser inflates them
+// (DecompressionStream: Chrome/Edge 80+, Firefox 113+, Safari 16.4+). Nothing is fetched.
+function inflate(id) {
+  var b64 = document.getElementById(id).textContent.trim();
+  var bin = atob(b64), bytes = new Uint8Array(bin.length);
+  for (var i = 0; i < bin.length; i++) { bytes[i] = bin.charCodeAt(i); }
+  var stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream('gzip'));
+  return new Response(stream).text();
+}
+// plotly.js rejects an interrupted animation's promise without a reason (pause, a slider
+// step during play); that is not an error of the page
+window.addEventListener('unhandledrejection', function (e) {
+  if (e.reason === undefined) { e.preventDefault(); } });
+var gd = document.getElementById('replay');
+function frameOnce() { return new Promise(function (ok) { requestAnimationFrame(function () {
+  requestAnimationFrame(ok); }); }); }
+function mul(M, v) {              // 4x4 column-major matrix times a 4-vector
+  var o = [0, 0, 0, 0];
+  for (var i = 0; i < 4; i++) { for (var j = 0; j < 4; j++) { o[i] += M[j * 4 + i] * v[j]; } }
+  return o;
+}
+// The largest |x| and |y| of the scene box's corners in the 3-D view's clip coordinates:
+// at most 1 when the whole box (every path, vehicle, obstacle and goal) is in view.
+window.replaySceneExtent = function () {
+  var sc = gd._fullLayout.scene, s = sc._scene, cp = s.glplot.cameraParams, ds = s.dataScale;
+  var r = [sc.xaxis.range, sc.yaxis.range, sc.zaxis.range], m = 0;
+  for (var i = 0; i < 8; i++) {
+    var p = [r[0][i & 1] * ds[0], r[1][(i >> 1) & 1] * ds[1], r[2][(i >> 2) & 1] * ds[2], 1];
+    var c = mul(cp.projection, mul(cp.view, mul(cp.model, p)));
+    m = Math.max(m, Math.abs(c[0] / c[3]), Math.abs(c[1] / c[3]));
+  }
+  return m;
+};
+// zoom the orthographic view (its scale follows the aspect ratio) so the box fills FILL of it
+function frameScene() {
+  return frameOnce().then(function () {
+    var m = window.replaySceneExtent(), ar = gd.layout.scene.aspectratio, k = FILL / m;
+    if (!(k > 0 && isFinite(k)) || Math.abs(k - 1) < 0.01) { return; }
+    return Plotly.relayout(gd, {'scene.aspectratio': {x: ar.x * k, y: ar.y * k, z: ar.z * k}}).then(frameOnce);
+  });
+}
+if (typeof DecompressionStream === 'undefined') {
+  gd.textContent = 'This replay needs a browser that supports DecompressionStream ' +
+    '(Chrome/Edge 80+, Firefox 113+, Safari 16.4+).';
+} else {
+  inflate('plotly-gz').then(function (lib) {
+    var s = document.createElement('script'); s.text = lib; document.head.appendChild(s);
+    return inflate('run-gz');
+  }).then(function (text) {
+    var spec = JSON.parse(text);
+    window.replaySpec = spec;
+    return Plotly.newPlot(gd, spec.data, spec.layout, {responsive: true, displaylogo: false, scrollZoom: true})
+      .then(function () { return Plotly.addFrames(gd, spec.frames); });
+  }).then(frameScene).then(frameScene).then(function () { gd.setAttribute('data-ready', '1'); });
+}
+"""
+
+
 def replay_html(run, *, max_frames: int = MAX_FRAMES, speed: float = 1.0) -> str:
     """The page as a string (see the module docstring)."""
-    from plotly.offline import get_plotlyjs
-
     spec = _replay_spec(run, max_frames=max_frames, speed=speed)
     title = html.escape(spec["title"])
+    payload = _js({"data": spec["data"], "layout": spec["layout"], "frames": spec["frames"]})
     return (
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n"
         f"<title>{title} · gyroavoid replay</title>\n"
@@ -78,20 +162,9 @@ def replay_html(run, *, max_frames: int = MAX_FRAMES, speed: float = 1.0) -> str
         "<style>html,body{margin:0;padding:0;background:#fff;font-family:sans-serif}"
         "#replay{width:100vw;height:100vh;min-height:520px}</style>\n"
         "</head><body>\n<div id=\"replay\"></div>\n"
-        f"<script type=\"text/javascript\">{get_plotlyjs()}</script>\n"
-        "<script type=\"text/javascript\">\n"
-        f"var data = {_js(spec['data'])};\n"
-        f"var layout = {_js(spec['layout'])};\n"
-        f"var frames = {_js(spec['frames'])};\n"
-        "// plotly.js rejects an interrupted animation's promise without a reason (pause, a slider\n"
-        "// step during play); that is not an error of the page\n"
-        "window.addEventListener('unhandledrejection', function (e) {\n"
-        "  if (e.reason === undefined) { e.preventDefault(); } });\n"
-        "var gd = document.getElementById('replay');\n"
-        "Plotly.newPlot(gd, data, layout, {responsive: true, displaylogo: false, scrollZoom: true})\n"
-        "  .then(function () { return Plotly.addFrames(gd, frames); })\n"
-        "  .then(function () { gd.setAttribute('data-ready', '1'); });\n"
-        "</script>\n</body></html>\n")
+        f"<script type=\"application/gzip;base64\" id=\"plotly-gz\">{_plotly_gz()}</script>\n"
+        f"<script type=\"application/gzip;base64\" id=\"run-gz\">{_gz64(payload)}</script>\n"
+        f"<script type=\"text/javascript\">var FILL = {SCENE_FILL};\n{_LOADER}</script>\n</body></html>\n")
 
 
 def save_replay(run, path, *, max_frames: int = MAX_FRAMES, speed: float = 1.0) -> Path:
@@ -149,11 +222,18 @@ def _replay_spec(run, *, max_frames: int, speed: float) -> dict:
     label = _time_label((t[-1] - t[0]) / max(F - 1, 1))
 
     data: list[dict] = []
+    radius = max((float(v.shape.bounding_radius) for v in vehicles), default=0.0)
+    fin = pos.reshape(-1, 3)
+    fin = fin[np.all(np.isfinite(fin), axis=1)]
+    bounds = [fin.min(axis=0, keepdims=True) - 1.4 * radius, fin.max(axis=0, keepdims=True) + 1.4 * radius] \
+        if len(fin) else []
+    bounds.append(np.array([v.goal.position for v in vehicles], dtype=float))
 
     # obstacles
     late = []
     for j, o in enumerate(sc.obstacles):
         m = shape_mesh(o.shape, o.position, o.attitude, resolution=24 if len(sc.obstacles) <= 20 else 12)
+        bounds.append(m.vertices)
         name = o.name or f"obstacle {j + 1}"
         if o.appears_at > 0:
             name += f" (appears at t={o.appears_at:g} s)"
@@ -183,6 +263,12 @@ def _replay_spec(run, *, max_frames: int, speed: float) -> dict:
                  "marker": {"symbol": "diamond", "size": 5, "color": "gold", "line": {"color": "black", "width": 1}},
                  "text": [v.name for v in vehicles], "hoverinfo": "text+x+y+z"})
 
+    if N == 1:
+        for key, colr in (("path, avoidance off", INACTIVE), ("path, avoidance on", ACTIVE)):
+            data.append({"type": "scatter3d", "mode": "lines", "name": key, "meta": {"role": "key", "name": key},
+                         "x": [None], "y": [None], "z": [None], "line": {"color": colr, "width": 6},
+                         "hoverinfo": "skip"})
+
     # trails and vehicles (the animated traces)
     trail_len = F if N <= 4 else 40
     trail_idx, veh_idx = [], []
@@ -195,13 +281,46 @@ def _replay_spec(run, *, max_frames: int, speed: float) -> dict:
                      "meta": {"role": "trail", "name": v.name}, "x": _r(p0[:, 0]), "y": _r(p0[:, 1]),
                      "z": _r(p0[:, 2]), "line": _trail_line(colors[i], N, w[kf[:1], i]),
                      "hoverinfo": "skip", "showlegend": False, "legendgroup": v.name})
+    axes_idx, coll_idx, coll_local = [], [], []
+    glyphs = [vehicle_glyph(v, resolution=res) for v in vehicles]
     for i, v in enumerate(vehicles):
         veh_idx.append(len(data))
-        m = shape_mesh(v.shape, np.zeros(3), np.eye(3), resolution=res)
-        local.append(m)
-        placed = m.transformed(pos[kf[0], i], _safe_rot(rot[kf[0], i]))
-        data.append(_mesh_trace(placed, v.name, "vehicle", body[i], 1.0, legendgroup=v.name,
-                                showlegend=N <= 12))
+        g = glyphs[i]
+        local.append(g.vertices())
+        R0 = _safe_rot(rot[kf[0], i])
+        vv, _ = g.place(_safe_pos(pos[kf[0], i]), R0)
+        faces = g.triangles()
+        fc = [_hex(part_rgba(g.parts[k].role, body[i])) for k in g.part_of_triangle()]
+        tr = {"type": "mesh3d", "name": v.name, "meta": {"role": "vehicle", "name": v.name, "kind": g.kind},
+              "x": _r(vv[:, 0]), "y": _r(vv[:, 1]), "z": _r(vv[:, 2]),
+              "i": faces[:, 0].tolist(), "j": faces[:, 1].tolist(), "k": faces[:, 2].tolist(),
+              "facecolor": fc, "opacity": 1.0, "flatshading": True, "legendgroup": v.name,
+              "showlegend": N <= 12, "hoverinfo": "name",
+              "lighting": {"ambient": 0.5, "diffuse": 0.85, "specular": 0.15, "roughness": 0.6,
+                           "facenormalsepsilon": 0},
+              "lightposition": {"x": -1e5, "y": -1.2e5, "z": 1.6e5}}
+        data.append(tr)
+    if N <= 12:
+        for i, v in enumerate(vehicles):
+            axes_idx.append(len(data))
+            data.append(_axes_trace(glyphs[i], _safe_pos(pos[kf[0], i]), _safe_rot(rot[kf[0], i]), v.name,
+                                    showlegend=False))
+        for a, colr in zip(("x", "y", "z"), AXIS_COLORS):
+            key = f"body {a} axis"
+            data.append({"type": "scatter3d", "mode": "lines", "name": key, "meta": {"role": "key", "name": key},
+                         "x": [None], "y": [None], "z": [None], "line": {"color": colr, "width": 5},
+                         "hoverinfo": "skip", "legendgroup": "axes"})
+    for i, v in enumerate(vehicles):
+        if glyphs[i].collision is None or N > 12:
+            continue
+        m = shape_mesh(glyphs[i].collision, np.zeros(3), np.eye(3), resolution=12)
+        segs = m.wire_segments()
+        coll_local.append((i, segs))
+        coll_idx.append(len(data))
+        data.append({"type": "scatter3d", "mode": "lines", "name": "collision sphere",
+                     "meta": {"role": "collision", "name": v.name}, **_segments_xyz(segs + pos[kf[0], i]),
+                     "line": {"color": "#7048e8", "width": 1.5}, "opacity": 0.6, "visible": "legendonly",
+                     "legendgroup": "collision", "showlegend": len(coll_idx) == 1, "hoverinfo": "skip"})
 
     # time series: clearance and avoidance weight, with cursors
     sidx = _sample_index(T, _SERIES_POINTS if N <= 8 else max(200, _SERIES_POINTS * 8 // N))
@@ -246,7 +365,7 @@ def _replay_spec(run, *, max_frames: int, speed: float) -> dict:
 
     # frames
     frames = []
-    animated = trail_idx + veh_idx + [cur1, cur2, mark] + [j for j, _ in late]
+    animated = trail_idx + veh_idx + axes_idx + coll_idx + [cur1, cur2, mark] + [j for j, _ in late]
     for f, (tf, k) in enumerate(zip(times, kf)):
         upd = []
         lo = max(0, f + 1 - trail_len)
@@ -257,8 +376,13 @@ def _replay_spec(run, *, max_frames: int, speed: float) -> dict:
                 tr["line"] = _trail_line(colors[i], N, w[kf[lo:f + 1], i])
             upd.append(tr)
         for i in range(N):
-            vv = local[i].vertices @ _safe_rot(rot[k, i]).T + pos[k, i]
-            upd.append({"x": _r(vv[:, 0]), "y": _r(vv[:, 1]), "z": _r(vv[:, 2])})
+            vv = local[i] @ _safe_rot(rot[k, i]).T + _safe_pos(pos[k, i])
+            upd.append({"x": _r(vv[:, 0], 3), "y": _r(vv[:, 1], 3), "z": _r(vv[:, 2], 3)})
+        for j in range(len(axes_idx)):
+            _, ax_w = glyphs[j].place(_safe_pos(pos[k, j]), _safe_rot(rot[k, j]))
+            upd.append(_segments_xyz(ax_w, 3))
+        for i, segs in coll_local:
+            upd.append(_segments_xyz(segs + _safe_pos(pos[k, i]), 3))
         upd.append({"x": [float(tf), float(tf)]})
         upd.append({"x": [float(tf), float(tf)]})
         c_now = clr[k]
@@ -274,30 +398,71 @@ def _replay_spec(run, *, max_frames: int, speed: float) -> dict:
     steps = [{"method": "animate", "label": label(tf),
               "args": [[f"f{f}"], {"mode": "immediate", "frame": {"duration": 0, "redraw": True},
                                    "transition": {"duration": 0}}]} for f, tf in enumerate(times)]
+    # the scene's box: every path, vehicle, obstacle and goal, with a margin; the camera looks
+    # at its centre from (ELEV, AZIM) and is zoomed so the whole box is in view
+    box = np.concatenate(bounds)
+    box = box[np.all(np.isfinite(box), axis=1)]
+    lo, hi = box.min(axis=0), box.max(axis=0)
+    span = np.maximum(hi - lo, 1e-3)
+    span = np.maximum(span, 0.25 * span.max())
+    c = 0.5 * (lo + hi)
+    lo, hi = c - 0.53 * span, c + 0.53 * span
+    ratio = span / span.max()
     el, az = math.radians(ELEV), math.radians(AZIM)
-    eye = 1.9 * np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+    direction = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+    eye = CAMERA_DISTANCE * direction
     title = sc.name
     summary = _summary(run)
-    axis3 = {"showbackground": True, "backgroundcolor": "#f6f6f6", "gridcolor": "#dcdcdc", "zeroline": False}
+    axis3 = {"showbackground": True, "backgroundcolor": "#f6f6f6", "gridcolor": "#dcdcdc", "zeroline": False,
+             "title": {"text": ""}, "tickfont": {"size": 10}}
+    names = ("x", "y", "z")
+    scene_axes = {f"{a}axis": {**axis3, "range": [float(lo[k]), float(hi[k])]} for k, a in enumerate(names)}
+    # axis titles as scene annotations (drawn as page text, upright, at the middle of the
+    # axis edge nearest the viewer), not WebGL labels (whose orientation follows the view)
+    ann3 = []
+    near = np.where(direction < 0, lo, hi)          # the box faces towards the viewer
+    far = np.where(direction < 0, hi, lo)
+    spots = {"x": ((c[0], near[1], lo[2]), 0, -34), "y": ((near[0], c[1], lo[2]), 26, -30),
+             "z": ((lo[0] if -direction[1] > 0 else hi[0], lo[1] if direction[0] > 0 else hi[1], c[2]), -34, 0)}
+    for a in names:
+        (x, y, z), dx, dy = spots[a]
+        ann3.append({"x": float(x), "y": float(y), "z": float(z), "text": f"{a} [m]", "showarrow": False,
+                     "font": {"size": 13, "color": "#333"}, "xshift": dx, "yshift": dy, "xanchor": "center",
+                     "yanchor": "middle", "name": f"{a}-title"})
     layout = {
         "title": {"text": f"<b>{html.escape(title)}</b>" + (f"<br><sup>{html.escape(summary)}</sup>" if summary
                                                               else ""), "x": 0.01, "xanchor": "left"},
         "margin": {"l": 10, "r": 20, "t": 70, "b": 10},
         "paper_bgcolor": "white", "plot_bgcolor": "white",
-        "legend": {"x": 0.01, "y": 0.98, "bgcolor": "rgba(255,255,255,0.7)", "font": {"size": 11}},
-        "scene": {"domain": {"x": [0.0, 0.64], "y": [0.12, 1.0]}, "aspectmode": "data",
-                  "xaxis": {**axis3, "title": {"text": "x [m]"}}, "yaxis": {**axis3, "title": {"text": "y [m]"}},
-                  "zaxis": {**axis3, "title": {"text": "z [m]"}},
+        "legend": {"x": 0.665, "y": 0.27, "xanchor": "left", "yanchor": "top", "orientation": "h",
+                   "entrywidthmode": "fraction", "entrywidth": 0.155,
+                   "bgcolor": "rgba(255,255,255,0)", "font": {"size": 11}, "itemsizing": "constant"},
+        "scene": {"domain": {"x": list(SCENE_DOMAIN_X), "y": list(SCENE_DOMAIN_Y)}, "aspectmode": "manual",
+                  "aspectratio": {a: float(SCENE_ZOOM * ratio[k]) for k, a in enumerate(names)}, **scene_axes,
+                  "annotations": ann3,
                   "camera": {"eye": {"x": float(eye[0]), "y": float(eye[1]), "z": float(eye[2])},
+                             "center": {"x": 0.0, "y": 0.0, "z": 0.0}, "up": {"x": 0, "y": 0, "z": 1},
                              "projection": {"type": "orthographic"}}},
-        "xaxis": {"domain": [0.71, 0.99], "anchor": "y", "range": [float(t[0]), float(t[-1])],
+        "xaxis": {"domain": [0.72, 0.99], "anchor": "y", "range": [float(t[0]), float(t[-1])],
                   "showticklabels": False, "gridcolor": "#e6e6e6"},
-        "yaxis": {"domain": [0.58, 0.95], "anchor": "x", "title": {"text": "clearance [m]"}, "range": c_range,
-                  "gridcolor": "#e6e6e6", "zeroline": True, "zerolinecolor": "#222"},
-        "xaxis2": {"domain": [0.71, 0.99], "anchor": "y2", "range": [float(t[0]), float(t[-1])],
-                   "title": {"text": "time [s]"}, "gridcolor": "#e6e6e6", "matches": "x"},
-        "yaxis2": {"domain": [0.2, 0.5], "anchor": "x2", "title": {"text": "avoidance weight"},
-                   "range": [-0.05, 1.1], "gridcolor": "#e6e6e6"},
+        "yaxis": {"domain": [0.62, 0.95], "anchor": "x", "title": {"text": "clearance [m]"}, "range": c_range,
+                  "gridcolor": "#e6e6e6", "zeroline": True, "zerolinecolor": "#222", "automargin": True},
+        "xaxis2": {"domain": [0.72, 0.99], "anchor": "y2", "range": [float(t[0]), float(t[-1])],
+                   "title": {"text": "time [s]"}, "gridcolor": "#e6e6e6", "matches": "x", "automargin": True},
+        "yaxis2": {"domain": [0.40, 0.58], "anchor": "x2", "title": {"text": "avoidance<br>weight"},
+                   "range": [-0.05, 1.1], "gridcolor": "#e6e6e6", "automargin": True},
+        "annotations": [
+            {"xref": "paper", "yref": "paper", "x": 0.72, "y": 0.955, "xanchor": "left", "yanchor": "bottom",
+             "text": "distance to the nearest " + ("obstacle or vehicle" if N > 1 else "obstacle")
+                     + " (dashed: detection range)", "showarrow": False, "font": {"size": 11, "color": "#555"},
+             "name": "clearance-caption"},
+            {"xref": "paper", "yref": "paper", "x": 0.72, "y": 0.585, "xanchor": "left", "yanchor": "bottom",
+             "text": "weight of the gyroscopic term (0 off, 1 fully on)", "showarrow": False,
+             "font": {"size": 11, "color": "#555"}, "name": "weight-caption"},
+            *[{"xref": "x", "yref": "y", "x": float(t[-1]), "y": d, "xanchor": "right", "yanchor": "bottom",
+               "text": f"detection range {d:g} m", "showarrow": False, "font": {"size": 10, "color": "#555"},
+               "name": "detection-label"} for d in det],
+        ],
         "updatemenus": [{"type": "buttons", "direction": "left", "showactive": False, "x": 0.0, "y": 0.02,
                          "xanchor": "left", "yanchor": "bottom", "pad": {"r": 8, "t": 0},
                          "buttons": [{"label": "▶ play", "method": "animate", "args": [None, play]},
@@ -325,6 +490,30 @@ def _cursor(t0, yrange, xa, ya) -> dict:
     return {"type": "scatter", "mode": "lines", "name": "now", "meta": {"role": "cursor", "name": "now"},
             "x": [float(t0), float(t0)], "y": [float(yrange[0]), float(yrange[1])], "xaxis": xa, "yaxis": ya,
             "line": {"color": "#d62728", "width": 1.5}, "hoverinfo": "skip", "showlegend": False}
+
+
+def _safe_pos(p) -> np.ndarray:
+    p = np.asarray(p, dtype=float)
+    return p if np.all(np.isfinite(p)) else np.zeros(3)
+
+
+def _segments_xyz(segs, d: int = _DECIMALS) -> dict:
+    """x, y, z lists of (S, 2, 3) segments, separated by gaps (None)."""
+    segs = np.asarray(segs, dtype=float)
+    pts = np.concatenate([segs, np.full((len(segs), 1, 3), np.nan)], axis=1).reshape(-1, 3)
+    return {"x": _r(pts[:, 0], d), "y": _r(pts[:, 1], d), "z": _r(pts[:, 2], d)}
+
+
+def _axes_trace(glyph, position, rotation, name, showlegend) -> dict:
+    """The body axes of one vehicle (x red, y green, z blue) as one line trace."""
+    _, ax_w = glyph.place(position, rotation)
+    tr = {"type": "scatter3d", "mode": "lines", "name": "body axes x / y / z",
+          "meta": {"role": "axes", "name": name}, **_segments_xyz(ax_w),
+          "line": {"color": [0, 0, 0, 1, 1, 1, 2, 2, 2], "cmin": 0, "cmax": 2, "width": 5,
+                   "colorscale": [[0.0, AXIS_COLORS[0]], [0.33, AXIS_COLORS[0]], [0.34, AXIS_COLORS[1]],
+                                  [0.66, AXIS_COLORS[1]], [0.67, AXIS_COLORS[2]], [1.0, AXIS_COLORS[2]]]},
+          "legendgroup": "axes", "showlegend": showlegend, "hoverinfo": "skip"}
+    return tr
 
 
 def _safe_rot(R) -> np.ndarray:
