@@ -4,11 +4,12 @@
 
     gyroavoid run SCENARIO [--out DIR] [--no-figure] [--no-replay] [--animate] [--set KEY=VALUE ...]
     gyroavoid show DIR [--animate] [--no-figure] [--no-replay]   # re-render a saved run
-    gyroavoid animate DIR [--speed X] [--fps N] [--format mp4|gif]
-    gyroavoid compare SCENARIO --vary KEY=V1,V2[,...] [--vary ...] [--markdown FILE]
+    gyroavoid animate DIR [--speed X] [--fps N] [--animation-format mp4|gif]
+    gyroavoid compare SCENARIO --vary KEY=V1,V2[,...] [--vary ...] [--markdown FILE] [--out DIR]
     gyroavoid list                                       # built-in scenarios
     gyroavoid campaign SPEC [--workers N | --scheduler tcp://HOST:PORT] [--db FILE]
-    gyroavoid report DB [--out DIR]                      # tables, plots, CSV of a campaign
+    gyroavoid report DB [--out DIR]                      # report.html, tables, plots, CSV of a campaign
+    gyroavoid report DB --rerun HASH [--out DIR]         # simulate and draw one run of the database again
     gyroavoid --version
 
 Exit codes: 0 when the command completed (a run that collides has completed: a collision
@@ -201,7 +202,7 @@ def _cmd_show(args) -> int:
     _check_animation_args(args)
     run = _load_saved(args.dir)
     out = Path(args.dir)
-    animate = args.format if args.animate else None
+    animate = args.animation_format if args.animate else None
     if animate is None:   # re-render an animation the directory already has, in its format
         animate = next((n.rsplit(".", 1)[1] for n in ANIMATION_FILES if (out / n).exists()), None)
     try:
@@ -227,8 +228,8 @@ def _cmd_animate(args) -> int:
     try:
         for name in ANIMATION_FILES:
             (out / name).unlink(missing_ok=True)
-        info = mod.save_animation(run, out / f"animation.{args.format}", fps=args.fps, speed=args.speed,
-                                  fmt=args.format)
+        info = mod.save_animation(run, out / f"animation.{args.animation_format}", fps=args.fps, speed=args.speed,
+                                  fmt=args.animation_format)
     except OSError as err:
         print(f"{PROG}: error: cannot write to {out}: {_one_line(err)}", file=sys.stderr)
         return EXIT_FAILURE
@@ -296,9 +297,15 @@ def _cmd_compare(args) -> int:
         scenarios.append(_setup_run(ns)[0])
     header = ["variant", "vehicle"] + [title for _, title, _ in COMPARE_COLUMNS]
     rows = []
+    results, labels = [], []
+    out = Path(args.out) if args.out is not None else Path("runs") / f"{scenarios[0].name}-compare"
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out: {out} exists and is not a directory")
     for overrides, scenario in zip(variants, scenarios):
         result = simulate(scenario)
         label = ", ".join(o for o in overrides if o not in (args.set or [])) or "(as given)"
+        results.append(result)
+        labels.append(label)
         for v in result.metrics["vehicles"]:
             cells = [label, v["name"]]
             for key, _, fmt in COMPARE_COLUMNS:
@@ -309,6 +316,14 @@ def _cmd_compare(args) -> int:
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     table = "\n".join(lines)
     print(table)
+    if not args.no_figure:
+        try:
+            from .visualization.compare import save_compare_figure
+            path = save_compare_figure(results, labels, out / "compare.png")
+        except OSError as err:
+            print(f"{PROG}: error: cannot write {out / 'compare.png'}: {_one_line(err)}", file=sys.stderr)
+            return EXIT_FAILURE
+        print(f"figure: {path}")
     if args.markdown:
         try:
             Path(args.markdown).write_text(table + "\n")
@@ -412,6 +427,8 @@ def _cmd_report(args) -> int:
         raise UsageError(f"{db}: no such database")
     if not is_campaign_db(db):
         raise UsageError(f"{db}: not a campaign database (no runs table)")
+    if args.rerun is not None:
+        return _rerun(db, args)
     out = Path(args.out) if args.out else db.with_name(db.stem + "-report")
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out: {out} exists and is not a directory")
@@ -425,12 +442,70 @@ def _cmd_report(args) -> int:
     return EXIT_OK
 
 
+def _rerun(db: Path, args) -> int:
+    """``report DB --rerun HASH``: simulate one run of the database again, save it as a run
+    directory (metrics, trajectory, figure, replay page) and say whether it reproduced the row."""
+    from .campaign.report_html import find_row
+    from .campaign.runner import run_from_row, run_scenario
+    from .campaign.storage import read_rows
+    from .simulation import simulate
+
+    try:
+        row = find_row(read_rows(db), args.rerun)
+    except ValueError as err:
+        raise UsageError(str(err)) from err
+    out = Path(args.out) if args.out else Path("runs") / str(row["hash"])[:12]
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out: {out} exists and is not a directory")
+    try:
+        _, scenario = run_scenario(run_from_row(row))
+    except (ValueError, KeyError, TypeError) as err:
+        raise UsageError(f"--rerun {args.rerun}: the row cannot be rebuilt ({_one_line(err)})") from err
+    result = simulate(scenario)
+    try:
+        result.save(out)
+        views = _write_views(_saved_views(result, out), out, figure=True, replay=True, animate=None)
+    except OSError as err:
+        print(f"{PROG}: error: cannot write results to {out}: {_one_line(err)}", file=sys.stderr)
+        return EXIT_FAILURE
+    m = result.metrics["vehicles"][0]
+    was, now = row.get("min_clearance_m"), m.get("min_clearance_m")
+    same = was is not None and now is not None and abs(was - now) <= 1e-9 * max(1.0, abs(was))
+    print(f"run {str(row['hash'])[:12]} ({row['model']}, {row['method']}, {row['scene_kind']} seed {row['seed']}): "
+          f"min clearance {_fmt(now, ' m')} (database: {_fmt(was, ' m')}{', reproduced' if same else ''})")
+    for line in views:
+        print(line)
+    print(f"results: {out}")
+    return EXIT_OK
+
+
 # --------------------------------------------------------------------------- parser
 
 def _animation_options(p) -> None:
     p.add_argument("--speed", type=float, default=1.0, metavar="X",
                    help="animation speed-up: 1 = real time (default), 4 = four times faster")
     p.add_argument("--fps", type=float, default=20.0, metavar="N", help="animation frames per second (default 20)")
+
+
+class _DeprecatedAlias(argparse.Action):
+    """An old spelling of an option: stores into the new option's dest and warns once."""
+
+    def __init__(self, option_strings, dest, new: str = "", **kw):
+        self.new = new
+        super().__init__(option_strings, dest, **kw)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"{PROG}: warning: {option_string} is deprecated; use {self.new}", file=sys.stderr)
+        setattr(namespace, self.dest, values)
+
+
+def _animation_format_option(p) -> None:
+    """``--animation-format mp4|gif``, the one spelling in run, show and animate (``--format``:
+    the old spelling of show and animate, kept as a deprecated alias)."""
+    p.add_argument("--animation-format", choices=("mp4", "gif"), default="mp4",
+                   help="animation format: mp4 (H.264) or gif (default mp4)")
+    p.add_argument("--format", dest="animation_format", choices=("mp4", "gif"), action=_DeprecatedAlias,
+                   new="--animation-format", help=argparse.SUPPRESS)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -447,7 +522,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-figure", action="store_true", help="do not draw figure.png (removes one left in DIR by an earlier run)")
     p.add_argument("--no-replay", action="store_true", help="do not write the interactive replay.html")
     p.add_argument("--animate", action="store_true", help="also write animation.mp4 (or .gif, see --animation-format)")
-    p.add_argument("--animation-format", choices=("mp4", "gif"), default="mp4", help="format of --animate (default mp4)")
+    _animation_format_option(p)
     _animation_options(p)
     p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
                    help="override a scenario field, e.g. controller.k_g=5 or vehicles[0].position=[0,0,1] (repeatable)")
@@ -460,6 +535,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a field and the values to try, e.g. controller.activation=on-off,smooth (repeatable)")
     p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], help="a fixed override for every variant")
     p.add_argument("--markdown", metavar="FILE", default=None, help="also write the table to FILE")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="where compare.png goes (default runs/<scenario name>-compare)")
+    p.add_argument("--no-figure", action="store_true", help="do not draw compare.png")
     p.set_defaults(func=_cmd_compare)
 
     p = sub.add_parser("list", help="list the built-in scenarios", description="List the built-in scenarios.")
@@ -472,14 +550,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-figure", action="store_true", help="do not draw figure.png")
     p.add_argument("--no-replay", action="store_true", help="do not write replay.html")
     p.add_argument("--animate", action="store_true", help="also write the animation (re-rendered anyway if DIR has one)")
-    p.add_argument("--format", choices=("mp4", "gif"), default="mp4", help="animation format (default mp4)")
+    _animation_format_option(p)
     _animation_options(p)
     p.set_defaults(func=_cmd_show)
 
     p = sub.add_parser("animate", help="write the animation of a saved run",
                        description="Write DIR/animation.mp4 (or .gif) from a saved run directory.")
     p.add_argument("dir", metavar="DIR", help="a run directory written by 'gyroavoid run'")
-    p.add_argument("--format", choices=("mp4", "gif"), default="mp4", help="mp4 (H.264) or gif (default mp4)")
+    _animation_format_option(p)
     _animation_options(p)
     p.set_defaults(func=_cmd_animate)
 
@@ -500,7 +578,11 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Print and write (Markdown, CSV, PNG) the comparison of the methods in a "
                                    "campaign database.")
     p.add_argument("db", metavar="DB", help="a database written by 'gyroavoid campaign'")
-    p.add_argument("--out", metavar="DIR", default=None, help="output directory (default <DB stem>-report beside DB)")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="output directory (default <DB stem>-report beside DB; with --rerun: runs/<hash>)")
+    p.add_argument("--rerun", metavar="HASH", default=None,
+                   help="simulate the run whose hash starts with HASH again and write its run directory "
+                        "(figure.png, replay.html), as report.html's commands do")
     p.set_defaults(func=_cmd_report)
     return parser
 

@@ -32,7 +32,42 @@ import numpy as np
 from .runner import STATUSES
 from .storage import COLUMNS, read_rows
 
-__all__ = ["summarize", "summary_markdown", "axes_summary", "axes_markdown", "flat_config", "write_report"]
+__all__ = ["summarize", "summary_markdown", "axes_summary", "axes_markdown", "flat_config", "write_report",
+           "md_escape", "csv_safe", "wilson_interval"]
+
+
+def md_escape(text) -> str:
+    """A value for a Markdown table cell: one line, ``|`` and ``\\`` escaped, ``<``, ``>``, ``&``
+    as HTML entities (so a label can neither split a cell nor inject markup)."""
+    t = " ".join(str(text).split())
+    t = t.replace("\\", "\\\\").replace("|", "\\|")
+    return t.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+
+
+_FORMULA_START = ("=", "+", "-", "@", "\t", "\r", "\n", "|", "%")
+
+
+def csv_safe(value):
+    """A CSV cell that a spreadsheet will not evaluate: text starting with ``= + - @ | %`` or a
+    control character gets a leading apostrophe (OWASP's CSV-injection rule). Numbers are kept."""
+    if isinstance(value, str) and value.startswith(_FORMULA_START):
+        try:
+            float(value)          # "-0.5" read back from the database as text stays a number
+            return value
+        except ValueError:
+            return "'" + value
+    return value
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """95 % Wilson score interval (lo, hi) of a proportion; (0, 1) when n = 0."""
+    if n <= 0:
+        return 0.0, 1.0
+    p = successes / n
+    d = 1.0 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    return max(0.0, c - h), min(1.0, c + h)
 
 
 def _pct(x, q):
@@ -157,7 +192,7 @@ def _cell(v):
         return "[" + ", ".join(_cell(x) for x in v) + "]"
     if isinstance(v, float):
         return f"{v:g}"
-    return str(v)
+    return md_escape(v)
 
 
 def axes_markdown(rows: list[dict]) -> str:
@@ -171,7 +206,7 @@ def axes_markdown(rows: list[dict]) -> str:
                     "start speed median [m/s]"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for s in stats:
-        cells = [_cell(s[n]) for n in names] + [s["method"], str(s["runs"])]
+        cells = [_cell(s[n]) for n in names] + [md_escape(s["method"]), str(s["runs"])]
         cells += [_f(s[f"{st}_rate"], pct=True) for st in ("collision", "success", "stuck", "timeout", "error")]
         cells += [_f(s["min_clearance_min_m"], ".3f"), _f(s["min_clearance_p5_m"], ".3f"),
                   _f(s["saturated_fraction_mean"], pct=True), _f(s["peak_wrench_error_max"], ".2g"),
@@ -192,7 +227,8 @@ def summary_markdown(rows: list[dict]) -> str:
              "p95 [s] | clearance min [m] | p5 [m] | median [m] | effort median [N s] | CBF infeasible |",
              "|" + "---|" * 15]
     for s in summarize(rows):
-        lines.append(f"| {s['model']} | {s['method']} | {s['runs']} | {_f(s['success_rate'], pct=True)} | "
+        lines.append(f"| {md_escape(s['model'])} | {md_escape(s['method'])} | {s['runs']} | "
+                     f"{_f(s['success_rate'], pct=True)} | "
                      f"{_f(s['collision_rate'], pct=True)} | {_f(s['stuck_rate'], pct=True)} | "
                      f"{_f(s['timeout_rate'], pct=True)} | {_f(s['error_rate'], pct=True)} | "
                      f"{_f(s['time_to_goal_median_s'], '.1f')} | {_f(s['time_to_goal_p95_s'], '.1f')} | "
@@ -202,7 +238,7 @@ def summary_markdown(rows: list[dict]) -> str:
     lines += ["", "| model | scene | method | runs | success | collision | stuck | timeout | error |",
               "|" + "---|" * 9]
     for s in summarize(rows, ("model", "scene_kind", "method")):
-        lines.append(f"| {s['model']} | {s['scene_kind']} | {s['method']} | {s['runs']} | "
+        lines.append(f"| {md_escape(s['model'])} | {md_escape(s['scene_kind'])} | {md_escape(s['method'])} | {s['runs']} | "
                      + " | ".join(_f(s[f"{st}_rate"], pct=True) for st in STATUSES) + " |")
     axes = axes_markdown(rows)
     if axes:
@@ -214,9 +250,9 @@ def _write_csv(path: Path, rows: list[dict], fields) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
     with open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(fields), extrasaction="ignore")
-        w.writeheader()
+        w.writerow({k: csv_safe(k) for k in fields})
         for r in rows:
-            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in fields})
+            w.writerow({k: ("" if r.get(k) is None else csv_safe(r.get(k))) for k in fields})
     os.replace(tmp, path)
 
 
@@ -301,4 +337,7 @@ def write_report(db_path: str | os.PathLike, out_dir: str | os.PathLike) -> tupl
     files.append(out / "runs.csv")
     if rows:
         files += _plots(rows, out)
+    from .report_html import write_html
+
+    files.append(write_html(rows, out / "report.html", db_path))
     return md, files

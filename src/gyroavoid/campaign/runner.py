@@ -25,7 +25,7 @@ import numpy as np
 
 from .spec import RunSpec, gyroavoid_version
 
-__all__ = ["STATUSES", "execute_run", "classify", "METRIC_COLUMNS"]
+__all__ = ["STATUSES", "execute_run", "classify", "METRIC_COLUMNS", "run_scenario", "run_from_row"]
 
 STATUSES = ("success", "collision", "stuck", "timeout", "error")
 
@@ -49,6 +49,27 @@ def classify(metrics: dict, end_speed_max: float, stuck_speed: float) -> str:
     return "timeout"
 
 
+def run_scenario(run: RunSpec):
+    """(the generated scene, the Scenario as simulated) of ``run``: what :func:`execute_run`
+    simulates, so a row of the database can be simulated again exactly (``gyroavoid report
+    DB --rerun HASH``)."""
+    from ..scenarios.generators import generate
+
+    scene = generate(run.kind, run.seed, run.model, **run.generator_kwargs())
+    sc = scene.scenario
+    every = max(1, int(round(1.0 / (_RECORD_HZ * sc.dt))))
+    return scene, dataclasses.replace(sc, record_every=every)
+
+
+def run_from_row(row: dict) -> RunSpec:
+    """The RunSpec a database row was computed from (its identity columns)."""
+    return RunSpec(campaign=row["campaign"], model=row["model"], kind=row["scene_kind"],
+                   scene_params=json.loads(row.get("scene_params") or "{}"), seed=int(row["seed"]),
+                   method=row["method"], controller=json.loads(row.get("params") or "{}"),
+                   vehicle=json.loads(row.get("vehicle") or "{}"), label=row.get("label"),
+                   axes=json.loads(row.get("axes") or "{}"))
+
+
 def execute_run(run: RunSpec) -> dict:
     """Simulate ``run`` and return its database row (see storage.COLUMNS)."""
     t0 = time.perf_counter()
@@ -60,13 +81,9 @@ def execute_run(run: RunSpec) -> dict:
            "vehicle": json.dumps({k: (dict(v) if v is not None else None) for k, v in run.vehicle.items()},
                                  sort_keys=True)}
     try:
-        from ..scenarios.generators import generate
         from ..simulation import simulate
 
-        scene = generate(run.kind, run.seed, run.model, **run.generator_kwargs())
-        sc = scene.scenario
-        every = max(1, int(round(1.0 / (_RECORD_HZ * sc.dt))))
-        sc = dataclasses.replace(sc, record_every=every)
+        scene, sc = run_scenario(run)
         result = simulate(sc)
         m = result.metrics["vehicles"][0]
         v0 = sc.vehicles[0]

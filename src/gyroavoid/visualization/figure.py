@@ -774,8 +774,8 @@ def _draw_series(axes, panels, result, colors, active):
     if any(o.appears_at > 0 for o in sc.obstacles):
         ax.plot([], [], color="#5e5180", lw=0.8, ls=":", label="obstacle appears")
     what = "obstacle or vehicle" if fleet else "obstacle"
-    explain(ax, f"clearance: distance from the vehicle to the nearest {what} (< 0: contact)"
-            + ("; gaps: none measured (out of range)" if gaps else ""))
+    explain(ax, f"clearance to the nearest {what} (< 0: contact)"
+            + ("; gaps: none within range" if gaps else ""))
     ax.set_ylabel("clearance\n[m]")
 
     # --- position error
@@ -857,7 +857,7 @@ def _draw_series(axes, panels, result, colors, active):
     for i in range(N):
         s.add(*envelope(t, V[:, i], idx), col[i], lw)
     s.draw(ax, floor=1e-12, empty="V = 0 throughout")
-    explain(ax, f"Lyapunov function {_lyapunov_label(vehicles)} (log scale): decreases when no obstacle acts")
+    explain(ax, f"Lyapunov function {_lyapunov_label(vehicles)} (log scale)")
     ax.set_ylabel("Lyapunov\nfunction V")
 
     # --- shared decorations
