@@ -11,12 +11,13 @@ from typing import Any
 import numpy as np
 
 from ..geometry.so3 import matrix_to_quat
+from .display import RichDisplay
 
 __all__ = ["SimulationResult"]
 
 
-@dataclass(eq=False)
-class SimulationResult:
+@dataclass(eq=False, repr=False)
+class SimulationResult(RichDisplay):
     """Recorded time series of T samples for N vehicles, and the run's metrics.
 
     Units: s, m, m/s, rad/s; forces N (world frame), torques N m (body frame); controls in
@@ -39,6 +40,11 @@ class SimulationResult:
     lyapunov: np.ndarray              # (T, N) V of eq. (9) (Algorithm 1) or V₂ of eq. (26)
     metrics: dict = field(default_factory=dict)
     latch_phase: np.ndarray | None = None  # (T, N) int8 latching phase (0 free, 1 latching, 2 latched); None without latching
+
+    def __repr__(self) -> str:
+        T, N = self.position.shape[:2] if np.ndim(self.position) == 3 else (0, 0)
+        name = getattr(self.scenario, "name", "?")
+        return f"<SimulationResult {name!r}: {N} vehicle(s), {T} samples>"
 
     @property
     def quaternion(self) -> np.ndarray:

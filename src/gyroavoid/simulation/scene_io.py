@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, Shape, Sphere
+from .display import RichDisplay
 
 __all__ = ["Scene", "SceneVehicle", "SceneObstacle", "SceneGoal", "SavedRun", "RunLoadError",
            "describe_scenario", "as_scene", "scene_to_dict", "scene_from_dict", "write_scene", "load_run",
@@ -286,8 +287,8 @@ def write_scene(scene, out_dir) -> Path:
 # ----------------------------------------------------------------------------- saved runs
 
 
-@dataclass(eq=False)
-class SavedRun:
+@dataclass(eq=False, repr=False)
+class SavedRun(RichDisplay):
     """A run read back from its directory; the same array attributes as SimulationResult
     (``rotation`` rebuilt from the saved quaternions) and ``scenario`` a :class:`Scene`."""
 
@@ -310,6 +311,10 @@ class SavedRun:
     @property
     def vehicle_names(self) -> list[str]:
         return [v.name for v in self.scenario.vehicles]
+
+    def __repr__(self) -> str:
+        T, N = self.position.shape[:2] if np.ndim(self.position) == 3 else (0, 0)
+        return f"<SavedRun {self.scenario.name!r} from {self.directory}: {N} vehicle(s), {T} samples>"
 
 
 _ARRAYS = ("t", "position", "velocity", "quaternion", "angular_velocity", "clearance", "controls", "force",
