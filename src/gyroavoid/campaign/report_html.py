@@ -113,7 +113,7 @@ def _plot_success(rows) -> str:
                     n, k = len(sel), sum(r["status"] == "success" for r in sel)
                     lo, hi = wilson_interval(k, n)
                     x = b - 0.4 + width * (a + 0.5)
-                    ax.errorbar([x], [k / n], yerr=[[k / n - lo], [hi - k / n]], fmt="o", ms=4,
+                    ax.errorbar([x], [k / n], yerr=[[max(k / n - lo, 0.0)], [max(hi - k / n, 0.0)]], fmt="o", ms=4,
                                 color=_color(methods, m), capsize=2, lw=1.2)
                     ax.text(x, min(hi + 0.03, 1.07), f"{n}", ha="center", va="bottom", fontsize=6.5, color="0.35")
             ax.set_xticks(range(len(kinds)))

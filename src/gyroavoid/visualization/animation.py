@@ -12,8 +12,10 @@ Frame k shows simulated time ``t0 + k * speed / fps``; there are
 ``round(duration * fps / speed) + 1`` frames, so the first and the last instant are both
 shown and the video lasts ``duration / speed`` seconds (plus one frame).
 
-Moving shapes are drawn above the static obstacles (as in the run figure), not depth-sorted
-against them.
+Vehicles are drawn from their geometry (:mod:`~gyroavoid.visualization.glyphs`: a multirotor
+as hub, arms and rotors, other vehicles as their bodies) with their body axes in every frame.
+Moving shapes are drawn above the static obstacles, not depth-sorted against them (the run
+figure dashes what an obstacle hides).
 """
 from __future__ import annotations
 
@@ -31,6 +33,7 @@ from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
 from .figure import (ACTIVE, AZIM, ELEV, INACTIVE, LATE_OBSTACLE, OBSTACLE, _RC, _add_surfaces, _equal_axes, _outline,
                      _eye, _sample_index, _scene, _shade, vehicle_colors)
+from .glyphs import AXIS_COLORS, part_rgba, vehicle_glyph
 from .meshes import shape_mesh, sphere_wireframe
 
 __all__ = ["save_animation", "frame_times", "AnimationInfo", "FORMATS", "DEFAULT_FPS", "DEFAULT_SIZE"]
@@ -281,13 +284,12 @@ class _AnimatedScene:
         ax, N = self.ax, self.N
         res = 16 if N <= 8 else 10
         self.local = []
-        for v in self.vehicles:
-            m = shape_mesh(v.shape, np.zeros(3), np.eye(3), resolution=res)
-            self.local.append(m.polygons())
         self.body_rgba = []
-        for i in range(N):
-            c = to_rgba(self.colors[i] if N > 1 else "#3b5b8c", 0.95)
-            self.body_rgba.append(np.tile(c, (len(self.local[i]), 1)))
+        for i, v in enumerate(self.vehicles):       # drawn from the vehicle's geometry (glyphs.py)
+            g = vehicle_glyph(v, resolution=res)
+            self.local.append(g.vertices()[g.triangles()])
+            body = self.colors[i] if N > 1 else "#3b5b8c"
+            self.body_rgba.append(np.array([part_rgba(pt.role, body, 0.95) for pt in g.parts])[g.part_of_triangle()])
         self.body_rgba = np.concatenate(self.body_rgba)
         self.bodies = Poly3DCollection(np.concatenate(self.local), facecolors=self.body_rgba, edgecolors="none",
                                        linewidths=0.0, zorder=3, animated=True, antialiased=False)
@@ -317,15 +319,12 @@ class _AnimatedScene:
                                   animated=True)
                 self.trail_runs.append((i, int(a0), int(a1), line))
 
-        # body axes (x red, y green, z blue): attitude stays visible for round shapes
-        self.triad = None
-        if N <= 8:
-            L = 1.35 * self.radius
-            self.triad_len = L
-            self.triad = Line3DCollection(np.zeros((3 * N, 2, 3)) + self.pos[0, 0], linewidths=1.2,
-                                          colors=[to_rgba(c) for c in ("#d62728", "#2ca02c", "#1f4fd6")] * N,
-                                          zorder=3.5, animated=True)
-            ax.add_collection3d(self.triad, autolim=False)
+        # body axes (x red, y green, z blue): the attitude is visible in every frame
+        L = 1.35 * self.radius
+        self.triad_len = L
+        self.triad = Line3DCollection(np.zeros((3 * N, 2, 3)) + self.pos[0, 0], linewidths=1.2 if N <= 8 else 0.6,
+                                      colors=[to_rgba(c) for c in AXIS_COLORS] * N, zorder=3.5, animated=True)
+        ax.add_collection3d(self.triad, autolim=False)
 
         self.detect = None
         if N == 1:
@@ -383,7 +382,7 @@ class _AnimatedScene:
         if self.triad is not None:
             segs = np.empty((3 * self.N, 2, 3))
             for i in range(self.N):
-                R = self.rot[k, i]
+                R = self.rot[k, i] if np.all(np.isfinite(self.rot[k, i])) else np.eye(3)
                 segs[3 * i:3 * i + 3, 0] = self.pos[k, i]
                 segs[3 * i:3 * i + 3, 1] = self.pos[k, i] + self.triad_len[i] * R.T
             self.triad.set_segments(segs)

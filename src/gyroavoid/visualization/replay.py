@@ -36,7 +36,7 @@ __all__ = ["save_replay", "replay_html", "MAX_FRAMES"]
 
 MAX_FRAMES = 200
 SCENE_DOMAIN_X = (0.0, 0.62)   # paper fractions of the 3-D scene
-SCENE_DOMAIN_Y = (0.09, 1.0)
+SCENE_DOMAIN_Y = (0.21, 1.0)
 CAMERA_DISTANCE = 2.0          # |eye| in plotly's normalised scene units
 SCENE_ZOOM = 1.0               # initial scale of the aspect ratio (in an orthographic view it sets the zoom)
 SCENE_FILL = 0.86              # at load the view is zoomed so the scene box spans this fraction of it
@@ -335,6 +335,7 @@ def _replay_spec(run, *, max_frames: int, speed: float) -> dict:
                      "showlegend": False, "hovertemplate": f"{html.escape(v.name)}: %{{y:.3f}} m at t=%{{x:.2f}} s"
                      "<extra></extra>"})
     det = sorted({float(v.detection_range) for v in vehicles})
+    gaps = bool((~np.isfinite(clr)).any() and np.isfinite(clr).any())
     finite = cmin[np.isfinite(cmin)]
     c_hi = float(min(finite.max(), 4 * max(det))) if finite.size else 1.0
     c_lo = float(min(finite.min(), 0.0)) if finite.size else 0.0
@@ -434,9 +435,9 @@ def _replay_spec(run, *, max_frames: int, speed: float) -> dict:
                                                               else ""), "x": 0.01, "xanchor": "left"},
         "margin": {"l": 10, "r": 20, "t": 70, "b": 10},
         "paper_bgcolor": "white", "plot_bgcolor": "white",
-        "legend": {"x": 0.665, "y": 0.27, "xanchor": "left", "yanchor": "top", "orientation": "h",
-                   "entrywidthmode": "fraction", "entrywidth": 0.155,
-                   "bgcolor": "rgba(255,255,255,0)", "font": {"size": 11}, "itemsizing": "constant"},
+        "legend": {"x": 0.0, "y": SCENE_DOMAIN_Y[0] - 0.01, "xanchor": "left", "yanchor": "top", "orientation": "h",
+                   "bgcolor": "rgba(255,255,255,0)", "font": {"size": 10.5}, "itemsizing": "constant",
+                   "tracegroupgap": 2},
         "scene": {"domain": {"x": list(SCENE_DOMAIN_X), "y": list(SCENE_DOMAIN_Y)}, "aspectmode": "manual",
                   "aspectratio": {a: float(SCENE_ZOOM * ratio[k]) for k, a in enumerate(names)}, **scene_axes,
                   "annotations": ann3,
@@ -454,7 +455,7 @@ def _replay_spec(run, *, max_frames: int, speed: float) -> dict:
         "annotations": [
             {"xref": "paper", "yref": "paper", "x": 0.72, "y": 0.955, "xanchor": "left", "yanchor": "bottom",
              "text": "distance to the nearest " + ("obstacle or vehicle" if N > 1 else "obstacle")
-                     + " (dashed: detection range)", "showarrow": False, "font": {"size": 11, "color": "#555"},
+                     + " (dashed: detection range" + ("; no line: nothing within range)" if gaps else ")"), "showarrow": False, "font": {"size": 11, "color": "#555"},
              "name": "clearance-caption"},
             {"xref": "paper", "yref": "paper", "x": 0.72, "y": 0.585, "xanchor": "left", "yanchor": "bottom",
              "text": "weight of the gyroscopic term (0 off, 1 fully on)", "showarrow": False,
