@@ -167,6 +167,12 @@ def test_report_page_in_chromium(report):
             texts = pg.evaluate(f"Array.from(document.querySelectorAll('#{name}-plot text')).map(t => t.textContent)")
             for title in titles:
                 assert title in texts, (name, title)
+            cut = pg.evaluate(f"""(() => {{ const s = document.getElementById('{name}-plot').getBoundingClientRect();
+                return Array.from(document.querySelectorAll('#{name}-plot text')).filter(t => {{
+                    const b = t.getBoundingClientRect();
+                    return b.left < s.left - 0.5 || b.right > s.right + 0.5 || b.top < s.top - 0.5
+                        || b.bottom > s.bottom + 0.5; }}).map(t => t.textContent); }})()""")
+            assert cut == [], (name, cut)                       # no title or tick label cut off
             boxes = pg.evaluate(f"""(() => {{ const r = e => {{ const b = e.getBoundingClientRect();
                 return [b.left, b.top, b.right, b.bottom]; }};
                 return {{legend: r(document.getElementById('{name}-legend')),
@@ -188,6 +194,7 @@ def test_report_page_in_chromium(report):
         assert 0 <= n_shown < n_all
         pg.fill("#filter", "")
         OUTPUT.mkdir(exist_ok=True)
+        assert pg.evaluate("document.documentElement.scrollWidth") <= 1280    # no sideways scrolling
         pg.screenshot(path=str(OUTPUT / "report.png"), full_page=True)
         ctx.close()
         b.close()

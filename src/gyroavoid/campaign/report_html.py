@@ -46,6 +46,9 @@ tr.collision td{background:#fdecec} tr.error td{background:#fff4d6}
 code{font-size:11.5px;background:#f5f5f5;padding:1px 3px}
 figure{margin:10px 0} figcaption{font-size:12.5px;color:#555;max-width:900px}
 #filter{font-size:13px;padding:3px 6px;width:340px}
+div.wide{overflow-x:auto;max-width:100%}
+td.cmd{white-space:normal;word-break:break-all;text-align:left;min-width:360px;max-width:520px}
+figure svg{max-width:100%;height:auto}
 """
 
 
@@ -55,7 +58,7 @@ def _e(x) -> str:
 
 def _svg(fig, name: str) -> str:
     buf = io.StringIO()
-    fig.savefig(buf, format="svg", metadata={"Date": None})
+    fig.savefig(buf, format="svg", metadata={"Date": None}, bbox_inches="tight", pad_inches=0.08)
     text = buf.getvalue()
     text = text[text.index("<svg"):]
     return text.replace("<svg ", f'<svg id="{name}-plot" role="img" ', 1)
@@ -202,7 +205,7 @@ def report_html(rows: list[dict], db_path, out_dir) -> str:
     # summary per model and method
     head = ["model", "method", "runs", "success", "collision", "stuck", "timeout", "error",
             "time to goal median [s]", "p95 [s]", "clearance min [m]", "p5 [m]", "median [m]"]
-    parts.append("<h2 id=\"summary\">Summary per method</h2><table id=\"summary-table\"><tr>"
+    parts.append("<h2 id=\"summary\">Summary per method</h2><div class=\"wide\"><table id=\"summary-table\"><tr>"
                  + "".join(f"<th>{_e(h)}</th>" for h in head) + "</tr>")
     by = _counts(rows, ("model", "method"))
     for s in summarize(rows):
@@ -213,16 +216,16 @@ def report_html(rows: list[dict], db_path, out_dir) -> str:
                   ("time_to_goal_median_s", "time_to_goal_p95_s", "min_clearance_min_m", "min_clearance_p5_m",
                    "min_clearance_median_m")]
         parts.append("<tr>" + "".join(cells) + "</tr>")
-    parts.append("</table>")
+    parts.append("</table></div>")
 
     # per scene kind
-    parts.append("<h2 id=\"kinds\">Per scene kind</h2><table id=\"kind-table\"><tr>"
+    parts.append("<h2 id=\"kinds\">Per scene kind</h2><div class=\"wide\"><table id=\"kind-table\"><tr>"
                  + "".join(f"<th>{h}</th>" for h in ("model", "scene kind", "method", "runs", "success",
                                                        "collision", "stuck", "timeout", "error")) + "</tr>")
     for (model, kind, method), rs in _counts(rows, ("model", "scene_kind", "method")).items():
         parts.append(f"<tr><td class=t>{_e(model)}</td><td class=t>{_e(kind)}</td><td class=t>{_e(method)}</td>"
                      f"<td>{len(rs)}</td>" + "".join(f"<td>{_rate_ci(rs, st)}</td>" for st in STATUSES) + "</tr>")
-    parts.append("</table>")
+    parts.append("</table></div>")
     parts.append("<figure>" + _plot_success(rows) + "<figcaption>Success rate of each method in each scene kind, "
                  "with its 95 % interval; the number above each point is the number of runs.</figcaption></figure>")
 
@@ -241,7 +244,7 @@ def report_html(rows: list[dict], db_path, out_dir) -> str:
                  "drawn (figure.png, replay.html): run the command in its row; the link then opens its replay page. "
                  "Type to filter the rows (status, kind, method, seed, hash).</p>"
                  "<input id=\"filter\" placeholder=\"filter, e.g. collision\" oninput=\"filterRuns(this.value)\">")
-    parts.append("<table id=\"runs-table\"><tr>" + "".join(f"<th>{h}</th>" for h in (
+    parts.append("<div class=\"wide\"><table id=\"runs-table\"><tr>" + "".join(f"<th>{h}</th>" for h in (
         "run", "model", "method", "scene kind", "seed", "label", "status", "min clearance [m]", "time to goal [s]",
         "re-render")) + "</tr>")
     order = {s: k for k, s in enumerate(("collision", "error", "stuck", "timeout", "success"))}
@@ -256,8 +259,8 @@ def report_html(rows: list[dict], db_path, out_dir) -> str:
             f"<td class=t>{_e(r['method'])}</td><td class=t>{_e(r['scene_kind'])}</td><td>{_e(r['seed'])}</td>"
             f"<td class=t>{_e(r.get('label') or '')}</td><td class=t>{_e(r['status'])}</td>"
             f"<td>{_f(r.get('min_clearance_m'), '.3f')}</td><td>{_f(r.get('time_to_goal_s'), '.1f')}</td>"
-            f"<td class=t><code>{_e(cmd)}</code> → <a href=\"runs/{_e(h)}/replay.html\">replay</a></td></tr>")
-    parts.append("</table>")
+            f"<td class=cmd><code>{_e(cmd)}</code> → <a href=\"runs/{_e(h)}/replay.html\">replay</a></td></tr>")
+    parts.append("</table></div>")
     if len(listed) > MAX_RUN_ROWS:
         parts.append(f"<p class=\"note\">{len(listed) - MAX_RUN_ROWS} more runs in runs.csv.</p>")
     parts.append("<script>function filterRuns(q){q=q.toLowerCase();var rows=document.querySelectorAll("
