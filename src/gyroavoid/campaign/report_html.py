@@ -243,6 +243,8 @@ def report_html(rows: list[dict], db_path, out_dir) -> str:
     parts.append("<h2 id=\"runs\">Runs</h2><p class=\"note\">Each run can be simulated again from the database and "
                  "drawn (figure.png, replay.html): run the command in its row; the link then opens its replay page. "
                  "Type to filter the rows (status, kind, method, seed, hash).</p>"
+                 f"<p class=\"note\">The command of a run (also in its row's tooltip): "
+                 f"<code>{_e(f'gyroavoid report {shlex.quote(db)} --rerun HASH --out ' + shlex.quote(str(out / 'runs')) + '/HASH')}</code></p>"
                  "<input id=\"filter\" placeholder=\"filter, e.g. collision\" oninput=\"filterRuns(this.value)\">")
     parts.append("<div class=\"wide\"><table id=\"runs-table\"><tr>" + "".join(f"<th>{h}</th>" for h in (
         "run", "model", "method", "scene kind", "seed", "label", "status", "min clearance [m]", "time to goal [s]",
@@ -259,7 +261,8 @@ def report_html(rows: list[dict], db_path, out_dir) -> str:
             f"<td class=t>{_e(r['method'])}</td><td class=t>{_e(r['scene_kind'])}</td><td>{_e(r['seed'])}</td>"
             f"<td class=t>{_e(r.get('label') or '')}</td><td class=t>{_e(r['status'])}</td>"
             f"<td>{_f(r.get('min_clearance_m'), '.3f')}</td><td>{_f(r.get('time_to_goal_s'), '.1f')}</td>"
-            f"<td class=cmd><code>{_e(cmd)}</code> → <a href=\"runs/{_e(h)}/replay.html\">replay</a></td></tr>")
+            f"<td class=t title=\"{_e(cmd)}\" data-cmd=\"{_e(cmd)}\"><code>--rerun {_e(h)}</code> → "
+            f"<a href=\"runs/{_e(h)}/replay.html\">replay</a></td></tr>")
     parts.append("</table></div>")
     if len(listed) > MAX_RUN_ROWS:
         parts.append(f"<p class=\"note\">{len(listed) - MAX_RUN_ROWS} more runs in runs.csv.</p>")
