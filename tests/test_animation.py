@@ -101,7 +101,7 @@ def test_cli_animate_on_a_saved_run(tmp_path, capsys):
     assert main(["animate", str(out), "--fps", "10", "--speed", "2"]) == 0
     assert "animation:" in capsys.readouterr().out
     assert imageio_ffmpeg.count_frames_and_secs(str(out / "animation.mp4"))[0] == 11
-    assert main(["animate", str(out), "--format", "gif", "--fps", "5"]) == 0
+    assert main(["animate", str(out), "--animation-format", "gif", "--fps", "5"]) == 0
     assert Image.open(out / "animation.gif").n_frames == 11
     assert not (out / "animation.mp4").exists()      # one animation per run directory
     # the loaded run animates the same as the live one

@@ -104,7 +104,7 @@ def test_show_renders_without_simulating(tmp_path, capsys, monkeypatch):
     assert (out / "animation.mp4").is_file()
     # an animation already there is re-rendered by a plain 'show'; --no-figure / --no-replay skip
     (out / "figure.png").unlink()
-    assert main(["show", str(out), "--no-figure", "--no-replay", "--format", "gif", "--fps", "4"]) == 0
+    assert main(["show", str(out), "--no-figure", "--no-replay", "--animation-format", "gif", "--fps", "4"]) == 0
     assert (out / "animation.mp4").is_file() and not (out / "figure.png").exists()
     assert not (out / "replay.html").exists()
 

@@ -5,13 +5,21 @@ headless and leaves an interactive user's backend alone.
 
 Left: obstacles as their real shapes (translucent grey; obstacles that appear later dashed
 and labelled), each vehicle's path (coloured where the gyroscopic term is active), the
-vehicle's own shape at a few instants along the path, start and goal markers, and the
-detection range at the first instant avoidance switched on. Axes have equal scales.
-Right, sharing the time axis: clearance, position error, attitude error (when a goal
-attitude is given), speed, actuator commands and the Lyapunov function.
+vehicle drawn from its geometry (:mod:`~gyroavoid.visualization.glyphs`: a multirotor's
+hub, arms and rotors, rotor 1 in orange; a satellite's or a mirror segment's body) with its
+body axes at a few instants along the path, start and goal markers, and the detection range
+at the first instant avoidance switched on. Depth is honest: a stretch of path (or a
+vehicle) that an obstacle hides from the viewer (:func:`hidden_points`, a ray cast towards
+the orthographic camera) is drawn dashed *under* the obstacle's translucent surface.
+Axes have equal scales. The legend is below the view.
+Right, sharing the time axis, each panel with a one-line caption: clearance, position
+error, attitude error (when a goal attitude is given), speed, actuator commands and the
+Lyapunov function; their legend is above them, the actuators' beside their panel, never
+on the data.
 
-Long runs are decimated for drawing (at most ``MAX_POINTS`` samples per line; the clearance
-and the avoidance flag keep each window's minimum / maximum so short events stay visible).
+Long runs are decimated for drawing without losing extremes: every line is drawn through
+each window's minimum and maximum (:func:`envelope`), so e.g. the rotor panel reaches
+exactly the recorded smallest and largest rotor speed.
 """
 from __future__ import annotations
 
@@ -34,7 +42,7 @@ from ..simulation.scene_io import Scene, as_scene
 from .glyphs import AXIS_COLORS, ROLE_COLORS, part_rgba, vehicle_glyph
 from .meshes import shape_mesh, silhouette_edges, sphere_wireframe
 
-__all__ = ["run_figure", "save_run_figure", "vehicle_colors", "FIGSIZE", "MAX_POINTS"]
+__all__ = ["run_figure", "save_run_figure", "vehicle_colors", "envelope", "hidden_points", "FIGSIZE", "MAX_POINTS"]
 
 FIGSIZE = (13.5, 8.0)      # inches; 1485 x 880 px at the default 110 dpi
 MAX_POINTS = 2000          # samples per drawn line, at most

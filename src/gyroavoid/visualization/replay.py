@@ -1,20 +1,31 @@
 """The interactive replay page ``replay.html``: one self-contained file, plotly.js inline.
 
-Left, a 3-D scene that can be rotated and zoomed (equal axis scales): obstacles and vehicles
-as meshes of their shapes (:func:`~gyroavoid.visualization.meshes.shape_mesh`), each
-vehicle's whole path (faint) and its trail up to the current instant, the goals. Right, the
-clearance and the avoidance weight against time, with a cursor that follows the time
-slider. Below, a play/pause button and the time slider; the slider's label is the clock.
+Left, a 3-D scene that can be rotated and zoomed (equal axis scales): obstacles as meshes of
+their shapes, vehicles drawn from their geometry (:mod:`~gyroavoid.visualization.glyphs`: a
+multirotor as hub, arms and rotors, other vehicles as their bodies) with their body axes
+(x red, y green, z blue) so the attitude is visible in every frame, a multirotor's
+collision sphere behind a legend toggle, each vehicle's whole path (faint) and its trail up
+to the current instant, the goals. Axis titles are upright page text (scene annotations)
+at the edges nearest the viewer. At load the orthographic view is zoomed so the box of
+everything drawn spans ``SCENE_FILL`` of it (``window.replaySceneExtent()`` gives the
+largest clip coordinate of the box's corners: ≤ 1 means all in view). Right, the clearance
+(with the detection ranges labelled) and the avoidance weight against time, each with a
+caption, and a cursor that follows the time slider. The legend sits below the scene, clear
+of every plot. Below, a play/pause button and the time slider; its label is the clock.
 
 The run is decimated to at most ``max_frames`` (default 200) animation frames; each frame
-updates the vehicles' mesh coordinates, the trails, the cursors and the opacity of
-obstacles that appear later. Coordinates are rounded to 0.1 mm to keep the file small.
+updates the vehicles' coordinates, their axes, the trails, the cursors and the opacity of
+obstacles that appear later. Coordinates are rounded (0.1 mm static, 1 mm in frames), and
+plotly.js and the run are stored gzip-compressed in base64 and inflated by the browser
+(DecompressionStream: Chrome/Edge 80+, Firefox 113+, Safari 16.4+): about 2 MB a page
+instead of 5–7 MB. Nothing is fetched from the network.
 
 Every trace carries ``meta = {"role": ..., "name": ...}`` with role one of ``obstacle``,
-``vehicle``, ``trail``, ``path``, ``goal``, ``clearance``, ``detection``, ``weight``,
+``vehicle`` (with ``kind``: ``multirotor`` or ``body``), ``axes``, ``collision``, ``trail``,
+``path``, ``goal``, ``key`` (legend entries), ``clearance``, ``detection``, ``weight``,
 ``cursor``, so tests and scripts can find them in the page's ``gd.data``. The plot's
 element id is ``replay``; it gets the attribute ``data-ready="1"`` once the frames are
-loaded.
+loaded and the view framed.
 """
 from __future__ import annotations
 
