@@ -15,9 +15,16 @@
   ``DIR/summary_axes.csv`` (:func:`axes_summary`; every axis of any row is a column, a row
   that does not vary it shows its fixed value, "–" where it has none);
 - ``DIR/summary.csv``: the first table; ``DIR/runs.csv``: every row of the database;
-- ``DIR/success_vs_density.png``: success rate against obstacle volume fraction (density
-  quantile bins, per model, one line per method);
-- ``DIR/clearance_hist.png``: histograms of the minimum clearance per method and model.
+- ``DIR/success_vs_density.png``: success rate against obstacle volume fraction, one panel
+  per (model, scene kind) with its own density-quantile bins, per method side by side with
+  95 % Wilson intervals and run counts;
+- ``DIR/clearance_hist.png``: histograms of the minimum clearance per method and model;
+- ``DIR/report.html``: one self-contained page with all of it and every run
+  (:mod:`gyroavoid.campaign.report_html`).
+
+Every text cell is escaped: Markdown (``|``, ``<``, ``>``, ``&``, line breaks) by
+:func:`md_escape`, CSV cells that a spreadsheet would evaluate (``= + - @ | %`` first) get a
+leading apostrophe (:func:`csv_safe`), HTML by ``html.escape``.
 """
 from __future__ import annotations
 
@@ -263,38 +270,61 @@ def _plots(rows: list[dict], out: Path) -> list[Path]:
 
     models = sorted({r["model"] for r in rows})
     written = []
-    fig, axes = plt.subplots(1, len(models), figsize=(5.5 * len(models), 4), squeeze=False)
-    for ax, model in zip(axes[0], models):
-        rs = [r for r in rows if r["model"] == model and r["status"] != "error" and r["density"] is not None]
+    # one panel per (model, scene kind): each kind has its own density range; per method the
+    # success rate in density-quantile bins with its 95 % Wilson interval, points side by side
+    # (never on top of each other) and the run count of each point
+    methods = sorted({r["method"] for r in rows})
+    cells = [(m, k) for m in models for k in sorted({r["scene_kind"] for r in rows if r["model"] == m})]
+    ncol = min(len(cells), 3)
+    nrow = int(math.ceil(len(cells) / ncol))
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 3.3 * nrow + 0.6), squeeze=False)
+    for ax in axes.flat[len(cells):]:
+        ax.set_visible(False)
+    for ax, (model, kind) in zip(axes.flat, cells):
+        rs = [r for r in rows if r["model"] == model and r["scene_kind"] == kind and r["status"] != "error"
+              and r["density"] is not None]
         dens = np.array([r["density"] for r in rs])
-        if dens.size:
-            edges = np.unique(np.quantile(dens, np.linspace(0, 1, 7)))
-            if edges.size < 2:
-                edges = np.array([dens.min(), dens.min() + 1e-9])
-            for method in sorted({r["method"] for r in rs}):
-                d = np.array([r["density"] for r in rs if r["method"] == method])
-                s = np.array([r["status"] == "success" for r in rs if r["method"] == method])
-                idx = np.clip(np.searchsorted(edges, d, side="right") - 1, 0, edges.size - 2)
-                xs, ys = [], []
-                for b in range(edges.size - 1):
-                    sel = idx == b
-                    if sel.any():
-                        xs.append(float(np.median(d[sel])))
-                        ys.append(float(s[sel].mean()))
-                ax.plot(xs, ys, marker="o", label=method)
-        ax.set_title(model)
-        ax.set_xlabel("obstacle volume fraction of the corridor")
-        ax.set_ylabel("success rate")
-        ax.set_ylim(-0.03, 1.03)
+        n_bins = 4 if len(rs) >= 40 * max(len(methods), 1) else 2 if len(rs) >= 8 * max(len(methods), 1) else 1
+        edges = np.unique(np.quantile(dens, np.linspace(0, 1, n_bins + 1))) if dens.size else np.array([0.0, 1.0])
+        if edges.size < 2:
+            edges = np.array([edges[0], edges[0] + 1e-9])
+        for a, method in enumerate(methods):
+            d = np.array([r["density"] for r in rs if r["method"] == method])
+            ok = np.array([r["status"] == "success" for r in rs if r["method"] == method])
+            if not d.size:
+                continue
+            idx = np.clip(np.searchsorted(edges, d, side="right") - 1, 0, edges.size - 2)
+            for b in range(edges.size - 1):
+                sel = idx == b
+                n = int(sel.sum())
+                if not n:
+                    continue
+                k = int(ok[sel].sum())
+                lo, hi = wilson_interval(k, n)
+                x = b + (a - (len(methods) - 1) / 2) * 0.8 / max(len(methods), 1)
+                ax.errorbar([x], [k / n], yerr=[[max(k / n - lo, 0)], [max(hi - k / n, 0)]], fmt="o", ms=4,
+                            capsize=2, color=f"C{a}", label=method if b == 0 else None)
+                ax.text(x, min(hi + 0.03, 1.08), str(n), ha="center", va="bottom", fontsize=6.5, color="0.35")
+        ax.set_xticks(range(edges.size - 1))
+        ax.set_xticklabels([f"{100 * edges[b]:.2g}–{100 * edges[b + 1]:.2g} %" for b in range(edges.size - 1)],
+                           fontsize=7.5)
+        ax.set_xlim(-0.6, edges.size - 1.4)
+        ax.set_title(f"{model}, {kind}", fontsize=9.5)
+        ax.set_xlabel("obstacle volume fraction of the corridor (quantile bins)", fontsize=8)
+        ax.set_ylabel("success rate (95 % CI)", fontsize=8)
+        ax.set_ylim(-0.03, 1.15)
         ax.grid(alpha=0.3)
-        ax.legend()
-    fig.tight_layout()
+    hs = [plt.Line2D([], [], color=f"C{a}", marker="o", lw=1.2, label=m if len(m) <= 28 else m[:27] + "…")
+          for a, m in enumerate(methods)]
+    fig.legend(handles=hs, loc="lower center", ncol=min(len(hs), 6), frameon=False, title="method (numbers: runs)")
+    fig.tight_layout(rect=(0, 0.15 if nrow == 1 else 0.07, 1, 1))
     p = out / "success_vs_density.png"
     fig.savefig(p, dpi=120)
     plt.close(fig)
     written.append(p)
 
-    fig, axes = plt.subplots(1, len(models), figsize=(5.5 * len(models), 4), squeeze=False)
+    W = 5.5 * len(models) + 3.4
+    fig, axes = plt.subplots(1, len(models), figsize=(W, 4), squeeze=False)
     for ax, model in zip(axes[0], models):
         rs = [r for r in rows if r["model"] == model and r["min_clearance_m"] is not None]
         allc = np.array([r["min_clearance_m"] for r in rs])
@@ -302,13 +332,15 @@ def _plots(rows: list[dict], out: Path) -> list[Path]:
             bins = np.linspace(min(allc.min(), 0.0), allc.max() + 1e-9, 40)
             for method in sorted({r["method"] for r in rs}):
                 c = [r["min_clearance_m"] for r in rs if r["method"] == method]
-                ax.hist(c, bins=bins, histtype="step", linewidth=1.5, label=method)
+                name = method if len(method) <= 28 else method[:27] + "…"
+                ax.hist(c, bins=bins, histtype="step", linewidth=1.5, label=f"{name} ({len(c)} runs)")
         ax.axvline(0.0, color="k", linewidth=0.8)
         ax.set_title(model)
-        ax.set_xlabel("minimum clearance over the run [m]")
+        ax.set_xlabel("minimum clearance over the run [m] (left of 0: contact)")
         ax.set_ylabel("runs")
-        ax.legend()
-    fig.tight_layout()
+    hs, ls = axes[0][0].get_legend_handles_labels()
+    fig.tight_layout(rect=(0, 0, 1 - 3.4 / W, 1))
+    fig.legend(hs, ls, loc="center left", bbox_to_anchor=(1 - 3.3 / W, 0.5), frameon=False, title="method")
     p = out / "clearance_hist.png"
     fig.savefig(p, dpi=120)
     plt.close(fig)
