@@ -9,10 +9,23 @@ import pytest
 NOTEBOOK = Path(__file__).resolve().parents[1] / "examples" / "quickstart.ipynb"
 
 
+def _need(name):
+    """The module, or a skip (a failure under CI, which installs the test extra)."""
+    import importlib
+    import os
+
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        msg = f"{name} is not installed (pip install '.[test]': nbformat, nbclient, ipykernel)"
+        if os.environ.get("CI"):
+            pytest.fail(msg, pytrace=False)
+        pytest.skip(msg)
+
+
 def test_example_notebook_executes_and_displays_the_result(tmp_path):
-    nbformat = pytest.importorskip("nbformat", reason="pip install '.[test]' (nbformat, nbclient, ipykernel)")
-    nbclient = pytest.importorskip("nbclient")
-    pytest.importorskip("ipykernel")
+    nbformat, nbclient = _need("nbformat"), _need("nbclient")
+    _need("ipykernel")
     nb = nbformat.read(NOTEBOOK, as_version=4)
     nbclient.NotebookClient(nb, timeout=900, kernel_name="python3",
                             resources={"metadata": {"path": str(tmp_path)}}).execute()
