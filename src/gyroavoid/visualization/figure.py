@@ -432,7 +432,9 @@ def _draw_scene(ax, result, colors, active, show_collision=False):
             halo.append(sg[act & ~hseg])
         segs.append(sg[~hseg])
         segc.append(c[~hseg])
-        hid.append((sg[hseg], c[hseg]))
+        faded = c[hseg].copy()
+        faded[:, 3] *= 0.55                  # behind the obstacle: fainter, and dashed
+        hid.append((sg[hseg], faded))
     if hid and sum(len(h[0]) for h in hid):
         ax.add_collection3d(Line3DCollection(np.concatenate([h[0] for h in hid]),
                                              colors=np.concatenate([h[1] for h in hid]), linewidths=lw,
