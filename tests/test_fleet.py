@@ -405,7 +405,7 @@ def test_two_hundred_vehicles_are_summarised():
     lines = summary_lines(m)
     assert 2 <= len(lines) <= 5
     assert lines[0].startswith("  fleet of 200: 0 collided")
-    assert m["proximity"] == "closed-form" and m["fleet"]["kernel_calls"] == 1   # one compiled call
+    assert m["proximity"] == "compiled" and m["fleet"]["kernel_calls"] == 1   # one compiled call
     assert m["fleet"]["max_vehicle_pairs"] >= 1
     seven = simulate(dataclasses.replace(load_scenario("paper-fleet"), duration=1.0))
     lines7 = summary_lines(seven.metrics)

@@ -2,8 +2,9 @@
 
 A shape is described in its own frame (centred at the origin; cylinders and capsules
 along local z). Where it sits is a separate :class:`Pose`. For the compiled kernels a
-shape is packed as an integer ``kind`` and four floats ``params`` (see ``SHAPE_*``).
-All lengths are metres.
+shape is packed as an integer ``kind`` and four floats ``params`` (see ``SHAPE_*``); a
+convex hull's points go into the vertex table of the world it is packed in
+(``simulation/world.py``, ``vertex_table``), and its params say where. All lengths are metres.
 """
 from __future__ import annotations
 
@@ -23,7 +24,8 @@ SHAPE_BOX = 1        # params: half extents hx, hy, hz
 SHAPE_CYLINDER = 2   # params: radius, half length (along z)
 SHAPE_CAPSULE = 3    # params: radius, half length of the core segment (along z)
 SHAPE_ELLIPSOID = 4  # params: semi-axes a, b, c
-SHAPE_CONVEX = 5     # params: unused (points live in the Python object); coal only
+SHAPE_CONVEX = 5     # params: first row and number of rows of its points in the world's vertex table
+                     # (set when a world is packed; ConvexHull.params() gives zeros), geometry/gjk.py
 
 
 def _positive(name: str, value: float) -> float:

@@ -8,9 +8,8 @@ second implementation of any law, and the batch gives the single-run trajectorie
 vehicle-step.
 
 Limits, by design: one vehicle per scenario (fleets interact and use :func:`simulate`), every
-proximity pair closed-form (sphere, box, cylinder and capsule obstacles with a sphere-shaped
-vehicle, or sphere obstacles with a box-shaped one: coal is not called from parallel code),
-and one ``dt``, ``duration`` and ``substeps`` for the whole batch. Recordings are decimated
+proximity pair measured in the kernel (any pair of the built-in convex shapes: closed form or
+GJK/EPA; coal is not called from parallel code), and one ``dt``, ``duration`` and ``substeps`` for the whole batch. Recordings are decimated
 (``record_every``) and stored as float32 for the fields asked for, so 10,000 vehicles at
 100 Hz fit in memory.
 """
@@ -30,7 +29,7 @@ from .broadphase import BROAD_GRID
 from .sensing import MEM_SIZE
 from .spec import Scenario
 from .world import (CSTATE_SIZE, OBSTACLE_DTYPE, VEHICLE_DTYPE, _pack_latching, _pack_vehicle, analytic_flags,
-                    broad_phase_margin, environment_arrays, pack_obstacles)
+                    broad_phase_margin, environment_arrays, pack_obstacles, vertex_table)
 
 __all__ = ["BatchResult", "simulate_batch", "RECORD_FIELDS"]
 
@@ -61,20 +60,21 @@ class BatchResult:
         raise AttributeError(name)
 
 
-def _world_loop(off, veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, broad, axis,
+def _world_loop(off, veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, margin, broad, axis,
                 ob_analytic, ob_dist, ob_normal, ob_meas, vv_a, vv_b, vv_flag, vv_dist, vv_normal, vv_ptr, vv_idx,
                 vv_sign, adj_ptr, adj_idx, adj_n, adj_inner, coal_ob, coal_vv, counts, phase,
                 env_kind, gravity, orbit_rate, dt, substeps, total, rec_every,
                 r_count, r_t, r_pos, r_vel, r_rot, r_omg, r_clear, r_u, r_force, r_torque, r_weight, r_lyap,
                 r_phase, acc, u_prev, sense_mem, status):
-    """Advance every world w (rows off[w] … off[w + 1] of each array family) to the end."""
+    """Advance every world w (rows off[w] … off[w + 1] of each array family) to the end.
+    ``verts``: one vertex table shared by every world (the hulls' prm hold global rows)."""
     W = off.shape[0] - 1
     for w in prange(W):
         a = off[w]
         b = off[w + 1]
         v0, v1 = a[_F_VEH], b[_F_VEH]
         k, st = advance_world(
-            veh[v0:v1], obs[a[_F_OBS]:b[_F_OBS]], n_obs[w], pos[v0:v1], vel[v0:v1], rot[v0:v1], omg[v0:v1],
+            veh[v0:v1], obs[a[_F_OBS]:b[_F_OBS]], n_obs[w], verts, pos[v0:v1], vel[v0:v1], rot[v0:v1], omg[v0:v1],
             cstate[v0:v1], radii[v0:v1], margin[w], broad[w], axis[w],
             ob_analytic[a[_F_OB]:b[_F_OB]], ob_dist[a[_F_OB]:b[_F_OB]], ob_normal[a[_F_OB]:b[_F_OB]],
             ob_meas[a[_F_OB]:b[_F_OB]],
@@ -130,14 +130,22 @@ def _pack_batch(scenarios: list[Scenario]) -> dict:
         pack_obstacles(obs[off[k, _F_OBS]:], sc.obstacles)
         flags = analytic_flags(sc.vehicles, sc.obstacles)
         if (flags == 0).any():
-            raise ValueError(f"scenarios[{k}]: a pair needs coal (convex hull, ellipsoid, box–box, …); "
+            raise ValueError(f"scenarios[{k}]: a pair needs coal (a shape that is not convex); "
                              "use simulate() for it")
         ob_analytic[off[k, _F_OB]:off[k + 1, _F_OB]] = flags
         env_kind[k], gravity[k], orbit_rate[k] = environment_arrays(sc.environment)
         margin[k] = broad_phase_margin(sc.vehicles)
     vs = [sc.vehicles[0] for sc in scenarios]
+    shapes, prms = [], []
+    for k, sc in enumerate(scenarios):
+        shapes.append(vs[k].shape)
+        prms.append(veh["shape_prm"][k])
+        for j, o in enumerate(sc.obstacles):
+            shapes.append(o.shape)
+            prms.append(obs["prm"][off[k, _F_OBS] + j])
+    verts = vertex_table(shapes, prms)
     return {
-        "off": off, "veh": records(veh), "obs": records(obs), "n_obs": M,
+        "off": off, "veh": records(veh), "obs": records(obs), "n_obs": M, "verts": verts,
         "pos": np.array([v.position for v in vs], float).reshape(W, 3),
         "vel": np.array([v.velocity for v in vs], float).reshape(W, 3),
         "rot": np.array([v.attitude for v in vs], float).reshape(W, 3, 3),
@@ -210,7 +218,7 @@ def simulate_batch(scenarios: list[Scenario], *, record_every: int | None = None
     P = packed
     pos, vel, rot, omg = P["pos"], P["vel"], P["rot"], P["omg"]
     args = (
-        off, P["veh"], P["obs"], P["n_obs"], pos, vel, rot, omg, P["cstate"], P["radii"], P["margin"],
+        off, P["veh"], P["obs"], P["n_obs"], P["verts"], pos, vel, rot, omg, P["cstate"], P["radii"], P["margin"],
         P["broad"], P["axis"], P["ob_analytic"], P["ob_dist"], P["ob_normal"], P["ob_meas"], P["vv_a"], P["vv_b"],
         P["vv_flag"], P["vv_dist"], P["vv_normal"], P["vv_ptr"], P["vv_idx"], P["vv_sign"],
         P["adj_ptr"], P["adj_idx"], P["adj_n"], P["adj_inner"], P["coal_ob"], P["coal_vv"],

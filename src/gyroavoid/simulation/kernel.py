@@ -2,11 +2,13 @@
 
 :func:`advance_world` advances one world (N vehicles, M obstacles) through controller
 evaluations. Before each evaluation :func:`prepare_pairs` runs the broad phase
-(:mod:`gyroavoid.simulation.broadphase`) and measures every closed-form pair; the pairs
-that need coal are listed, and when there are any the kernel returns (status
-``ST_COAL``) so that the caller measures them and calls again with ``pairs_ready``. When no
-pair needs coal the kernel keeps going on its own, so a run with closed-form shapes only
-is a single call. The single-run simulator and the batch simulator both run this function.
+(:mod:`gyroavoid.simulation.broadphase`) and measures every pair of convex shapes in the
+kernel: the closed forms of :mod:`gyroavoid.geometry.distance_kernels` where they exist, GJK
+and EPA (:mod:`gyroavoid.geometry.gjk`, docs/distances.md) for every other pair. A pair the
+kernel cannot measure (a shape kind that is not convex: none is built in) is listed, and
+when there are any the kernel returns (status ``ST_COAL``) so that the caller measures them
+with coal and calls again with ``pairs_ready``. Every built-in shape is convex, so a run is a
+single call. The single-run simulator and the batch simulator both run this function.
 
 Every vehicle treats every other vehicle within its detection range as a moving obstacle
 (:mod:`gyroavoid.control.moving`) next to the static obstacles, except the vehicles it is
@@ -38,7 +40,7 @@ from ..geometry.vec3 import ZERO3, matTvec, matvec, scale
 from .reference import _reference_state, desired_state
 from .sensing import sense_obstacles
 from ..dynamics.integrator import rkmk4_step
-from ..geometry.distance_kernels import is_analytic_pair, pair_signed_distance
+from ..geometry.gjk import IWORK_ROWS, WORK_ROWS, compiled_pair_distance, is_compiled_pair
 from .broadphase import candidate_pairs
 from .latching import PHASE_FREE, PHASE_LATCHED, PHASE_LATCHING, latching_target, update_phase, waiting
 from .world import CTRL_APF, CTRL_CBF, CTRL_GYROSCOPIC, CTRL_NONE, MODEL_FULLY_ACTUATED, VV_ADJACENT, VV_ANALYTIC
@@ -110,10 +112,12 @@ def new_accumulators(n: int) -> np.ndarray:
 
 
 @hot
-def measure_static_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, ob_analytic, ob_dist, ob_normal, ob_meas,
-                         coal_ob, scratch):
-    """The vehicle–obstacle part of :func:`prepare_pairs`: closed-form pairs measured, coal
-    pairs within ``margin`` listed in ``coal_ob``; returns how many were listed."""
+def measure_static_pairs(veh, obs, n_obs, verts, pos, rot, radii, t, margin, ob_analytic, ob_dist, ob_normal,
+                         ob_meas, coal_ob, scratch, gjk_work, gjk_iwork):
+    """The vehicle–obstacle part of :func:`prepare_pairs`: compiled pairs (``ob_analytic`` = 1:
+    closed form or GJK/EPA) measured, coal pairs within ``margin`` listed in ``coal_ob``;
+    returns how many were listed. ``verts``: the convex hulls' vertex table (V, 3), m;
+    ``gjk_work``, ``gjk_iwork``: GJK/EPA workspaces (geometry/gjk.py, ``new_workspace``)."""
     N = veh.shape[0]
     M = n_obs
     pa = scratch[0]
@@ -127,8 +131,9 @@ def measure_static_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, ob_analyti
                 ob_meas[p] = 0
                 continue
             if ob_analytic[p] == 1:
-                d = pair_signed_distance(veh[i].shape_kind, veh[i].shape_prm, pos[i], rot[i],
-                                         obs[j].kind, obs[j].prm, obs[j].pos, obs[j].R, pa, pb, nn)
+                d = compiled_pair_distance(veh[i].shape_kind, veh[i].shape_prm, pos[i], rot[i],
+                                           obs[j].kind, obs[j].prm, obs[j].pos, obs[j].R, verts, pa, pb, nn,
+                                           gjk_work, gjk_iwork)
                 ob_dist[p] = d
                 for c in range(3):
                     ob_normal[p, c] = nn[c]
@@ -147,19 +152,20 @@ def measure_static_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, ob_analyti
 
 
 @jit
-def prepare_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, broad,
+def prepare_pairs(veh, obs, n_obs, verts, pos, rot, radii, t, margin, broad,
                   ob_analytic, ob_dist, ob_normal, ob_meas,
                   vv_a, vv_b, vv_flag, vv_dist, vv_normal, vv_ptr, vv_idx, vv_sign,
-                  adj_ptr, adj_idx, coal_ob, coal_vv, counts, scratch):
-    """Broad phase and closed-form narrow phase (eq. 5) for the state at time t.
+                  adj_ptr, adj_idx, coal_ob, coal_vv, counts, scratch, gjk_work, gjk_iwork):
+    """Broad phase and compiled narrow phase (eq. 5) for the state at time t.
 
-    Vehicle–obstacle pairs: closed-form ones are always measured; coal ones are listed in
-    ``coal_ob`` when their bounding spheres are closer than ``margin`` (else unmeasured).
-    Vehicle–vehicle pairs: the broad-phase candidates (bounding-sphere gap < margin) are
-    written to ``vv_*`` with their CSR index; closed-form ones are measured, the others
-    listed in ``coal_vv``. ``counts`` = (pairs, coal obstacle pairs, coal vehicle pairs,
-    candidates found). Returns False (and writes nothing else) when the candidates do
-    not fit in ``vv_a``: grow to ``counts[3]`` and call again. ``scratch``: (3, 3) floats.
+    Vehicle–obstacle pairs: compiled ones (closed form or GJK/EPA) are always measured; coal
+    ones are listed in ``coal_ob`` when their bounding spheres are closer than ``margin``
+    (else unmeasured). Vehicle–vehicle pairs: the broad-phase candidates (bounding-sphere
+    gap < margin) are written to ``vv_*`` with their CSR index; compiled ones are measured,
+    the others listed in ``coal_vv``. ``counts`` = (pairs, coal obstacle pairs, coal vehicle
+    pairs, candidates found). Returns False (and writes nothing else) when the candidates do
+    not fit in ``vv_a``: grow to ``counts[3]`` and call again. ``scratch``: (3, 3) floats;
+    ``verts``, ``gjk_work``, ``gjk_iwork``: as in :func:`measure_static_pairs`.
     """
     N = veh.shape[0]
     pa = scratch[0]
@@ -169,8 +175,8 @@ def prepare_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, broad,
     counts[3] = nvv
     if nvv > vv_a.shape[0]:
         return False
-    nco = measure_static_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, ob_analytic, ob_dist, ob_normal,
-                               ob_meas, coal_ob, scratch)
+    nco = measure_static_pairs(veh, obs, n_obs, verts, pos, rot, radii, t, margin, ob_analytic, ob_dist,
+                               ob_normal, ob_meas, coal_ob, scratch, gjk_work, gjk_iwork)
     ncv = 0
     for p in range(nvv):
         a = vv_a[p]
@@ -180,10 +186,11 @@ def prepare_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, broad,
             if adj_idx[e] == b:
                 flag |= VV_ADJACENT
                 break
-        if is_analytic_pair(veh[a].shape_kind, veh[b].shape_kind):
+        if is_compiled_pair(veh[a].shape_kind, veh[b].shape_kind):
             flag |= VV_ANALYTIC
-            d = pair_signed_distance(veh[a].shape_kind, veh[a].shape_prm, pos[a], rot[a],
-                                     veh[b].shape_kind, veh[b].shape_prm, pos[b], rot[b], pa, pb, nn)
+            d = compiled_pair_distance(veh[a].shape_kind, veh[a].shape_prm, pos[a], rot[a],
+                                       veh[b].shape_kind, veh[b].shape_prm, pos[b], rot[b], verts, pa, pb, nn,
+                                       gjk_work, gjk_iwork)
             vv_dist[p] = d
             for c in range(3):
                 vv_normal[p, c] = nn[c]
@@ -437,7 +444,7 @@ def vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, 
 
 
 @jit
-def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, broad, axis,
+def advance_world(veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, margin, broad, axis,
                   ob_analytic, ob_dist, ob_normal, ob_meas,
                   vv_a, vv_b, vv_flag, vv_dist, vv_normal, vv_ptr, vv_idx, vv_sign,
                   adj_ptr, adj_idx, adj_n, adj_inner, coal_ob, coal_vv, counts, phase,
@@ -453,7 +460,8 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, br
     next evaluation to run and ST_DONE, or the evaluation that could not start and
     ST_COAL / ST_GROW, or the evaluation that collided and ST_STOPPED.
 
-    ``u_prev`` (N, MAX_ACTUATORS): the previous period's commands (bounded allocation's warm
+    ``verts`` (V, 3): the convex hulls' vertex table, m (``World.verts``; the hulls' ``prm``
+    hold their first row and row count). ``u_prev`` (N, MAX_ACTUATORS): the previous period's commands (bounded allocation's warm
     start); ``sense_mem`` (N M, MEM_SIZE): the sensors' memories (simulation/sensing.py),
     rows i M … (i + 1) M − 1 for vehicle i. Every scratch array is allocated once per call.
     """
@@ -466,6 +474,8 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, br
     h_sub = dt / substeps
     wait = np.zeros(N, np.bool_)
     scratch = np.empty((3, 3))
+    gjk_work = np.zeros((WORK_ROWS, 10))
+    gjk_iwork = np.zeros((IWORK_ROWS, 3), np.int64)
     work = np.empty(WORK_SIZE)
     s_d = np.zeros(max(M, 1))
     s_n = np.zeros((max(M, 1), 3))
@@ -491,14 +501,14 @@ def advance_world(veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, br
                 counts[0] = 0
                 counts[2] = 0
                 counts[3] = 0
-                counts[1] = measure_static_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, ob_analytic,
-                                                 ob_dist, ob_normal, ob_meas, coal_ob, scratch)
+                counts[1] = measure_static_pairs(veh, obs, n_obs, verts, pos, rot, radii, t, margin, ob_analytic,
+                                                 ob_dist, ob_normal, ob_meas, coal_ob, scratch, gjk_work, gjk_iwork)
                 vv_ptr[0] = 0
                 vv_ptr[1] = 0
-            elif not prepare_pairs(veh, obs, n_obs, pos, rot, radii, t, margin, broad,
+            elif not prepare_pairs(veh, obs, n_obs, verts, pos, rot, radii, t, margin, broad,
                                    ob_analytic, ob_dist, ob_normal, ob_meas,
                                    vv_a, vv_b, vv_flag, vv_dist, vv_normal, vv_ptr, vv_idx, vv_sign,
-                                   adj_ptr, adj_idx, coal_ob, coal_vv, counts, scratch):
+                                   adj_ptr, adj_idx, coal_ob, coal_vv, counts, scratch, gjk_work, gjk_iwork):
                 return k, ST_GROW
             if counts[1] + counts[2] > 0:
                 return k, ST_COAL

@@ -1,10 +1,12 @@
 """Run a :class:`Scenario`: pack it, advance the compiled loop, collect the result.
 
 The compiled loop (:func:`gyroavoid.simulation.kernel.advance_world`) runs the broad phase
-and every closed-form proximity pair itself. When a period has pairs without a closed
-form (box–box, convex hulls such as the hexagonal mirror segments, ellipsoids …) it stops
-before that period, coal measures exactly those pairs (:class:`_CoalPairs`), and the loop
-resumes; a run whose pairs are all closed-form is a single call.
+and measures every pair of convex shapes itself (closed forms, and GJK/EPA for box–box,
+convex hulls such as the hexagonal mirror segments, cylinders, ellipsoids …;
+docs/distances.md), so a run with the built-in shapes is a single call. coal remains the
+fallback for a pair the kernel cannot measure (a shape that is not convex): the loop then
+stops before that period, coal measures exactly those pairs (:class:`_CoalPairs`), and the
+loop resumes.
 
 Vehicles are simulated in a canonical order (sorted by name) and reported in the order
 the scenario lists them, so the listing order cannot change any number of the result.
@@ -201,7 +203,7 @@ def simulate(scenario: Scenario, *, broad_phase: int = BROAD_GRID, moving_axis: 
 
     def call(k0, n_eval, ready):
         return advance_world(
-            w.veh, w.obs, w.n_obs, w.pos, w.vel, w.rot, w.omg, w.cstate, w.radii, float(w.margin), w.broad, w.axis,
+            w.veh, w.obs, w.n_obs, w.verts, w.pos, w.vel, w.rot, w.omg, w.cstate, w.radii, float(w.margin), w.broad, w.axis,
             w.ob_analytic, w.ob_dist, w.ob_normal, w.ob_meas,
             w.vv_a, w.vv_b, w.vv_flag, w.vv_dist, w.vv_normal, w.vv_ptr, w.vv_idx, w.vv_sign,
             w.adj_ptr, w.adj_idx, w.adj_n, w.adj_inner, w.coal_ob, w.coal_vv, w.counts, w.phase,
@@ -236,9 +238,9 @@ def simulate(scenario: Scenario, *, broad_phase: int = BROAD_GRID, moving_axis: 
     fpos, fvel, frot = w.pos[inv], w.vel[inv], w.rot[inv]
     vm = vehicle_metrics(listed, acc, fpos, fvel, frot, t_end, latching=w.latching is not None)
     if coal_pairs is None:
-        prox = "closed-form"
+        prox = "compiled"
     else:
-        prox = f"closed-form + coal ({coal_pairs.queries} queries" + (
+        prox = f"compiled + coal ({coal_pairs.queries} queries" + (
             f", {coal_pairs.retries} retried)" if coal_pairs.retries else ")")
     metrics = {
         "scenario": listed.name,

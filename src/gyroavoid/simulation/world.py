@@ -5,7 +5,9 @@ goal, latching settings) and per obstacle (:data:`OBSTACLE_DTYPE`), and the prox
 bookkeeping the compiled loop fills every controller period:
 
 - vehicle–obstacle pairs, dense: pair ``i * M + j`` for vehicle i and obstacle j, each
-  flagged closed-form (measured in the kernel) or coal (measured from Python);
+  flagged compiled (measured in the kernel: a closed form or GJK/EPA) or coal (measured
+  from Python; no built-in shape needs it);
+- the vertex table of the convex hulls (``verts``), which GJK reads in the kernel;
 - vehicle–vehicle pairs, found anew each period by the broad phase
   (:mod:`gyroavoid.simulation.broadphase`) into arrays of growing capacity, with a CSR
   index (``vv_ptr``/``vv_idx``/``vv_sign``) listing each vehicle's pairs in the order of
@@ -27,8 +29,8 @@ from ..control.moving import AXIS_RELATIVE
 from ..dynamics.actuators import MAX_ACTUATORS, allocation_pseudo_inverse
 from ..dynamics.bounded_allocation import force_priority_weights
 from ..dynamics.external import ENV_GRAVITY, ENV_NONE, ENV_ORBIT
-from ..geometry.distance_kernels import is_analytic_pair
-from ..geometry.shapes import Shape
+from ..geometry.gjk import is_compiled_pair
+from ..geometry.shapes import SHAPE_CONVEX, Shape
 from .broadphase import BROAD_GRID
 from .latching import Latching, slot_adjacency, staging
 from .reference import pack_reference
@@ -37,7 +39,7 @@ from .spec import MAX_WAYPOINTS, Scenario
 
 __all__ = [
     "MODEL_FULLY_ACTUATED", "MODEL_UNDERACTUATED", "CTRL_NONE", "CTRL_GYROSCOPIC", "CTRL_APF", "CTRL_CBF",
-    "VEHICLE_DTYPE", "OBSTACLE_DTYPE", "World", "pack_world", "CSTATE_SIZE",
+    "VEHICLE_DTYPE", "OBSTACLE_DTYPE", "World", "pack_world", "vertex_table", "CSTATE_SIZE",
 ]
 
 MODEL_FULLY_ACTUATED = 0
@@ -49,7 +51,7 @@ CTRL_CBF = 3       # baseline: control barrier function safety filter (control/c
 CSTATE_SIZE = 18   # per-vehicle controller memory (Algorithm 2: f_d, c, u, u̇, ...; 16: CBF infeasible flag;
                    # 17: thrust clamped to the envelope)
 _CTRL_CODES = {"none": CTRL_NONE, "gyroscopic": CTRL_GYROSCOPIC, "apf": CTRL_APF, "cbf": CTRL_CBF}
-VV_ANALYTIC = 1    # vv_flag bit: the closed-form kernel handles the pair
+VV_ANALYTIC = 1    # vv_flag bit: the kernel measures the pair (closed form or GJK/EPA), not coal
 VV_ADJACENT = 2    # vv_flag bit: the two vehicles' slots are adjacent (they may latch together)
 
 _U = MAX_ACTUATORS
@@ -110,11 +112,12 @@ class World:
     omg: np.ndarray            # (N, 3) rad/s, body
     cstate: np.ndarray         # (N, CSTATE_SIZE)
     radii: np.ndarray          # (N,) bounding radius of each vehicle's shape, m
+    verts: np.ndarray          # (V, 3) points of the convex hulls, each in its shape's frame, m (vertex_table)
     margin: float              # broad-phase margin R_b = largest detection range, m
     broad: int                 # BROAD_GRID or BROAD_ALL
     axis: int                  # AXIS_OWN or AXIS_RELATIVE (control/moving.py)
     # vehicle–obstacle pairs (N * M, dense)
-    ob_analytic: np.ndarray    # (N M,) 1: closed form; 0: coal
+    ob_analytic: np.ndarray    # (N M,) 1: measured in the kernel (closed form or GJK/EPA); 0: coal
     ob_dist: np.ndarray        # (N M,) signed distance, m
     ob_normal: np.ndarray      # (N M, 3) unit normal from the vehicle towards the obstacle
     ob_meas: np.ndarray        # (N M,) 1 when measured this period (present, and closed form or within R_b)
@@ -142,7 +145,7 @@ class World:
     vehicle_shapes: list[Shape]
     obstacle_shapes: list[Shape]
     latching: Latching | None = None
-    needs_coal: bool = False   # some pair of shapes has no closed form
+    needs_coal: bool = False   # some pair of shapes cannot be measured in the kernel
 
     @property
     def n_vehicles(self) -> int:
@@ -271,19 +274,41 @@ def pack_obstacles(obs, obstacles) -> None:
         r["bound_r"] = o.shape.bounding_radius
 
 
+def vertex_table(shapes, prms) -> np.ndarray:
+    """The vertex table of the convex hulls among ``shapes``: (V, 3) float, m (one zero row
+    when there is none). Equal hulls share their rows; each hull's record parameters
+    ``prms[k]`` (a (4,) view per shape) get (first row, number of rows) — the kernel's
+    ``prm`` of SHAPE_CONVEX (geometry/gjk.py)."""
+    rows: list[np.ndarray] = []
+    at: dict = {}
+    n = 0
+    for shape, prm in zip(shapes, prms):
+        if shape.kind != SHAPE_CONVEX:
+            continue
+        if shape not in at:
+            pts = np.asarray(shape.points, float)
+            at[shape] = (n, pts.shape[0])
+            rows.append(pts)
+            n += pts.shape[0]
+        prm[0], prm[1] = at[shape]
+        prm[2] = prm[3] = 0.0
+    return np.ascontiguousarray(np.vstack(rows)) if rows else np.zeros((1, 3))
+
+
 _ANALYTIC: dict[tuple[int, int], bool] = {}
 
 
 def _analytic(kind_a: int, kind_b: int) -> bool:
-    """is_analytic_pair from Python, memoised (a compiled call from Python costs ~1 µs)."""
+    """is_compiled_pair from Python, memoised (a compiled call from Python costs ~1 µs)."""
     key = (int(kind_a), int(kind_b))
     if key not in _ANALYTIC:
-        _ANALYTIC[key] = bool(is_analytic_pair(*key))
+        _ANALYTIC[key] = bool(is_compiled_pair(*key))
     return _ANALYTIC[key]
 
 
 def analytic_flags(vehicles, obstacles) -> np.ndarray:
-    """(N M,) int64: 1 where the vehicle–obstacle pair has a closed form (pair i M + j)."""
+    """(N M,) int64: 1 where the kernel measures the vehicle–obstacle pair (closed form or
+    GJK/EPA), 0 where coal must (pair i M + j)."""
     return np.array([1 if _analytic(v.shape.kind, o.shape.kind) else 0 for v in vehicles for o in obstacles],
                     dtype=np.int64).reshape(len(vehicles) * len(obstacles))
 
@@ -319,6 +344,8 @@ def pack_world(scenario: Scenario, broad: int = BROAD_GRID, axis: int = AXIS_REL
     obs = np.zeros(max(M, 1), OBSTACLE_DTYPE)
     pack_obstacles(obs, scenario.obstacles)
     ob_analytic = analytic_flags(vs, scenario.obstacles)
+    verts = vertex_table([v.shape for v in vs] + [o.shape for o in scenario.obstacles],
+                         [veh["shape_prm"][i] for i in range(N)] + [obs["prm"][j] for j in range(M)])
     kinds = sorted({v.shape.kind for v in vs})
     vehicle_coal = N > 1 and any(not _analytic(a, b) for a in kinds for b in kinds)
     if latching is not None:
@@ -343,7 +370,7 @@ def pack_world(scenario: Scenario, broad: int = BROAD_GRID, axis: int = AXIS_REL
         omg=np.array([v.angular_velocity for v in vs], float).reshape(N, 3),
         cstate=np.zeros((N, CSTATE_SIZE)),
         radii=np.array([v.shape.bounding_radius for v in vs], float).reshape(N),
-        margin=broad_phase_margin(vs),
+        verts=verts, margin=broad_phase_margin(vs),
         broad=int(broad), axis=int(axis),
         ob_analytic=ob_analytic, ob_dist=np.zeros(N * M), ob_normal=np.zeros((N * M, 3)),
         ob_meas=np.zeros(N * M, np.int64),
