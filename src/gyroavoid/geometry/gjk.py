@@ -469,7 +469,19 @@ def _epa(ka, pa, kb, pb, verts, Q, p, work, iwork, size):
         h = nx * work[nv, 0] + ny * work[nv, 1] + nz * work[nv, 2]
         if h - bd <= tol:
             break
-        # remove the faces the new vertex sees; their unshared edges form the horizon
+        repeat = False     # a vertex found again (flat parts of D: box faces, cylinder caps)
+        for k in range(nv):
+            dx = work[k, 0] - work[nv, 0]
+            dy = work[k, 1] - work[nv, 1]
+            dz = work[k, 2] - work[nv, 2]
+            if dx * dx + dy * dy + dz * dz <= tol * tol:
+                repeat = True
+                break
+        if repeat:
+            break
+        # remove the faces the new vertex sees (beyond their plane by more than the tolerance:
+        # nearly coplanar faces stay, else round-off folds the polytope); their unshared edges
+        # form the horizon
         keep_f = (iwork[best, 0], iwork[best, 1], iwork[best, 2])
         keep_n = (nx, ny, nz, bd)
         ne = 0
@@ -479,7 +491,7 @@ def _epa(ka, pa, kb, pb, verts, Q, p, work, iwork, size):
             r = EPA_MAX_VERTS + f
             i0 = iwork[f, 0]
             if (work[r, 0] * (work[nv, 0] - work[i0, 0]) + work[r, 1] * (work[nv, 1] - work[i0, 1])
-                    + work[r, 2] * (work[nv, 2] - work[i0, 2])) > 0.0:
+                    + work[r, 2] * (work[nv, 2] - work[i0, 2])) > tol:
                 for e in range(3):
                     u = iwork[f, e]
                     v = iwork[f, (e + 1) % 3]
@@ -506,17 +518,23 @@ def _epa(ka, pa, kb, pb, verts, Q, p, work, iwork, size):
                         work[EPA_MAX_VERTS + f, c] = work[EPA_MAX_VERTS + nf, c]
             else:
                 f += 1
-        if overflow or nf + ne > EPA_MAX_FACES or ne == 0:
-            # cannot happen for a well-formed polytope; keep the answer reached (a lower bound)
+        folded = overflow or nf + ne > EPA_MAX_FACES or ne < 3
+        if not folded:
+            for q in range(ne):
+                _face(work, iwork, nf, iwork[EPA_MAX_FACES + q, 0], iwork[EPA_MAX_FACES + q, 1], nv)
+                # the polytope only grows: a new face nearer the origin than the nearest one was
+                # is a fold of round-off (nearly coplanar or repeated support points)
+                if work[EPA_MAX_VERTS + nf, 3] < bd - tol:
+                    folded = True
+                nf += 1
+        if folded:
+            # keep the answer reached: the nearest face so far (a lower bound of the depth)
             best = 0
             for c in range(3):
                 iwork[0, c] = keep_f[c]
             for c in range(4):
                 work[EPA_MAX_VERTS, c] = keep_n[c]
             break
-        for q in range(ne):
-            _face(work, iwork, nf, iwork[EPA_MAX_FACES + q, 0], iwork[EPA_MAX_FACES + q, 1], nv)
-            nf += 1
         nv += 1
     # nearest face: barycentric coordinates of the origin's projection on it
     i = iwork[best, 0]
@@ -553,6 +571,34 @@ def _epa(ka, pa, kb, pb, verts, Q, p, work, iwork, size):
         work[j, 9] = 0.0
         work[k, 9] = 0.0
     return max(depth, 0.0), n, best
+
+
+@jit(inline="always")
+def _normal_of(work, n, vx, vy, vz):
+    """−v/|v| for the simplex point v: from the triangle's plane when the simplex is a triangle
+    (v is then its projection: the plane's normal has the same direction and stays exact when
+    |v| is round-off small, face contacts of touching polytopes), else from v."""
+    r = math.sqrt(vx * vx + vy * vy + vz * vz)
+    if n == 3:
+        ex = work[1, 0] - work[0, 0]
+        ey = work[1, 1] - work[0, 1]
+        ez = work[1, 2] - work[0, 2]
+        fx = work[2, 0] - work[0, 0]
+        fy = work[2, 1] - work[0, 1]
+        fz = work[2, 2] - work[0, 2]
+        nx = ey * fz - ez * fy
+        ny = ez * fx - ex * fz
+        nz = ex * fy - ey * fx
+        nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+        if nn > 0.0:
+            # oriented away from the simplex's plane side holding D's side of the origin: −v
+            s = -(nx * work[0, 0] + ny * work[0, 1] + nz * work[0, 2])
+            if s < 0.0:
+                nn = -nn
+            return nx / nn, ny / nn, nz / nn
+    if r > 0.0:
+        return -vx / r, -vy / r, -vz / r
+    return 1.0, 0.0, 0.0
 
 
 @jit(inline="always")
@@ -603,6 +649,13 @@ def gjk_signed_distance(kind_a, prm_a, pos_a, R_a, kind_b, prm_b, pos_b, R_b, ve
     n = 0
     inside = False
     vv_prev = math.inf
+    restarts = 0
+    # the best simplex point so far and its witnesses (A's frame): GJK may restart (below)
+    best_vv = math.inf
+    bv = (1.0, 0.0, 0.0)
+    ba = (0.0, 0.0, 0.0)
+    bb = (0.0, 0.0, 0.0)
+    bn = (1.0, 0.0, 0.0)
     for it in range(GJK_MAX_ITER):
         _support_d(kind_a, prm_a, kind_b, prm_b, verts, Q, p, -vx, -vy, -vz, work, n)
         if n == 0:
@@ -612,6 +665,13 @@ def gjk_signed_distance(kind_a, prm_a, pos_a, R_a, kind_b, prm_b, pos_b, R_b, ve
             work[0, 9] = 1.0
             n = 1
             vv_prev = vx * vx + vy * vy + vz * vz
+            if vv_prev < best_vv:
+                best_vv = vv_prev
+                bv = (vx, vy, vz)
+                r = math.sqrt(vv_prev)
+                bn = (-vx / r, -vy / r, -vz / r) if r > 0.0 else (1.0, 0.0, 0.0)
+                ba = (work[0, 3], work[0, 4], work[0, 5])
+                bb = (work[0, 6], work[0, 7], work[0, 8])
             if vv_prev <= tiny * tiny:
                 inside = True
                 break
@@ -633,30 +693,69 @@ def gjk_signed_distance(kind_a, prm_a, pos_a, R_a, kind_b, prm_b, pos_b, R_b, ve
             break
         wx, wy, wz = v
         ww = wx * wx + wy * wy + wz * wz
-        if ww >= vv_prev:   # no progress (round-off): the previous simplex is the answer
-            # (the new one is no worse to round-off; keep it, its λ are consistent)
-            n = m
-            vx, vy, vz = wx, wy, wz
-            break
+        if ww >= vv_prev:
+            # no progress: round-off in an ill-conditioned simplex (long thin triangles of a curved
+            # surface near contact). Restart from the new support point alone (still in row n),
+            # keeping the best point found; give up after 4 restarts.
+            if restarts == 4:
+                break
+            restarts += 1
+            _copy_row(work, 0, n)
+            work[0, 9] = 1.0
+            n = 1
+            vx = work[0, 0]
+            vy = work[0, 1]
+            vz = work[0, 2]
+            vv_prev = vx * vx + vy * vy + vz * vz
+            continue
         n = m
         vx, vy, vz = wx, wy, wz
         vv_prev = ww
+        if ww < best_vv:
+            best_vv = ww
+            bv = (wx, wy, wz)
+            a0 = 0.0
+            a1 = 0.0
+            a2 = 0.0
+            b0 = 0.0
+            b1 = 0.0
+            b2 = 0.0
+            for k in range(n):
+                lam = work[k, 9]
+                a0 += lam * work[k, 3]
+                a1 += lam * work[k, 4]
+                a2 += lam * work[k, 5]
+                b0 += lam * work[k, 6]
+                b1 += lam * work[k, 7]
+                b2 += lam * work[k, 8]
+            ba = (a0, a1, a2)
+            bb = (b0, b1, b2)
+            bn = _normal_of(work, n, wx, wy, wz)
         if ww <= tiny * tiny:
             inside = True
             break
     if not inside:
-        dist = math.sqrt(vx * vx + vy * vy + vz * vz)
-        nl = (-vx / dist, -vy / dist, -vz / dist)
-        dcore = dist
-    else:
+        # the best point found (the last one unless a restart did not beat it)
+        vx, vy, vz = bv
+        for c in range(3):
+            work[0, 3 + c] = ba[c]
+            work[0, 6 + c] = bb[c]
+        work[0, 9] = 1.0
+        n = 1
+    nl = (1.0, 0.0, 0.0)
+    dcore = 0.0
+    if not inside:
+        dcore = math.sqrt(vx * vx + vy * vy + vz * vz)
+        nl = bn
+    if inside:
         if n < 4:
             n = _blow_up(kind_a, prm_a, kind_b, prm_b, verts, Q, p, work, n, tiny)
         if n < 4:   # cannot happen for shapes with volume; touching with an arbitrary normal
             dn = math.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
             nl = (p[0] / dn, p[1] / dn, p[2] / dn) if dn > 0.0 else (1.0, 0.0, 0.0)
+            dcore = 0.0
             work[0, 9] = 1.0
             n = 1
-            dcore = 0.0
         else:
             depth, nl, f = _epa(kind_a, prm_a, kind_b, prm_b, verts, Q, p, work, iwork, size)
             dcore = -depth
