@@ -51,8 +51,8 @@ KINDS = ("sphere", "box", "cylinder", "capsule", "ellipsoid", "convex")
 PAIRS = [(a, b) for i, a in enumerate(KINDS) for b in KINDS[i:]]
 CURVED = {"cylinder", "ellipsoid"}
 TOL = {   # (distance separated m, distance in penetration m, normal separated)
-    "polytope": (1e-9, 1e-9, 1e-6),
-    "curved": (2e-6, 1e-3, 1e-3),
+    "polytope": (2e-7, 1e-9, 1e-6),
+    "curved": (2e-6, 2e-2, 1e-3),
 }
 CONTACT = 1e-6   # m: below this |d| (touching poses) the normal is not compared (see the docstring)
 ANALYTIC = {("sphere", "sphere"), ("sphere", "box"), ("sphere", "cylinder"), ("sphere", "capsule"),

@@ -228,14 +228,11 @@ def _closest_triangle(work, ia, ib, ic):
         return 0.0, 1.0 - t3, t3, v3
     lb = vb / den
     lc = vc / den
-    # inside the face: project the origin along the face normal (accurate in direction even
-    # when the distance is tiny against the triangle's size)
-    nx = ab[1] * ac[2] - ab[2] * ac[1]
-    ny = ab[2] * ac[0] - ab[0] * ac[2]
-    nz = ab[0] * ac[1] - ab[1] * ac[0]
-    nn = nx * nx + ny * ny + nz * nz
-    s = (nx * a[0] + ny * a[1] + nz * a[2]) / nn
-    return 1.0 - lb - lc, lb, lc, (s * nx, s * ny, s * nz)
+    # inside the face: the point from its barycentric coordinates (a point of the triangle, so
+    # never nearer the origin than D allows; its direction, when |v| is round-off small, comes
+    # from the plane's normal in _normal_of)
+    return 1.0 - lb - lc, lb, lc, (a[0] + lb * ab[0] + lc * ac[0], a[1] + lb * ab[1] + lc * ac[1],
+                                   a[2] + lb * ab[2] + lc * ac[2])
 
 
 @jit(inline="always")
