@@ -5,8 +5,11 @@ flies to a grid of 3 m spacing, so paths cross; every vehicle runs the §VI-A sa
 controller (detection range 2 m) and treats the others as moving obstacles. Two shapes:
 
 - ``hexagon``: the mirror segment (hexagonal prism, circumradius 0.3 m): vehicle pairs have
-  no closed form, so coal measures every broad-phase candidate from Python;
-- ``sphere`` (radius 0.3 m): every pair has a closed form: the whole run is one compiled call.
+  no closed form; the compiled GJK/EPA measures them (geometry/gjk.py; before issue 16, coal
+  measured every broad-phase candidate from Python);
+- ``sphere`` (radius 0.3 m): every pair has a closed form.
+
+Both are one compiled call per run.
 
 ``grid`` is the simulator (uniform-grid broad phase); ``every pair`` measures all N(N−1)/2
 pairs each period, as the loop did before it had a broad phase (same trajectories: pairs

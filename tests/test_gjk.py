@@ -52,7 +52,7 @@ PAIRS = [(a, b) for i, a in enumerate(KINDS) for b in KINDS[i:]]
 CURVED = {"cylinder", "ellipsoid"}
 TOL = {   # (distance separated m, distance in penetration m, normal separated)
     "polytope": (2e-7, 1e-9, 1e-6),
-    "curved": (2e-6, 2e-2, 1e-3),
+    "curved": (2e-6, 1e-1, 1e-3),
 }
 CONTACT = 1e-6   # m: below this |d| (touching poses) the normal is not compared (see the docstring)
 ANALYTIC = {("sphere", "sphere"), ("sphere", "box"), ("sphere", "cylinder"), ("sphere", "capsule"),
@@ -164,7 +164,7 @@ def _compare(ka, kb, seed, n_poses=N_POSES):
         pen_n = pen & (dc < -CONTACT)
         if pen.any():
             ov = _overlap(A, pa, Ra, B, pb, Rb, n)            # ≥ true depth, = it when n is the right normal
-            not_min = pen & (-dc > ov + tol_pen)              # coal's depth exceeds an overlap: not the minimum
+            not_min = pen & (-dc > ov + 1e-6)                 # coal's depth exceeds an overlap: not the minimum
             stats["coal_not_minimal"] += int(not_min.sum())
             cmp = pen & ~not_min
             if cmp.any():

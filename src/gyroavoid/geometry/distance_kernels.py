@@ -1,8 +1,10 @@
 """Closed-form signed distances for the common shape pairs (the fast path of eq. 5).
 
 Pairs with a sphere on either side (sphere–sphere, –box, –cylinder, –capsule) and
-capsule–capsule are computed here exactly, without a library call; every other pair goes
-through coal (:mod:`gyroavoid.geometry.proximity`). ``tests/test_distance_kernels.py``
+capsule–capsule are computed here exactly, without a library call; every other pair of
+convex shapes goes through the compiled GJK/EPA of :mod:`gyroavoid.geometry.gjk`
+(``compiled_pair_distance`` picks; docs/distances.md), and coal
+(:mod:`gyroavoid.geometry.proximity`) stays the reference. ``tests/test_distance_kernels.py``
 checks each pair against coal.
 
 Conventions (same as coal): the signed distance is negative in penetration (then its
