@@ -64,14 +64,23 @@ def test_float32_recordings_round_the_same_trajectory():
 
 def test_batch_refuses_what_it_cannot_run():
     q = quad_scenario([], duration=2.0)
-    with pytest.raises(ValueError, match="coal"):
-        simulate_batch([quad_scenario([ObstacleSpec(hexagonal_prism(0.5, 0.2), [0.0, 0.0, 1.0])], duration=2.0)])
     with pytest.raises(ValueError, match="dt, duration"):
         simulate_batch([q, quad_scenario([], duration=3.0)])
     with pytest.raises(ValueError, match="unknown fields"):
         simulate_batch([q], record=("position", "attitude"))
     with pytest.raises(ValueError, match="no scenarios"):
         simulate_batch([])
+
+
+def test_batch_runs_gjk_pairs_as_simulate_does():
+    """Pairs without a closed form (a sphere against a convex hull, box–box) are measured by the
+    compiled GJK/EPA in the batch too (issue 16; the batch refused them when they needed coal),
+    with the single-run trajectories bit for bit."""
+    quad_hex = quad_scenario([ObstacleSpec(hexagonal_prism(0.5, 0.2), [0.0, 0.0, 1.0])], duration=2.0)
     sat_box = satellite_scenario([ObstacleSpec(Box((0.5, 0.5, 0.5)), [-3.0, 0.0, 0.0])], duration=2.0)
-    with pytest.raises(ValueError, match="coal"):
-        simulate_batch([sat_box])
+    for sc in (quad_hex, sat_box):
+        batch = simulate_batch([sc, sc], dtype=np.float64, record=("position", "clearance"))
+        single = simulate(sc)
+        for k in range(2):
+            np.testing.assert_array_equal(batch.position[k], single.position[:, :1])
+            np.testing.assert_array_equal(batch.clearance[k], single.clearance[:, :1])
