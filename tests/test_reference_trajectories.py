@@ -5,7 +5,10 @@ from commit 4489af6 (version 0.2.0), before the ``safe`` profile existed. The bu
 scenarios pin ``controller.profile = "paper"``; this test reruns them on the current code and
 compares every 25th sample of position, velocity, rotation and commands, and every metric.
 Expected: bitwise equality (same operations in the same order; the new record fields are
-not read under the paper profile).
+not read under the paper profile), except for the two fleets of mirror segments, whose pairs
+version 0.2 measured with coal (tolerance 1e-6) and the loop now measures with GJK/EPA
+(docs/distances.md): there the trajectories agree to 1e-6 (measured 3.4e-7 m;
+tests/test_builtin_trajectories.py compares them with converged coal to 1e-9).
 """
 import json
 from pathlib import Path
@@ -18,6 +21,7 @@ from gyroavoid.simulation import simulate
 
 REF = Path(__file__).parent / "data" / "reference"
 EVERY = 25
+COAL_IN_V020 = {"fleet-swap", "paper-fleet"}   # pairs measured by coal in version 0.2
 
 
 def _flatten(d, prefix=""):
@@ -44,12 +48,22 @@ def test_builtin_reproduces_v020_bitwise(name):
     ref = np.load(REF / f"{name}.npz")
     r = simulate(load_builtin(name))
     np.testing.assert_array_equal(np.asarray(r.t)[::EVERY], ref["t"])
+    exact = name not in COAL_IN_V020
     for f in ("position", "velocity", "rotation", "controls"):
-        np.testing.assert_array_equal(np.asarray(getattr(r, f))[::EVERY], ref[f], err_msg=f"{name}: {f}")
+        got = np.asarray(getattr(r, f))[::EVERY]
+        if exact:
+            np.testing.assert_array_equal(got, ref[f], err_msg=f"{name}: {f}")
+        else:
+            np.testing.assert_allclose(got, ref[f], rtol=0, atol=1e-5 if f == "controls" else 1e-6, err_msg=f)
     want = _flatten(json.loads((REF / f"{name}.json").read_text()))
     got = _flatten(json.loads(json.dumps(r.metrics, sort_keys=True, default=str)))
     for k, v in want.items():
         if k.endswith("wall_time_s") or "wall" in k:
             continue
         assert k in got, f"{name}: metric {k} missing"
-        assert got[k] == v, f"{name}: metric {k}: {got[k]!r} != {v!r}"
+        if k.endswith("proximity"):
+            continue                     # "coal" then, "compiled" now (docs/distances.md)
+        if exact or not isinstance(v, float):
+            assert got[k] == v, f"{name}: metric {k}: {got[k]!r} != {v!r}"
+        else:
+            assert got[k] == pytest.approx(v, rel=1e-4, abs=1e-6), f"{name}: metric {k}"
