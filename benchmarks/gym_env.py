@@ -1,0 +1,87 @@
+"""Gymnasium environments: single-environment steps/s and vector-environment env-steps/s.
+
+    python -m benchmarks.gym_env                  # quadrotor and satellite, 1,024 and 16,384 worlds
+    python -m benchmarks.gym_env --envs 1024      # one size
+
+An env-step is one ``step`` of one environment (quadrotor: one 10 ms controller period; satellite:
+ten). Random actions, safety layer on, auto-reset included (scenes drawn from a pool that is
+generated before the clock starts; its generation time is printed apart).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+
+def single(model: str, seconds: float = 3.0) -> float:
+    import gyroavoid.integrations.gymnasium as ga
+    cls = ga.QuadrotorAvoidEnv if model == "quadrotor" else ga.SatelliteAvoidEnv
+    env = ga.GyroscopicSafetyLayer(cls(scene_pool=64))
+    env.unwrapped._worlds.pool.warm()
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    acts = rng.uniform(-1, 1, (1000, 3)).astype(np.float32)
+    for i in range(200):   # warm-up (compiled code loaded)
+        env.step(acts[i])
+    n = 0
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for i in range(1000):
+            _, _, term, trunc, _ = env.step(acts[i])
+            if term or trunc:
+                env.reset()
+        n += 1000
+    return n / (time.perf_counter() - t0)
+
+
+def vector(model: str, num_envs: int, seconds: float = 5.0) -> tuple[float, float]:
+    import gyroavoid.integrations.gymnasium as ga
+    cls = ga.QuadrotorAvoidVectorEnv if model == "quadrotor" else ga.SatelliteAvoidVectorEnv
+    venv = ga.GyroscopicSafetyLayerVector(cls(num_envs=num_envs, scene_pool=1024))
+    t0 = time.perf_counter()
+    venv.unwrapped._worlds.pool.warm()
+    t_pool = time.perf_counter() - t0
+    venv.reset(seed=0)
+    rng = np.random.default_rng(0)
+    acts = rng.uniform(-1, 1, (16, num_envs, 3))
+    for i in range(5):
+        venv.step(acts[i])
+    steps = 0
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for i in range(16):
+            venv.step(acts[i])
+        steps += 16
+    return steps * num_envs / (time.perf_counter() - t0), t_pool
+
+
+def run(sizes=(1024, 16384), models=("quadrotor", "satellite")) -> list[tuple[str, float, str, str]]:
+    rows = []
+    for model in models:
+        s = single(model)
+        rows.append((f"{model} single env (GyroscopicSafetyLayer, auto reset by hand)", s, "steps/s", "-"))
+        for n in sizes:
+            v, tp = vector(model, n)
+            target = ">= 1000000" if model == "quadrotor" else "-"
+            rows.append((f"{model} vector env, {n:,} envs, 2 cores", v, "env-steps/s", target))
+            rows.append((f"  = x single env; pool of 1,024 scenes generated in {tp:.0f} s (not timed)", v / s, "x",
+                         "-"))
+    return rows
+
+
+def main(argv=None) -> int:
+    from . import _print, machine
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--envs", type=int, action="append")
+    ap.add_argument("--model", action="append", choices=("quadrotor", "satellite"))
+    a = ap.parse_args(argv)
+    print(f"machine: {machine()}; load average {os.getloadavg()[0]:.2f} at start", flush=True)
+    _print(run(tuple(a.envs or (1024, 16384)), tuple(a.model or ("quadrotor", "satellite"))))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

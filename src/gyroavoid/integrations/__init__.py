@@ -1,0 +1,2 @@
+"""Integrations with other frameworks (Gymnasium); they sit above simulation and scenarios, and no
+lower layer imports them."""
