@@ -138,7 +138,7 @@ def _episodes(venv, policy, episodes, seed, hold=50):
     n = venv.num_envs
     quota = -(-episodes // n)
     finished = np.zeros(n, np.int64)
-    out = dict(episodes=0, collision=0, success=0, active_steps=0, brake_steps=0)
+    out = dict(episodes=0, collision=0, success=0, active_steps=0, engage_steps=0)
     k = 0
     while finished.min() < quota:
         if policy == "random":
@@ -151,7 +151,7 @@ def _episodes(venv, policy, episodes, seed, hold=50):
         k += 1
         live = finished < quota
         out["active_steps"] += int((info["safety_active"] & live).sum())
-        out["brake_steps"] += int(((info["safety_brake"] > 0.99) & live).sum())
+        out["engage_steps"] += int(((info["safety_engagement"] > 0.99) & live).sum())
         end = (term | trunc) & live
         out["episodes"] += int(end.sum())
         out["collision"] += int((info["collision"] & end).sum())
@@ -172,7 +172,7 @@ def test_quadrotor_safety_layer_removes_every_collision(policy):
     assert off["active_steps"] == 0
     assert off["collision"] >= (0.2 if policy == "goal" else 0.01) * off["episodes"]
     assert on["collision"] == 0
-    assert on["active_steps"] > 0 and on["brake_steps"] > 0
+    assert on["active_steps"] > 0 and on["engage_steps"] > 0
     if policy == "goal":
         assert on["success"] >= 0.9 * on["episodes"]
 
@@ -195,7 +195,7 @@ def test_safety_wrapper_reports_interventions_per_episode():
         obs, r, term, trunc, info = env.step(g.astype(np.float32))
         total += int(info["safety_active"])
         assert info["safety_interventions"] == total
-        assert 0.0 <= info["safety_brake"] <= 1.0 and 0.0 <= info["safety_weight"] <= 1.0
+        assert 0.0 <= info["safety_engagement"] <= 1.0 and 0.0 <= info["safety_weight"] <= 1.0
         if term or trunc:
             break
     assert info["success"] and not info["collision"] and total > 0

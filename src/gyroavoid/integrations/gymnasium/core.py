@@ -21,10 +21,8 @@ import numpy as np
 from ..._jit import records
 from ...dynamics.actuators import MAX_ACTUATORS
 from ...scenarios.generators import MODEL_SETTINGS, generate
-from ...simulation.broadphase import BROAD_GRID
 from ...control.moving import AXIS_RELATIVE
-from ...simulation.kernel import new_accumulators
-from ...simulation.sensing import MEM_SIZE
+from ...simulation.stepping import WORK_SIZE
 from ...simulation.world import (CSTATE_SIZE, OBSTACLE_DTYPE, VEHICLE_DTYPE, _pack_vehicle, analytic_flags,
                                  broad_phase_margin, environment_arrays, pack_obstacles)
 from . import _kernel as K
@@ -77,6 +75,11 @@ class TaskSettings:
             raise ValueError(f"scene_params: must be a mapping of generator parameters, got {self.scene_params!r}")
         if not isinstance(self.controller, Mapping):
             raise ValueError(f"controller: must be a mapping of ControllerConfig fields, got {self.controller!r}")
+        if self.controller.get("type", "gyroscopic") != "gyroscopic":
+            raise ValueError("controller.type: the environments run the gyroscopic controller (the safety layer "
+                             f"switches its obstacle term), got {self.controller['type']!r}")
+        if "sensor" in self.scene_params:
+            raise ValueError("scene_params.sensor: sensor models are not simulated by the environments' step")
         return self
 
     def with_overrides(self, **kwargs) -> "TaskSettings":
@@ -89,12 +92,15 @@ class TaskSettings:
 
 #: The quadrotor task: Fig. 4's vehicle (vehicles/quadrotor.py) at a 100 Hz controller period, one
 #: period per step, ≤ 1 m/s commands, "exact" derivatives in Algorithm 2 (a step in the command
-#: is a step in f_d; finite differences would turn it into a spike of ḟ_d and ċ, NOTES.md).
-QUADROTOR_TASK = TaskSettings(model="quadrotor", controller={"derivatives": "exact"}, dt=0.01, periods_per_step=1,
+#: is a step in f_d; finite differences would turn it into a spike of ḟ_d and ċ, NOTES.md), and condition
+#: (12) by projection (``desired_velocity = "project"``: only the part of the command against Γẋ is
+#: removed; braking, the paper's rule, stops a goal-seeking command in front of the obstacle).
+QUADROTOR_TASK = TaskSettings(model="quadrotor", controller={"derivatives": "exact", "desired_velocity": "project"},
+                              dt=0.01, periods_per_step=1,
                               max_episode_steps=3000, speed_limit=1.0, goal_radius=0.25)
 #: The satellite task: Fig. 2's vehicle (vehicles/satellite.py), 100 Hz controller, one action
 #: per 0.1 s (10 periods), ≤ 0.4 m/s commands, goal attitude the identity (held by eq. 14).
-SATELLITE_TASK = TaskSettings(model="satellite", dt=0.01, periods_per_step=10, max_episode_steps=1200,
+SATELLITE_TASK = TaskSettings(model="satellite", controller={"desired_velocity": "project"}, dt=0.01, periods_per_step=10, max_episode_steps=1200,
                               speed_limit=0.4, goal_radius=0.3)
 
 
@@ -187,7 +193,7 @@ class Worlds:
         self.pool = ScenePool(self.task, scene_pool, pool_seed, Mo)
         self._kernel = K.step_parallel if parallel else K.step_serial
         self.safety = bool(safety)
-        P = self.P = int(task.periods_per_step)
+        self.P = int(task.periods_per_step)
         U = MAX_ACTUATORS
         self.veh = records(np.zeros(W, VEHICLE_DTYPE))
         self.obs = records(np.zeros(W * Mo, OBSTACLE_DTYPE))
@@ -199,33 +205,24 @@ class Worlds:
         self.cstate = np.zeros((W, CSTATE_SIZE))
         self.radii = np.zeros(W)
         self.margin = np.zeros(W)
-        self.broad = np.full(W, BROAD_GRID, np.int64)
         self.axis = np.full(W, AXIS_RELATIVE, np.int64)
         self.ob_analytic = np.zeros(W * Mo, np.int64)
         self.ob_dist = np.zeros(W * Mo)
         self.ob_normal = np.zeros((W * Mo, 3))
         self.ob_meas = np.zeros(W * Mo, np.int64)
-        self.vv = (np.zeros(W, np.int64), np.zeros(W, np.int64), np.zeros(W, np.int64), np.zeros(W),
-                   np.zeros((W, 3)), np.zeros(2 * W, np.int64), np.zeros(2 * W, np.int64), np.zeros(2 * W),
-                   np.zeros(2 * W, np.int64), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0, np.int64))
         self.coal_ob = np.zeros(W * Mo, np.int64)
-        self.coal_vv = np.zeros(W, np.int64)
-        self.counts = np.zeros(4 * W, np.int64)
-        self.phase = np.zeros(W, np.int64)
         self.env_kind = np.zeros(W, np.int64)
         self.gravity = np.zeros((W, 3))
         self.orbit_rate = np.zeros(W)
-        self.r_count = np.zeros(W, np.int64)
-        self.r_t = np.zeros((W, P))
-        self.r_weight = np.zeros((W, P, 1))
-        z = np.zeros
-        self.r_empty = (z((W, P, 0, 3)), z((W, P, 0, 3)), z((W, P, 0, 3, 3)), z((W, P, 0, 3)), z((W, P, 0)),
-                        z((W, P, 0, U)), z((W, P, 0, 3)), z((W, P, 0, 3)))
-        self.r_lyap = z((W, P, 0))
-        self.r_phase = z((W, P, 0), np.int8)
-        self.acc = new_accumulators(W)
-        self.u_prev = np.zeros((W, U))
-        self.sense_mem = np.zeros((W * Mo, MEM_SIZE))
+        # scratch of simulation.stepping.period_world
+        self.sc_n = np.zeros((W * Mo, 3))
+        self.sc_d = np.zeros(W * Mo)
+        self.sc_vis = np.zeros(W * Mo, np.bool_)
+        self.sc_u = np.zeros((W * Mo, 3))
+        self.u = np.zeros((W, U))
+        self.fb = np.zeros((W, 3))
+        self.tb = np.zeros((W, 3))
+        self.work = np.zeros((W, WORK_SIZE))
         self.scratch = np.zeros((W, 3, 3))
         self.goal = np.zeros((W, 3))
         self.lo = np.full((W, 3), -np.inf)
@@ -238,7 +235,6 @@ class Worlds:
         self.fout = np.zeros((W, K.N_FOUT))
         self.outcome = np.zeros(W, np.int64)
         self.mode = np.zeros(W, np.int64)
-        self._acc0 = new_accumulators(1)[0]
 
     # ------------------------------------------------------------------ safety layer switch
     def set_safety(self, enabled: bool) -> None:
@@ -270,10 +266,7 @@ class Worlds:
         self.det_range[w] = packed["detection_range"]
         self.veh["detection_range"][w] = packed["detection_range"] if self.safety else -np.inf
         self.cstate[w] = 0.0
-        self.acc[w] = self._acc0
-        self.u_prev[w] = 0.0
-        self.sense_mem[w * Mo:(w + 1) * Mo] = 0.0
-        self.phase[w] = 0
+        self.u[w] = 0.0
         self.k[w] = 0
         self.steps[w] = 0
         self.scene_seed[w] = seed
@@ -291,15 +284,11 @@ class Worlds:
     def run(self, action: np.ndarray) -> None:
         """One compiled call over every world, by ``self.mode`` (see _kernel.MODE_*)."""
         t = self.task
-        vv = self.vv
-        r = self.r_empty
         self._kernel(self.mode, action, float(t.speed_limit), self.k, self.veh, self.obs, self.n_obs, self.pos,
-                     self.vel, self.rot, self.omg, self.cstate, self.radii, self.margin, self.broad, self.axis,
-                     self.ob_analytic, self.ob_dist, self.ob_normal, self.ob_meas, vv[0], vv[1], vv[2], vv[3], vv[4],
-                     vv[5], vv[6], vv[7], vv[8], vv[9], vv[10], vv[11], self.coal_ob, self.coal_vv, self.counts,
-                     self.phase, self.env_kind, self.gravity, self.orbit_rate, float(t.dt), int(t.substeps),
-                     self.P, self.r_count, self.r_t, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7],
-                     self.r_weight, self.r_lyap, self.r_phase, self.acc, self.u_prev, self.sense_mem, self.scratch,
-                     self.goal, self.lo, self.hi, float(t.goal_radius), int(t.nearest), float(t.sensing_range),
-                     float(t.reward_progress), float(t.reward_success), float(t.reward_collision),
-                     float(t.reward_bounds), self.obs_out, self.fout, self.outcome)
+                     self.vel, self.rot, self.omg, self.cstate, self.radii, self.margin, self.axis, self.ob_analytic,
+                     self.ob_dist, self.ob_normal, self.ob_meas, self.coal_ob, self.env_kind, self.gravity,
+                     self.orbit_rate, float(t.dt), int(t.substeps), self.P, self.sc_n, self.sc_d, self.sc_vis,
+                     self.sc_u, self.u, self.fb, self.tb, self.work, self.scratch, self.goal, self.lo, self.hi,
+                     float(t.goal_radius), int(t.nearest), float(t.sensing_range), float(t.reward_progress),
+                     float(t.reward_success), float(t.reward_collision), float(t.reward_bounds), self.obs_out,
+                     self.fout, self.outcome)

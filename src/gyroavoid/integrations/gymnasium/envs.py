@@ -35,7 +35,7 @@ steps (quadrotor 3000 = 30 s, satellite 1200 = 120 s), applied by the environmen
 **Info**: ``clearance`` (m), ``goal_distance`` (m), ``collision``, ``success``,
 ``out_of_bounds``, ``scene_seed`` (the generator seed of the episode's scene), ``safety_layer``
 (on/off), ``safety_active`` (the gyroscopic term acted during the step), ``safety_weight`` (its
-largest activation weight in the step, 0…1), ``safety_brake`` (largest share σ of the commanded
+largest activation weight in the step, 0…1), ``safety_engagement`` (largest share σ of the commanded
 velocity that condition (12) removed, 0…1), ``command_speed`` (‖v_cmd‖, m/s).
 
 **Seeding**: ``reset(seed=s)`` seeds the environment's generator, which draws the scene (see
@@ -61,7 +61,7 @@ __all__ = ["AvoidEnv", "AvoidVectorEnv", "QuadrotorAvoidEnv", "SatelliteAvoidEnv
            "SatelliteAvoidVectorEnv"]
 
 INFO_KEYS = ("clearance", "goal_distance", "collision", "success", "out_of_bounds", "scene_seed", "safety_layer",
-             "safety_active", "safety_weight", "safety_brake", "command_speed")
+             "safety_active", "safety_weight", "safety_engagement", "command_speed")
 
 
 def _spaces(task: TaskSettings) -> tuple[spaces.Box, spaces.Box]:
@@ -99,7 +99,7 @@ def _infos(worlds: Worlds) -> dict[str, np.ndarray]:
         "safety_layer": np.full(worlds.W, worlds.safety),
         "safety_active": f[:, K.F_WEIGHT] > 0.0,
         "safety_weight": f[:, K.F_WEIGHT].copy(),
-        "safety_brake": f[:, K.F_BRAKE].copy(),
+        "safety_engagement": f[:, K.F_BRAKE].copy(),
         "command_speed": f[:, K.F_SPEED_CMD].copy(),
     }
 

@@ -11,7 +11,7 @@ environment step: the wrapper therefore switches the environment's controller (`
 reports what it did. With it off the controller is given no obstacle and tracks the command as is.
 
 Per step, ``info`` holds ``safety_layer`` (on/off), ``safety_active`` (Γẋ ≠ 0 during the step),
-``safety_weight`` (largest activation weight, 0…1), ``safety_brake`` (largest share of the
+``safety_weight`` (largest activation weight, 0…1), ``safety_engagement`` (largest share of the
 command removed by condition (12), 0…1) and ``command_speed`` (‖v_cmd‖, m/s); the wrapper adds
 ``safety_interventions``, the number of steps of the episode so far in which the layer acted.
 """
