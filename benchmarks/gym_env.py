@@ -58,8 +58,19 @@ def vector(model: str, num_envs: int, seconds: float = 5.0) -> tuple[float, floa
     return steps * num_envs / (time.perf_counter() - t0), t_pool
 
 
+def batch_reference(n: int = 1024) -> float:
+    """simulate_batch's vehicle-steps/s in the same run (benchmarks/batch.py's scenes, 1 s): the
+    machine's state at the time, to read the figures above against the README's speed table."""
+    from gyroavoid.simulation import simulate_batch
+    from .batch import scenes
+    simulate_batch(scenes(8, 0.1))
+    res = simulate_batch(scenes(n, 1.0), record=("position",))
+    return res.vehicle_steps / res.kernel_time_s
+
+
 def run(sizes=(1024, 16384), models=("quadrotor", "satellite")) -> list[tuple[str, float, str, str]]:
-    rows = []
+    rows = [("reference: simulate_batch, 1,024 quadrotors x 5 obstacles (compiled loop only)", batch_reference(),
+             "veh-steps/s", "(README: 2,149,000 incl. packing)")]
     for model in models:
         s = single(model)
         rows.append((f"{model} single env (GyroscopicSafetyLayer, auto reset by hand)", s, "steps/s", "-"))

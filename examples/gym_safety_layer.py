@@ -24,10 +24,16 @@ import numpy as np
 import gyroavoid.integrations.gymnasium as ga
 
 
-def run(model: str, policy: str, safety: bool, episodes: int, envs: int, seed: int, hold: int,
-        pool: int) -> dict:
+def make(model: str, envs: int, pool: int):
+    """The vector environment (its scene pool is shared by every row that uses it)."""
     cls = ga.QuadrotorAvoidVectorEnv if model == "quadrotor" else ga.SatelliteAvoidVectorEnv
-    venv = ga.GyroscopicSafetyLayerVector(cls(num_envs=envs, scene_pool=pool), enabled=safety)
+    return cls(num_envs=envs, scene_pool=pool)
+
+
+def run(base, policy: str, safety: bool, episodes: int, seed: int, hold: int) -> dict:
+    """Episodes of ``policy`` on ``base`` with the layer on or off; outcome counts."""
+    venv = ga.GyroscopicSafetyLayerVector(base, enabled=safety)
+    envs = venv.num_envs
     obs, _ = venv.reset(seed=seed)
     rng = np.random.default_rng(seed)
     action = rng.uniform(-1.0, 1.0, (envs, 3))
@@ -78,9 +84,10 @@ def main(argv=None) -> int:
     print(f"{a.model}: {a.envs} worlds, seed {a.seed}, scene pool {a.pool}")
     print(f"{'policy':<7} {'layer':<5} {'episodes':>8} {'collided':>9} {'rate':>7} {'success':>8} {'left':>6} "
           f"{'truncated':>9} {'layer acted':>11} {'wall s':>7}")
+    base = make(a.model, a.envs, a.pool)
     for policy in a.policies.split(","):
         for safety in (False, True):
-            c = run(a.model, policy, safety, a.episodes, a.envs, a.seed, a.hold, a.pool)
+            c = run(base, policy, safety, a.episodes, a.seed, a.hold)
             print(f"{policy:<7} {'on' if safety else 'off':<5} {c['episodes']:>8} {c['collision']:>9} "
                   f"{c['collision'] / c['episodes']:>7.2%} {c['success']:>8} {c['out_of_bounds']:>6} "
                   f"{c['truncated']:>9} {c['active_share']:>11.2%} {c['wall_s']:>7.1f}", flush=True)

@@ -99,8 +99,13 @@ QUADROTOR_TASK = TaskSettings(model="quadrotor", controller={"derivatives": "exa
                               dt=0.01, periods_per_step=1,
                               max_episode_steps=3000, speed_limit=1.0, goal_radius=0.25)
 #: The satellite task: Fig. 2's vehicle (vehicles/satellite.py), 100 Hz controller, one action
-#: per 0.1 s (10 periods), ≤ 0.4 m/s commands, goal attitude the identity (held by eq. 14).
-SATELLITE_TASK = TaskSettings(model="satellite", controller={"desired_velocity": "project"}, dt=0.01, periods_per_step=10, max_episode_steps=1200,
+#: per 0.1 s (10 periods), ≤ 0.4 m/s commands, goal attitude the identity (held by eq. 14); condition
+#: (12) by projection and the smooth activation: with the vehicle's on/off switch Γ stays at full
+#: strength whenever the satellite heads towards an obstacle within 2 m, and a goal-seeking command
+#: then circled 0.5–0.9 m short of goals that lie within 2 m of an obstacle (13 of 128 reached the
+#: goal in 120 s; smooth: 60 of 64, no collision in either).
+SATELLITE_TASK = TaskSettings(model="satellite", controller={"desired_velocity": "project", "activation": "smooth"},
+                              dt=0.01, periods_per_step=10, max_episode_steps=1200,
                               speed_limit=0.4, goal_radius=0.3)
 
 
