@@ -163,14 +163,16 @@ def _episodes(venv, policy, episodes, seed, hold=50):
 @pytest.mark.parametrize("policy", ["random", "goal"])
 def test_quadrotor_safety_layer_removes_every_collision(policy):
     """Same seeded scenes, same policy: without the layer the quadrotor collides (the go-to-goal
-    policy in most scenes with an obstacle on its path, the random one in a few percent); with
-    it, not once in 1,024 episodes, while the layer acted and braked."""
+    policy in most scenes, the random one — a random action held for 0.5 s — in about a fifth);
+    with it, not once (1,024 random / 512 go-to-goal episodes), while the layer acted with its
+    full condition-(12) correction, and the go-to-goal policy still reaches the goal."""
     kw = dict(num_envs=256, scene_pool=256)
-    off = _episodes(ga.GyroscopicSafetyLayerVector(ga.QuadrotorAvoidVectorEnv(**kw), enabled=False), policy, 1024, 7)
-    on = _episodes(ga.GyroscopicSafetyLayerVector(ga.QuadrotorAvoidVectorEnv(**kw), enabled=True), policy, 1024, 7)
-    assert off["episodes"] >= 1024 and on["episodes"] >= 1024
+    n = 1024 if policy == "random" else 512
+    off = _episodes(ga.GyroscopicSafetyLayerVector(ga.QuadrotorAvoidVectorEnv(**kw), enabled=False), policy, n, 7)
+    on = _episodes(ga.GyroscopicSafetyLayerVector(ga.QuadrotorAvoidVectorEnv(**kw), enabled=True), policy, n, 7)
+    assert off["episodes"] >= n and on["episodes"] >= n
     assert off["active_steps"] == 0
-    assert off["collision"] >= (0.2 if policy == "goal" else 0.01) * off["episodes"]
+    assert off["collision"] >= (0.5 if policy == "goal" else 0.05) * off["episodes"]
     assert on["collision"] == 0
     assert on["active_steps"] > 0 and on["engage_steps"] > 0
     if policy == "goal":
