@@ -239,3 +239,31 @@ def test_observation_lists_the_nearest_obstacles_in_order():
     assert np.all(np.diff(d) >= 0) and abs(d[0] - info["clearance"]) < 1e-6
     np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-6)
     assert K.F_REWARD == 0
+
+
+_PLAIN = """
+import sys, numpy as np
+import gyroavoid.integrations.gymnasium as ga
+cls = ga.QuadrotorAvoidEnv if sys.argv[1] == "quadrotor" else ga.SatelliteAvoidEnv
+env = ga.GyroscopicSafetyLayer(cls(scene_pool=1))
+obs, _ = env.reset(seed=0)
+rows = [obs]
+for a in np.random.default_rng(0).uniform(-1, 1, (40, 3)).astype(np.float32):
+    obs, *_ = env.step(a)
+    rows.append(obs)
+np.save(sys.argv[2], np.array(rows))
+"""
+
+
+@pytest.mark.parametrize("model", ["quadrotor", "satellite"])
+def test_uncompiled_env_equals_compiled(tmp_path, model):
+    """The environment's step run as plain Python (NUMBA_DISABLE_JIT=1) gives the compiled
+    observations (float32) for 40 steps with the safety layer on."""
+    import os
+    import subprocess
+    import sys
+    out = tmp_path / "plain.npy"
+    subprocess.run([sys.executable, "-c", _PLAIN, model, str(out)], check=True,
+                   env=dict(os.environ, NUMBA_DISABLE_JIT="1"), timeout=600)
+    subprocess.run([sys.executable, "-c", _PLAIN, model, str(tmp_path / "jit.npy")], check=True, timeout=600)
+    np.testing.assert_allclose(np.load(out), np.load(tmp_path / "jit.npy"), atol=1e-6, rtol=0)
