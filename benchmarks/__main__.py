@@ -38,6 +38,13 @@ def main(argv=None) -> int:
     _print(animation.run())
     # fleet scaling (benchmarks/fleet.py): steps/s and cost per vehicle-step for 7 … 200 vehicles
     _print(fleet.run(), label="")
+    try:
+        import gymnasium  # noqa: F401  (the "gym" extra)
+    except ImportError:
+        print("gymnasium environments: skipped (pip install \".[gym]\")")
+    else:
+        from . import gym_env
+        _print(gym_env.run())
     return 0
 
 
