@@ -78,15 +78,24 @@ class TaskSettings:
         if self.controller.get("type", "gyroscopic") != "gyroscopic":
             raise ValueError("controller.type: the environments run the gyroscopic controller (the safety layer "
                              f"switches its obstacle term), got {self.controller['type']!r}")
-        if "sensor" in self.scene_params:
-            raise ValueError("scene_params.sensor: sensor models are not simulated by the environments' step")
+        for key in ("sensor", "dt"):
+            if key in self.scene_params:
+                raise ValueError(f"scene_params.{key}: " + ("sensor models are not simulated by the environments' "
+                                                            "step" if key == "sensor" else "set the task's dt instead"))
         return self
 
     def with_overrides(self, **kwargs) -> "TaskSettings":
-        known = {f.name for f in fields(self)}
+        """A copy with ``kwargs`` set; ``scene_params`` and ``controller`` are merged into the
+        current mappings (so ``scene_params={"count": 5}`` keeps the other generator settings)."""
+        known = {f.name for f in fields(self)} - {"model"}
         for k in kwargs:
             if k not in known:
-                raise ValueError(f"{k}: unknown setting; known: {', '.join(sorted(known - {'model'}))}")
+                raise ValueError(f"{k}: unknown setting; known: {', '.join(sorted(known))}")
+        for k in ("scene_params", "controller"):
+            if k in kwargs:
+                if not isinstance(kwargs[k], Mapping):
+                    raise ValueError(f"{k}: must be a mapping, got {kwargs[k]!r}")
+                kwargs[k] = {**getattr(self, k), **kwargs[k]}
         return replace(self, **kwargs).validated()
 
 
@@ -153,7 +162,7 @@ class ScenePool:
     def scenario(self, seed: int):
         t = self.task
         params = dict(t.scene_params)
-        params.setdefault("dt", t.dt)
+        params["dt"] = t.dt          # the controller period is the task's
         return generate(t.scene, seed, t.model, dict(t.controller), **params)
 
     def pack(self, seed: int) -> dict:
