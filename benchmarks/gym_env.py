@@ -5,7 +5,8 @@
 
 An env-step is one ``step`` of one environment (quadrotor: one 10 ms controller period; satellite:
 ten). Random actions, safety layer on, auto-reset included (scenes drawn from a pool that is
-generated before the clock starts; its generation time is printed apart).
+generated before the clock starts; its generation time is printed apart). The first line is
+simulate_batch measured in the same run: the machine's speed at the time (the machine is shared).
 """
 from __future__ import annotations
 
@@ -37,12 +38,18 @@ def single(model: str, seconds: float = 3.0) -> float:
     return n / (time.perf_counter() - t0)
 
 
+_PACKED: dict[str, dict] = {}   # model → the pool's packed scenes, shared by the sizes (same task, same scenes)
+POOL = 256
+
+
 def vector(model: str, num_envs: int, seconds: float = 5.0) -> tuple[float, float]:
     import gyroavoid.integrations.gymnasium as ga
     cls = ga.QuadrotorAvoidVectorEnv if model == "quadrotor" else ga.SatelliteAvoidVectorEnv
-    venv = ga.GyroscopicSafetyLayerVector(cls(num_envs=num_envs, scene_pool=1024))
+    venv = ga.GyroscopicSafetyLayerVector(cls(num_envs=num_envs, scene_pool=POOL))
+    pool = venv.unwrapped._worlds.pool
+    pool._packed = _PACKED.setdefault(model, {})
     t0 = time.perf_counter()
-    venv.unwrapped._worlds.pool.warm()
+    pool.warm()
     t_pool = time.perf_counter() - t0
     venv.reset(seed=0)
     rng = np.random.default_rng(0)
@@ -78,8 +85,8 @@ def run(sizes=(1024, 16384), models=("quadrotor", "satellite")) -> list[tuple[st
             v, tp = vector(model, n)
             target = ">= 1000000" if model == "quadrotor" else "-"
             rows.append((f"{model} vector env, {n:,} envs, 2 cores", v, "env-steps/s", target))
-            rows.append((f"  = x single env; pool of 1,024 scenes generated in {tp:.0f} s (not timed)", v / s, "x",
-                         "-"))
+            rows.append((f"  = x single env (pool of {POOL} scenes, generated in {tp:.0f} s, not timed)", v / s,
+                         "x", "-"))
     return rows
 
 
