@@ -91,7 +91,7 @@ def run(sizes=(1024, 16384), models=("quadrotor", "satellite")) -> list[tuple[st
 
 
 def main(argv=None) -> int:
-    from . import _print, machine
+    from .__main__ import _print, machine
     ap = argparse.ArgumentParser()
     ap.add_argument("--envs", type=int, action="append")
     ap.add_argument("--model", action="append", choices=("quadrotor", "satellite"))
