@@ -35,8 +35,8 @@ steps (quadrotor 3000 = 30 s, satellite 1200 = 120 s), applied by the environmen
 **Info**: ``clearance`` (m), ``goal_distance`` (m), ``collision``, ``success``,
 ``out_of_bounds``, ``scene_seed`` (the generator seed of the episode's scene), ``safety_layer``
 (on/off), ``safety_active`` (the gyroscopic term acted during the step), ``safety_weight`` (its
-largest activation weight in the step, 0…1), ``safety_engagement`` (largest share σ of the commanded
-velocity that condition (12) removed, 0…1), ``command_speed`` (‖v_cmd‖, m/s).
+largest activation weight in the step, 0…1), ``safety_engagement`` (largest σ(w) of condition
+(12) in the step, 0…1: the share of the part of the command against Γẋ that was removed), ``command_speed`` (‖v_cmd‖, m/s).
 
 **Seeding**: ``reset(seed=s)`` seeds the environment's generator, which draws the scene (see
 :mod:`.core`: a pool of generated scenes by default for the vector environments, a fresh one per

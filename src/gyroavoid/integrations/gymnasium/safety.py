@@ -3,7 +3,8 @@
 The policy's velocity command is the reference of the vehicle's stabilising law (eq. 6/19); with
 the layer on, the same compiled controller adds the gyroscopic term Γ(s)ẋ of eqs. (7)–(8) for every
 obstacle within its detection range and makes the commanded ẋ_d admissible for condition (12)
-(it brakes the command by σ(w) while avoidance is active: :func:`~gyroavoid.control.gyroscopic.engagement`).
+(the environments' default rule removes the part of the command against Γẋ, by the share σ(w) of
+:func:`~gyroavoid.control.gyroscopic.engagement`).
 Γẋ does no work (ẋᵀΓẋ = 0), so the layer turns the vehicle around obstacles without adding energy.
 
 The layer has to act at every controller period, inside the compiled loop, not once per
@@ -11,9 +12,10 @@ environment step: the wrapper therefore switches the environment's controller (`
 reports what it did. With it off the controller is given no obstacle and tracks the command as is.
 
 Per step, ``info`` holds ``safety_layer`` (on/off), ``safety_active`` (Γẋ ≠ 0 during the step),
-``safety_weight`` (largest activation weight, 0…1), ``safety_engagement`` (largest share of the
-command removed by condition (12), 0…1) and ``command_speed`` (‖v_cmd‖, m/s); the wrapper adds
-``safety_interventions``, the number of steps of the episode so far in which the layer acted.
+``safety_weight`` (largest activation weight, 0…1), ``safety_engagement`` (largest σ(w) of
+condition (12), 0…1: the share of the conflicting part of the command removed) and
+``command_speed`` (‖v_cmd‖, m/s); the wrapper adds ``safety_interventions``, the number of steps
+of the episode so far in which the layer acted.
 """
 from __future__ import annotations
 
