@@ -16,40 +16,72 @@ import numba
 __all__ = ["jit", "hot", "jit_parallel", "prange", "JIT_DISABLED", "records"]
 
 
-def _drop_stale_caches() -> None:
-    """Delete numba's on-disk caches when any source file of the package changed.
+#: the parts of the package compiled code can depend on (kernels live in the first four; they may
+#: read constants of vehicles/ and of the top-level modules). The CLI, scenarios, campaign and
+#: visualisation layers sit below the simulation and cannot be imported by a kernel.
+_KERNEL_SOURCES_EXCLUDED = ("scenarios", "campaign", "visualization", "integrations", "cli.py")
+
+
+def source_digest(root: Path | None = None) -> str:
+    """SHA-256 of every source file compiled code can depend on (names and contents, ~1 ms)."""
+    root = Path(__file__).resolve().parent if root is None else root
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root)
+        if rel.parts[0] in _KERNEL_SOURCES_EXCLUDED:
+            continue
+        digest.update(rel.as_posix().encode() + b"\0")
+        digest.update(path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def _install_cache_key() -> None:
+    """Key numba's on-disk cache of every gyroavoid function on :func:`source_digest`.
 
     numba invalidates a cached function only when its own file changes, not when a function
-    it calls (in another module) does; a stale kernel would silently run old code. A hash of
-    every source file of the layers kernels live in (geometry, dynamics, control, simulation:
-    kernels and the constants they compile in), kept beside the caches, catches that (~1 ms).
+    it calls in another module does: a stale kernel would silently run old code. Each of
+    numba's cache locators (the package's ``__pycache__``, ``NUMBA_CACHE_DIR``, the user-wide
+    cache) is wrapped for the files of this package so that its source stamp also holds the
+    digest of all the package sources: any change anywhere makes numba treat every cached
+    gyroavoid function as stale and compile it again (tests/test_jit_cache.py).
     """
+    from numba.core import caching
+
     root = Path(__file__).resolve().parent
     try:
-        digest = hashlib.sha256()
-        for path in sorted(root.rglob("*.py")):
-            rel = path.relative_to(root).parts
-            if rel[0] not in ("geometry", "dynamics", "control", "simulation", "_jit.py"):
-                continue
-            text = path.read_bytes()
-            digest.update(path.relative_to(root).as_posix().encode())
-            digest.update(text)
-        stamp = root / "__pycache__" / "numba-source.sha256"
-        current = digest.hexdigest()
-        if stamp.exists() and stamp.read_text() == current:
-            return
-        for cache in root.rglob("__pycache__/*.nb[ic]"):
-            cache.unlink(missing_ok=True)
-        stamp.parent.mkdir(exist_ok=True)
-        stamp.write_text(current)
-    except OSError:  # read-only install: numba then caches in its user directory
-        pass
+        digest = source_digest(root)
+    except OSError:   # pragma: no cover - unreadable sources: numba's own stamps only
+        return
+    prefix = str(root) + os.sep
+
+    def keyed(base):
+        class Keyed(base):
+            @classmethod
+            def from_function(cls, py_func, py_file):
+                if not os.path.abspath(py_file).startswith(prefix):
+                    return None
+                return super().from_function(py_func, py_file)
+
+            def get_source_stamp(self):
+                return ("gyroavoid-sources", digest, super().get_source_stamp())
+
+        Keyed.__name__ = Keyed.__qualname__ = f"Gyroavoid{base.__name__.lstrip('_')}"
+        return Keyed
+
+    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl")
+    if getattr(impl, "_gyroavoid_keyed", None) == digest:
+        return
+    bases = [c for c in impl._locator_classes if not c.__name__.startswith("Gyroavoid")]
+    wrapped = [keyed(c) for c in bases
+               if issubclass(c, getattr(caching, "_SourceFileBackedLocatorMixin", ()))]
+    impl._locator_classes = wrapped + bases
+    impl._gyroavoid_keyed = digest
 
 
 JIT_DISABLED = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
 
 if not JIT_DISABLED:
-    _drop_stale_caches()
+    _install_cache_key()
 
 
 def records(a):

@@ -12,9 +12,13 @@
     gyroavoid --version
 
 Exit codes: 0 when the command completed (a run that collides has completed: a collision
-is a result), 1 when results could not be written, 2 for bad input (usage, scenario
-file, scenario values). Bad input is reported as one line ``gyroavoid: error: ...`` on
-stderr, before anything is written. Internal errors keep their traceback.
+is a result), 1 when results could not be written (the earlier results are left as they
+were), 2 for bad input (usage, scenario file, scenario values, saved run folders, campaign
+specs and databases, work limits), 3 when a run's state became non-finite (the run stopped;
+what it recorded before is saved), 130 when interrupted. Every error is one line
+``gyroavoid: error: ...`` on stderr; bad input is reported before anything is written.
+Outputs are written to a fresh folder beside ``--out`` and moved into place when complete
+(:mod:`gyroavoid.outputs`); work limits are in :mod:`gyroavoid.limits`.
 
 Each subcommand is one ``_cmd_<name>(args) -> int`` function registered in
 :func:`build_parser`; set-up problems are raised as :class:`UsageError`.
@@ -22,6 +26,7 @@ Each subcommand is one ``_cmd_<name>(args) -> int`` function registered in
 from __future__ import annotations
 
 import argparse
+import sqlite3
 import sys
 from pathlib import Path
 
@@ -31,6 +36,7 @@ PROG = "gyroavoid"
 EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_USAGE = 2
+EXIT_DIVERGED = 3
 
 
 class UsageError(Exception):
@@ -68,9 +74,7 @@ def _setup_run(args):
         raise UsageError(f"{prefix}{err}") from err
     except ValueError as err:   # a library check the loader does not wrap (includes AllocationError)
         raise UsageError(f"{args.scenario}: {_one_line(err)}") from err
-    out = Path(args.out) if args.out is not None else Path("runs") / scenario.name
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out: {out} exists and is not a directory")
+    out = _output_target(args.out if args.out is not None else Path("runs") / scenario.name, "run")
     try:
         # The packing the simulator does first: any remaining set-up problem shows here.
         from .simulation.world import pack_world
@@ -78,6 +82,22 @@ def _setup_run(args):
     except (AllocationError, ValueError) as err:
         raise UsageError(f"{args.scenario}: {_one_line(err)}") from err
     return scenario, out
+
+
+def _output_target(out, kind: str, option: str = "--out") -> Path:
+    from .outputs import OutputError, check_target
+    try:
+        return check_target(out, kind, option)
+    except OutputError as err:
+        raise UsageError(str(err)) from None
+
+
+def _shown(out) -> str:
+    """A folder as the user named it (relative to the working directory when below it)."""
+    try:
+        return str(Path(out).relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(out)
 
 
 def _summary_lines(result, out: Path) -> list[str]:
@@ -92,7 +112,6 @@ def _summary_lines(result, out: Path) -> list[str]:
 
 def _write_figure(result, figure: Path, enabled: bool) -> None:
     """Draw ``figure`` (lazy import: matplotlib is slow to load). Raises OSError on write errors."""
-    figure.unlink(missing_ok=True)   # never leave an earlier run's figure beside new results
     if not enabled:
         return
     try:
@@ -138,26 +157,55 @@ def _optional_viz(what: str):
         return None
 
 
+#: the replay page of a scene with more obstacles than this draws the nearest ones only
+REPLAY_MAX_OBSTACLES = 2000
+
+
+def _bounded_for_replay(run):
+    """``run`` with at most REPLAY_MAX_OBSTACLES obstacles (those nearest to any vehicle's path),
+    so that the replay page of a huge scene has a bounded size; and a note, or None."""
+    import dataclasses
+
+    import numpy as np
+    scene = run.scenario
+    obs = tuple(getattr(scene, "obstacles", ()))
+    if len(obs) <= REPLAY_MAX_OBSTACLES:
+        return run, None
+    path = run.position.reshape(-1, 3)[:: max(1, run.position.reshape(-1, 3).shape[0] // 2000)]
+    centres = np.array([o.position for o in obs], float)
+    near = np.full(len(obs), np.inf)
+    for k in range(0, len(path), 64):
+        d = np.linalg.norm(centres[:, None, :] - path[None, k:k + 64, :], axis=2).min(axis=1)
+        near = np.minimum(near, d)
+    keep = np.sort(np.argsort(near, kind="stable")[:REPLAY_MAX_OBSTACLES])
+    from .simulation.scene_io import as_scene
+    sc = as_scene(scene)
+    sc = dataclasses.replace(sc, obstacles=tuple(sc.obstacles[i] for i in keep))
+    return dataclasses.replace(run, scenario=sc), (f"replay: {len(obs)} obstacles, the {REPLAY_MAX_OBSTACLES} "
+                                                   "nearest to the paths drawn")
+
+
 def _write_views(run, out: Path, *, figure: bool, replay: bool, animate: str | None,
-                 speed: float = 1.0, fps: float = 20.0) -> list[str]:
-    """Figure, replay page and animation of ``run`` into ``out``; stale ones are removed.
-    Returns lines describing what was written. Raises OSError on write errors."""
+                 speed: float = 1.0, fps: float = 20.0, shown: Path | None = None) -> list[str]:
+    """Figure, replay page and animation of ``run`` into the (fresh) folder ``out``; ``shown``:
+    the folder named in the returned lines (where the files will be). Raises OSError on write errors."""
     lines = []
+    shown = out if shown is None else shown
     _write_figure(run, out / "figure.png", figure)
-    (out / "replay.html").unlink(missing_ok=True)
     if replay:
         mod = _optional_viz("replay")
         if mod is not None:
-            path = mod.save_replay(run, out / "replay.html")
-            lines.append(f"replay: {path} ({path.stat().st_size / 1e6:.1f} MB)")
-    for name in ANIMATION_FILES:
-        (out / name).unlink(missing_ok=True)
+            bounded, note = _bounded_for_replay(run)
+            path = mod.save_replay(bounded, out / "replay.html")
+            lines.append(f"replay: {_shown(shown / path.name)} ({path.stat().st_size / 1e6:.1f} MB)")
+            if note:
+                lines.append(note)
     if animate:
         mod = _optional_viz("animation")
         if mod is not None:
             info = mod.save_animation(run, out / f"animation.{animate}", fps=fps, speed=speed, fmt=animate)
-            lines.append(f"animation: {info.path} ({info.frames} frames at {info.fps:g} fps, "
-                         f"x{info.speed:g} speed, {info.render_seconds:.1f} s to render)")
+            lines.append(f"animation: {_shown(shown / Path(info.path).name)} ({info.frames} frames at "
+                         f"{info.fps:g} fps, x{info.speed:g} speed, {info.render_seconds:.1f} s to render)")
     return lines
 
 
@@ -170,20 +218,31 @@ def _saved_views(result, out: Path):
 def _cmd_run(args) -> int:
     _check_animation_args(args)
     scenario, out = _setup_run(args)
+    from .outputs import staged_folder
     from .simulation import simulate
+    from .simulation.scene_io import RunLoadError
 
     result = simulate(scenario)
+    shown = _shown(out)
     try:
-        result.save(out)
-        views = _write_views(_saved_views(result, out), out, figure=not args.no_figure, replay=not args.no_replay,
-                             animate=args.animation_format if args.animate else None, speed=args.speed,
-                             fps=args.fps)
-    except OSError as err:
-        print(f"{PROG}: error: cannot write results to {out}: {_one_line(err)}", file=sys.stderr)
+        with staged_folder(out, "run", {"scenario": scenario.name}) as stage:
+            result.save(stage)
+            views = _write_views(_saved_views(result, stage), stage, figure=not args.no_figure,
+                                 replay=not args.no_replay, animate=args.animation_format if args.animate else None,
+                                 speed=args.speed, fps=args.fps, shown=out)
+    except (OSError, RunLoadError) as err:
+        print(f"{PROG}: error: cannot write results to {shown}: {_one_line(err)}; nothing there was changed",
+              file=sys.stderr)
         return EXIT_FAILURE
-    lines = _summary_lines(result, out)
+    lines = _summary_lines(result, shown)
     for line in lines[:-1] + views + lines[-1:]:
         print(line)
+    div = result.metrics.get("diverged")
+    if div:
+        print(f"{PROG}: error: the state of vehicle {div['vehicle']!r} became non-finite at t = {div['time_s']:.6g} s; "
+              f"the run stopped there and its {div['samples_kept']} samples before are saved in {shown}",
+              file=sys.stderr)
+        return EXIT_DIVERGED
     return EXIT_OK
 
 
@@ -198,17 +257,20 @@ def _load_saved(directory: str):
 
 
 def _cmd_show(args) -> int:
+    from .outputs import staged_files
     _check_animation_args(args)
     run = _load_saved(args.dir)
     out = Path(args.dir)
     animate = args.format if args.animate else None
     if animate is None:   # re-render an animation the directory already has, in its format
-        animate = next((n.rsplit(".", 1)[1] for n in ANIMATION_FILES if (out / n).exists()), None)
+        animate = next((n.rsplit(".", 1)[1] for n in ANIMATION_FILES if (out / n).is_file()), None)
     try:
-        views = _write_views(run, out, figure=not args.no_figure, replay=not args.no_replay, animate=animate,
-                             speed=args.speed, fps=args.fps)
+        with staged_files(out, "run") as stage:
+            views = _write_views(run, stage, figure=not args.no_figure, replay=not args.no_replay, animate=animate,
+                                 speed=args.speed, fps=args.fps, shown=out)
     except OSError as err:
-        print(f"{PROG}: error: cannot write to {out}: {_one_line(err)}", file=sys.stderr)
+        print(f"{PROG}: error: cannot write to {out}: {_one_line(err)}; the files there are unchanged",
+              file=sys.stderr)
         return EXIT_FAILURE
     if not args.no_figure and (out / "figure.png").exists():
         print(f"figure: {out / 'figure.png'}")
@@ -218,6 +280,7 @@ def _cmd_show(args) -> int:
 
 
 def _cmd_animate(args) -> int:
+    from .outputs import staged_files
     _check_animation_args(args)
     run = _load_saved(args.dir)
     out = Path(args.dir)
@@ -225,15 +288,15 @@ def _cmd_animate(args) -> int:
     if mod is None:
         return EXIT_FAILURE
     try:
-        for name in ANIMATION_FILES:
-            (out / name).unlink(missing_ok=True)
-        info = mod.save_animation(run, out / f"animation.{args.format}", fps=args.fps, speed=args.speed,
-                                  fmt=args.format)
+        with staged_files(out, "run") as stage:
+            info = mod.save_animation(run, stage / f"animation.{args.format}", fps=args.fps, speed=args.speed,
+                                      fmt=args.format)
     except OSError as err:
-        print(f"{PROG}: error: cannot write to {out}: {_one_line(err)}", file=sys.stderr)
+        print(f"{PROG}: error: cannot write to {out}: {_one_line(err)}; the earlier animation (if any) is unchanged",
+              file=sys.stderr)
         return EXIT_FAILURE
-    print(f"animation: {info.path} ({info.frames} frames at {info.fps:g} fps, x{info.speed:g} speed, "
-          f"{info.render_seconds:.1f} s to render)")
+    print(f"animation: {out / Path(info.path).name} ({info.frames} frames at {info.fps:g} fps, x{info.speed:g} "
+          f"speed, {info.render_seconds:.1f} s to render)")
     return EXIT_OK
 
 
@@ -373,9 +436,12 @@ def _cmd_campaign(args) -> int:
     except ScenarioError as err:
         prefix = f"{err.source}: " if err.source else ""
         raise UsageError(f"{prefix}{err}") from err
+    if args.db is not None and not str(args.db).strip():
+        raise UsageError("--db: must be a file path, got an empty string")
     db = Path(args.db) if args.db else Path("campaigns") / f"{spec.name}.sqlite"
-    if db.exists() and not db.is_file():
-        raise UsageError(f"--db: {db} exists and is not a file")
+    _check_db(db, "--db", must_exist=False)
+    if args.scheduler is not None:
+        _check_scheduler(args.scheduler)
     try:
         db.parent.mkdir(parents=True, exist_ok=True)
     except OSError as err:
@@ -395,6 +461,9 @@ def _cmd_campaign(args) -> int:
     except RuntimeError as err:
         print(f"{PROG}: error: {_one_line(err)}", file=sys.stderr)
         return EXIT_FAILURE
+    except (sqlite3.DatabaseError, OSError) as err:
+        print(f"{PROG}: error: {db}: {_one_line(err)}", file=sys.stderr)
+        return EXIT_FAILURE
     st = ", ".join(f"{k} {v}" for k, v in sorted(summary.statuses.items()))
     rate = f" ({summary.runs_per_second:.2f} runs/s)" if summary.completed else ""
     print(f"campaign {spec.name}: {summary.completed} runs done in {summary.wall_time_s:.1f} s{rate}, "
@@ -403,25 +472,65 @@ def _cmd_campaign(args) -> int:
     return EXIT_OK
 
 
+def _check_db(db: Path, what: str, must_exist: bool) -> None:
+    """A campaign database path: absent (when allowed), or a regular file holding a readable
+    campaign database. Raises UsageError in one line; opens nothing for writing."""
+    import os
+    import stat
+    try:
+        st = os.stat(db)
+    except FileNotFoundError:
+        if must_exist:
+            raise UsageError(f"{db}: no such database") from None
+        return
+    except OSError as err:
+        raise UsageError(f"{what}: {db}: {err.strerror or err}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise UsageError(f"{what}: {db} exists and is not a regular file")
+    if st.st_size == 0 and not must_exist:
+        return
+    from .campaign.storage import check_campaign_db
+    problem = check_campaign_db(db)
+    if problem:
+        raise UsageError(f"{db}: {problem}")
+
+
+def _check_scheduler(address: str, timeout: float = 3.0) -> None:
+    """Refuse, within ``timeout`` seconds, a scheduler address where nothing listens."""
+    import socket
+    from urllib.parse import urlsplit
+    try:
+        u = urlsplit(address)
+        host, port = u.hostname, u.port
+    except ValueError as err:
+        raise UsageError(f"--scheduler: {_one_line(err)}") from None
+    if not host or port is None:
+        raise UsageError(f"--scheduler: expected tcp://HOST:PORT, got {address!r}")
+    try:
+        socket.create_connection((host, port), timeout=timeout).close()
+    except OSError as err:
+        raise UsageError(f"--scheduler: nothing answers at {host}:{port} within {timeout:g} s "
+                         f"({_one_line(err.strerror or err)})") from None
+
+
 def _cmd_report(args) -> int:
     from .campaign.report import write_report
-    from .campaign.storage import is_campaign_db
+    from .outputs import staged_folder
 
     db = Path(args.db)
-    if not db.is_file():
-        raise UsageError(f"{db}: no such database")
-    if not is_campaign_db(db):
-        raise UsageError(f"{db}: not a campaign database (no runs table)")
-    out = Path(args.out) if args.out else db.with_name(db.stem + "-report")
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out: {out} exists and is not a directory")
+    _check_db(db, "DB", must_exist=True)
+    out = _output_target(args.out if args.out is not None else db.with_name(db.stem + "-report"), "report")
     try:
-        md, files = write_report(db, out)
+        with staged_folder(out, "report", {"database": str(db)}) as stage:
+            md, files = write_report(db, stage)
+    except sqlite3.DatabaseError as err:
+        raise UsageError(f"{db}: cannot read the database ({_one_line(err)})") from None
     except OSError as err:
-        print(f"{PROG}: error: cannot write the report to {out}: {_one_line(err)}", file=sys.stderr)
+        print(f"{PROG}: error: cannot write the report to {_shown(out)}: {_one_line(err)}; nothing there was changed",
+              file=sys.stderr)
         return EXIT_FAILURE
     print(md)
-    print(f"report: {', '.join(str(f) for f in files)}")
+    print(f"report: {', '.join(_shown(out / Path(f).name) for f in files)}")
     return EXIT_OK
 
 
@@ -521,6 +630,13 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
+    except Exception as err:   # a bug, not bad input: still one line (GYROAVOID_TRACEBACK=1 shows where)
+        import os
+        if os.environ.get("GYROAVOID_TRACEBACK"):
+            raise
+        print(f"{PROG}: internal error: {type(err).__name__}: {_one_line(err)[:500]} "
+              "(set GYROAVOID_TRACEBACK=1 to see where; please report it)", file=sys.stderr)
+        return EXIT_FAILURE
 
 
 if __name__ == "__main__":

@@ -82,6 +82,7 @@ import itertools
 import json
 import math
 import os
+import re
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -104,7 +105,8 @@ _ENTRY_TABLES = VEHICLE_TABLES + ("controller",)
 _RUN_KEYS = ("duration", "dt")
 _STATUS_KEYS = ("stuck_speed", "stuck_window")
 _RANDOM_KINDS = ("uniform", "int_uniform", "choice")
-MAX_RUNS = 5_000_000
+MAX_RUNS = 200_000   # default of the campaign_runs limit (GYROAVOID_MAX_RUNS, gyroavoid.limits)
+_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 # expressions: what each group may refer to (groups are resolved in this order)
 _EXPR_SCOPE = {"scene": (), "params": ("scene",), "controller": ("scene", "params"),
                "sensor": ("scene", "params", "controller"),
@@ -265,10 +267,17 @@ def _axis(v, path, group=None):
 def _compile_expr(src: str, group: str, path: str):
     """Parse ``src`` and check it uses only numbers, arithmetic, the allowed functions, ``seed``
     and ``<group>.<field>`` references to groups resolved before ``group``."""
+    from ..limits import MAX_EXPR_CHARS, MAX_EXPR_NODES
+    if len(src) > MAX_EXPR_CHARS:
+        raise _err(f"expr: {len(src)} characters, limit {MAX_EXPR_CHARS}", path)
     try:
         tree = ast.parse(src.strip(), mode="eval")
-    except SyntaxError as err:
-        raise _err(f"expr {src!r}: invalid syntax ({err.msg})", path) from None
+    except (SyntaxError, ValueError, RecursionError, MemoryError) as err:
+        raise _err(f"expr {src[:60]!r}: invalid syntax ({getattr(err, 'msg', None) or type(err).__name__})",
+                   path) from None
+    nodes = sum(1 for _ in ast.walk(tree))
+    if nodes > MAX_EXPR_NODES:
+        raise _err(f"expr: {nodes} syntax nodes, limit {MAX_EXPR_NODES}", path)
     scope = _EXPR_SCOPE[group]
     ops = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow, ast.USub, ast.UAdd)
     for node in ast.walk(tree):
@@ -345,18 +354,22 @@ def _eval_expr(src: str, tree, ctx: Mapping[str, Any], path: str):
             return a * b
         if isinstance(op, ast.Div):
             return a / b
-        return a ** b
+        if isinstance(a, int) and isinstance(b, int) and 0 <= b <= 64:
+            return a ** b
+        return float(a) ** float(b)    # OverflowError (an error line) instead of a huge integer
 
     def num(x):
         if isinstance(x, bool) or not isinstance(x, (int, float)):
             raise _err(f"expr {src!r}: {x!r} is not a number", path)
+        if isinstance(x, int) and abs(x) > 2**63:
+            return float(x)            # bounded integers only; float() raises OverflowError beyond 1e308
         return x
 
     try:
         out = num(ev(tree))
     except ScenarioError:
         raise
-    except (ArithmeticError, ValueError, TypeError) as err:
+    except (ArithmeticError, ValueError, TypeError, RecursionError) as err:
         raise _err(f"expr {src!r}: {type(err).__name__}: {err}", path) from None
     if isinstance(out, complex) or not math.isfinite(out):
         raise _err(f"expr {src!r}: gives {out!r}, not a finite number", path)
@@ -415,9 +428,14 @@ def _finish(values: dict, axes: dict[str, tuple], ctx: dict, group: str, origins
 def _seeds(v, path="seeds") -> list[int]:
     if isinstance(v, bool):
         raise _err("must be a count, an array of integers or { start, count }", path)
+    from ..limits import LimitError, check
     if isinstance(v, int):
         if v < 1:
             raise _err(f"must be >= 1, got {v}", path)
+        try:
+            check("campaign_runs", v, "seeds")
+        except LimitError as err:
+            raise _err(f"{err} (one run per seed at least)", path) from None
         return list(range(v))
     if isinstance(v, list):
         if not v or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in v):
@@ -432,6 +450,10 @@ def _seeds(v, path="seeds") -> list[int]:
             raise _err("must be an integer >= 0", f"{path}.start")
         if not (isinstance(count, int) and not isinstance(count, bool) and count >= 1):
             raise _err("must be an integer >= 1", f"{path}.count")
+        try:
+            check("campaign_runs", count, "seeds")
+        except LimitError as err:
+            raise _err(f"{err} (one run per seed at least)", f"{path}.count") from None
         return list(range(start, start + count))
     raise _err("must be a count, an array of integers or { start = ..., count = ... }", path)
 
@@ -534,6 +556,9 @@ def _campaign(data, source):
     name = data.get("name")
     if not isinstance(name, str) or not name.strip():
         raise _err("is required: a non-empty string", "name")
+    if not _NAME_RE.match(name):   # it names the default database file campaigns/<name>.sqlite
+        raise _err("must be a name made of letters, digits, '.', '_' and '-' (starting with a letter or digit), "
+                   f"got {name[:60]!r}", "name")
     desc = data.get("description", "")
     if not isinstance(desc, str):
         raise _err("must be a string", "description")
@@ -612,12 +637,20 @@ def _campaign(data, source):
             flat.update({f"{g}.{k}": a for k, a in tbl.items()})
         return flat, _grid(flat)
 
+    def n_combos(axes) -> int:     # the size of _grid(axes), without building it
+        return math.prod(len(a[1]) for a in axes.values() if a[0] == "grid")
+
     total = 0
     for i, kind, label, axes, vehicle, origins, method_axes, _ in entries:
-        flat, combos = entry_grid(axes, vehicle)
-        total += len(seeds) * len(combos) * sum(len(_grid(method_axes[m])) for m in methods)
-    if total > MAX_RUNS:
-        raise _err(f"the campaign has {total} runs, more than {MAX_RUNS}", "seeds")
+        flat = {f"scene.{k}": a for k, a in axes.items()}
+        for g, tbl in vehicle.items():
+            flat.update({f"{g}.{k}": a for k, a in tbl.items()})
+        total += len(seeds) * n_combos(flat) * sum(n_combos(method_axes[m]) for m in methods)
+    from ..limits import LimitError, check
+    try:
+        check("campaign_runs", total, "the campaign has")
+    except LimitError as err:
+        raise _err(str(err), "seeds") from None
     checked: set = set()
     for i, kind, label, axes, vehicle, origins, method_axes, method_origins in entries:
         flat, combos = entry_grid(axes, vehicle)
@@ -673,26 +706,38 @@ def _validate(generate, run: RunSpec, path: str, origins: Mapping[str, Mapping[s
               ctrl_origins: Mapping[str, str]):
     """Build the scene once: bad generator parameters or values become ScenarioErrors at the field
     where the campaign gives them."""
+    from ..limits import LimitError, check
     try:
-        generate(run.kind, run.seed, run.model, **run.generator_kwargs())
+        sc = generate(run.kind, run.seed, run.model, **run.generator_kwargs()).scenario
     except (ValueError, TypeError) as err:
-        msg = " ".join(str(err).split())
-        key, sep, problem = msg.partition(": ")
-        if isinstance(err, ScenarioError) and err.path:
-            key, sep, problem = err.path, ": ", err.problem
-        head, dot, rest = key.partition(".")
-        fld = rest.split(".")[0].split("[")[0] if dot else ""
-        if sep and head == "controller":
-            where = ctrl_origins.get(fld, f"controller.{run.method}")
-            raise _err(problem, f"{where}.{rest}") from None
-        if sep and head in VEHICLE_TABLES:
-            where = origins.get(head, {}).get(fld)
-            if where is None:        # a field the campaign does not give (a default, or the guarantee's result)
-                where = next(iter(origins.get(head, {}).values()), head) if head in origins else head
-            raise _err(problem, f"{where}.{rest}") from None
-        if sep and key.replace("_", "").isalnum():
-            raise _err(problem, f"{path}.{key}") from None
-        raise _err(msg, path) from None
+        raise _remap(err, run, path, origins, ctrl_origins) from None
+    try:
+        check("work", float(sc.n_steps) * sc.substeps * len(sc.vehicles),
+              f"each run needs {sc.n_steps} controller periods x {sc.substeps} substeps x {len(sc.vehicles)} "
+              "vehicle(s) =")
+    except LimitError as err:
+        raise _err(str(err), f"{path}.duration") from None
+
+
+def _remap(err, run: RunSpec, path: str, origins, ctrl_origins) -> ScenarioError:
+    """A generator's error as a ScenarioError at the field where the campaign gives the value."""
+    msg = " ".join(str(err).split())
+    key, sep, problem = msg.partition(": ")
+    if isinstance(err, ScenarioError) and err.path:
+        key, sep, problem = err.path, ": ", err.problem
+    head, dot, rest = key.partition(".")
+    fld = rest.split(".")[0].split("[")[0] if dot else ""
+    if sep and head == "controller":
+        where = ctrl_origins.get(fld, f"controller.{run.method}")
+        return _err(problem, f"{where}.{rest}")
+    if sep and head in VEHICLE_TABLES:
+        where = origins.get(head, {}).get(fld)
+        if where is None:        # a field the campaign does not give (a default, or the guarantee's result)
+            where = next(iter(origins.get(head, {}).values()), head) if head in origins else head
+        return _err(problem, f"{where}.{rest}")
+    if sep and key.replace("_", "").isalnum():
+        return _err(problem, f"{path}.{key}")
+    return _err(msg, path)
 
 
 def controller_overrides(cp: Mapping[str, Any]) -> dict:
@@ -734,11 +779,14 @@ def load_campaign(name_or_path: str | os.PathLike) -> CampaignSpec:
         f = builtins[s]
         return loads_campaign(f.read_text(encoding="utf-8"), f"builtin/{f.name}")
     p = Path(s)
-    if not p.is_file():
+    if not p.exists():
         raise ScenarioError(f"unknown campaign {s!r}: not a built-in campaign ({', '.join(builtins) or 'none'}) "
                             "and not an existing file")
+    from ..limits import LimitError, read_input
     try:
-        text = p.read_text(encoding="utf-8")
+        text = read_input(p, "campaign file").decode("utf-8")
+    except LimitError as err:
+        raise ScenarioError(str(err)) from None
     except (OSError, UnicodeDecodeError) as err:
-        raise ScenarioError(f"cannot read {s}: {err}") from None
+        raise ScenarioError(f"cannot read {s}: {' '.join(str(err).split())}") from None
     return loads_campaign(text, str(p))

@@ -74,6 +74,25 @@ def open_db(path: str | os.PathLike) -> sqlite3.Connection:
     return conn
 
 
+def check_campaign_db(path) -> str | None:
+    """None when ``path`` is a readable campaign database; else the problem, in one line
+    (not SQLite, corrupt or truncated, no runs table). Opens it read-only; writes nothing."""
+    try:
+        conn = sqlite3.connect(f"file:{os.fspath(path)}?mode=ro", uri=True, timeout=5.0)
+        try:
+            if conn.execute("SELECT 1 FROM sqlite_master WHERE type='table' AND name='runs'").fetchone() is None:
+                return "not a campaign database (no runs table)"
+            bad = conn.execute("PRAGMA quick_check(1)").fetchone()
+            if bad is None or bad[0] != "ok":
+                return f"the database is corrupt ({bad[0] if bad else 'no answer'})"
+            conn.execute("SELECT count(*) FROM runs").fetchone()
+        finally:
+            conn.close()
+    except sqlite3.DatabaseError as err:
+        return f"not a readable campaign database ({' '.join(str(err).split())})"
+    return None
+
+
 def is_campaign_db(path) -> bool:
     try:
         conn = sqlite3.connect(f"file:{os.fspath(path)}?mode=ro", uri=True)

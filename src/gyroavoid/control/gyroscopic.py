@@ -181,14 +181,25 @@ def gyroscopic_force(velocity, normal, distance, k_g, v_max) -> np.ndarray:
     with magnitude k_g v_max ‖ẋ‖ / max(d, 1 mm). Head-on: see the module docstring.
     Detection range is not applied here; the simulator applies it before calling.
     """
-    v = np.asarray(velocity, dtype=float).reshape(3)
-    n = np.asarray(normal, dtype=float).reshape(3)
-    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(n)) and np.isfinite(distance)):
-        raise ValueError("gyroscopic_force: velocity, normal and distance must be finite")
-    nn = float(np.linalg.norm(n))
-    if nn < 1e-12:
+    try:
+        v = np.asarray(velocity, dtype=float).reshape(3)
+        n = np.asarray(normal, dtype=float).reshape(3)
+    except (TypeError, ValueError):
+        raise ValueError("gyroscopic_force: velocity and normal must be arrays of 3 numbers") from None
+    for name, a in (("velocity", v), ("normal", n)):
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"gyroscopic_force: {name} must be finite, got {a.tolist()}")
+    for name, x in (("distance", distance), ("k_g", k_g), ("v_max", v_max)):
+        if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)) or not math.isfinite(x):
+            raise ValueError(f"gyroscopic_force: {name} must be a finite number, got {x!r}")
+    for name, x in (("k_g", k_g), ("v_max", v_max)):
+        if not x > 0:
+            raise ValueError(f"gyroscopic_force: {name} must be > 0, got {x!r}")
+    scale_n = float(np.max(np.abs(n)))     # normalise without overflow (|n| up to 1.8e308)
+    if scale_n == 0.0 or float(np.linalg.norm(n / scale_n)) * scale_n < 1e-12:
         raise ValueError("gyroscopic_force: normal must be non-zero")
-    n = n / nn
+    n = n / scale_n
+    n = n / float(np.linalg.norm(n))
     speed = float(np.linalg.norm(v))
     cosb = float(n @ v) / speed if speed > 0.0 else 0.0
     weight = activation_weight(ACTIVATION_ON_OFF, float(distance), cosb, math.inf, 0.0, 1.0)

@@ -30,10 +30,11 @@ from typing import Any, Iterable, Mapping
 import numpy as np
 
 from ..errors import ScenarioError
+from ..limits import MAX_INTEGER, MAX_MAGNITUDE, LimitError, check as _check_limit, limit as _limit, read_input
 
 __all__ = [
     "SHAPE_TYPES", "QUATERNION_TOLERANCE", "MAX_RECORD_BYTES",
-    "scenario_from_dict", "loads_scenario", "load_scenario_file", "check_initial_clearance",
+    "scenario_from_dict", "loads_scenario", "load_scenario_file", "check_initial_clearance", "check_goals",
 ]
 
 #: Shape types of ``[[obstacles]]`` and ``vehicles[i].shape`` and the keys each one needs.
@@ -49,7 +50,7 @@ _SHAPE_KEYS: dict[str, tuple[str, ...]] = {
 SHAPE_TYPES = tuple(_SHAPE_KEYS)
 
 QUATERNION_TOLERANCE = 1e-3   # accepted | |q| - 1 |; the quaternion is then normalised
-MAX_RECORD_BYTES = 2 * 1024**3  # refuse runs whose recorded time series would exceed this
+MAX_RECORD_BYTES = 2 * 1024**3  # default limit of the recorded time series (GYROAVOID_MAX_RECORD, limits.py)
 TOUCH_TOLERANCE = 1e-9        # m; a signed distance at or below this counts as contact
 
 _TOP_KEYS = ("name", "description", "duration", "dt", "substeps", "record_every", "stop_on_collision",
@@ -130,6 +131,9 @@ def _number(v: Any, path: str) -> float:
         raise ScenarioError("must be a finite number, got an integer too large for a float", path) from None
     if not math.isfinite(x):
         raise ScenarioError(f"must be a finite number, got {x!r}", path)
+    if abs(x) > MAX_MAGNITUDE:
+        raise ScenarioError(f"must be a number within ±{MAX_MAGNITUDE:g} (the range gyroavoid simulates), "
+                            f"got {x!r}", path)
     return x
 
 
@@ -145,6 +149,8 @@ def _integer(v: Any, path: str, minimum: int | None = None) -> int:
         raise ScenarioError(f"must be an integer, got {_describe(v)}", path)
     if minimum is not None and v < minimum:
         raise ScenarioError(f"must be an integer >= {minimum}, got {v!r}", path)
+    if abs(v) > MAX_INTEGER:
+        raise ScenarioError(f"must be an integer within ±{MAX_INTEGER:.0e}, got {v!r}", path)
     return v
 
 
@@ -757,6 +763,32 @@ def _array_of_tables(v: Any, key: str) -> list:
 
 # --------------------------------------------------------------------------- public API
 
+def check_goals(scenario, n_explicit: int | None = None) -> None:
+    """Raise ScenarioError if a vehicle's shape at its goal overlaps an obstacle (at any time:
+    an obstacle that appears later still occupies the goal). Touching is allowed."""
+    from ..geometry.proximity import proximity
+    from ..geometry.shapes import Pose
+
+    n_explicit = len(scenario.vehicles) if n_explicit is None else n_explicit
+    obs = scenario.obstacles
+    if not obs:
+        return
+    centres = np.array([o.position for o in obs], float).reshape(-1, 3)
+    radii = np.array([o.shape.bounding_radius for o in obs], float)
+    for i, v in enumerate(scenario.vehicles):
+        gp = np.asarray(v.goal.position, float)
+        att = v.goal.attitude if v.goal.attitude is not None else v.attitude
+        near = np.flatnonzero(np.linalg.norm(centres - gp, axis=1) <= radii + v.shape.bounding_radius + 1e-6)
+        for j in near.tolist():
+            o = obs[j]
+            d = proximity(v.shape, Pose(gp, att), o.shape, Pose(o.position, o.attitude)).distance
+            if d < -TOUCH_TOLERANCE:
+                label = f" ({o.name!r})" if o.name else ""
+                where = f"vehicles[{i}].goal.position" if i < n_explicit else "fleet.formation"
+                raise ScenarioError(f"the goal of {v.name!r} lies inside obstacle obstacles[{j}]{label} "
+                                    f"(signed distance {d:.3g} m): it cannot be reached", where)
+
+
 def check_initial_clearance(scenario) -> None:
     """Raise ScenarioError if a vehicle starts inside or touching an obstacle present at t = 0
     or another vehicle (signed distance ≤ :data:`TOUCH_TOLERANCE`, through coal)."""
@@ -859,6 +891,8 @@ def _scenario(data: Mapping[str, Any]):
         kwargs["stop_on_collision"] = _boolean(tbl["stop_on_collision"], "stop_on_collision")
     env = _environment(tbl["environment"]) if "environment" in tbl else Environment()
 
+    _check_budget(tbl, duration, dt, kwargs.get("substeps", 1), kwargs.get("record_every", 1))
+
     if "vehicles" in tbl or "fleet" not in tbl:
         raw_vehicles = _array_of_tables(_require(tbl, "vehicles", None, "; add at least one [[vehicles]] table "
                                                  "(or a [fleet] table)"), "vehicles")
@@ -887,20 +921,43 @@ def _scenario(data: Mapping[str, Any]):
         kwargs["latching"] = _latching(tbl["latching"])
         _check_latching_slots(vehicles, len(raw_vehicles))
 
-    record_every = kwargs.get("record_every", 1)
-    samples = int(round(duration / dt)) // record_every + 2
-    nbytes = samples * len(vehicles) * _RECORDED_FLOATS * 8
-    if nbytes > MAX_RECORD_BYTES:
-        raise ScenarioError(
-            f"the run would record {samples} samples of {len(vehicles)} vehicle(s) ({nbytes / 1024**3:.1f} GiB, "
-            f"limit {MAX_RECORD_BYTES / 1024**3:.0f} GiB); raise record_every or dt, or shorten duration",
-            "record_every")
-
     with _reraise(None):
         scenario = Scenario(name=name, description=description, vehicles=tuple(vehicles),
                             obstacles=tuple(obstacles), environment=env, **kwargs)
     check_initial_clearance(scenario)
+    check_goals(scenario, len(raw_vehicles))
     return scenario
+
+
+def _planned_vehicles(tbl: Mapping) -> int:
+    """How many vehicles the scenario table asks for (explicit ones and a [fleet]'s count)."""
+    n = len(tbl["vehicles"]) if isinstance(tbl.get("vehicles"), list) else 0
+    fleet = tbl.get("fleet")
+    if isinstance(fleet, dict) and isinstance(fleet.get("count"), int) and not isinstance(fleet.get("count"), bool):
+        n += max(0, fleet["count"])
+    return n
+
+
+def _check_budget(tbl: Mapping, duration: float, dt: float, substeps: int, record_every: int) -> None:
+    """The work budget (limits.py), before any vehicle or obstacle is built."""
+    n_veh = _planned_vehicles(tbl)
+    steps = int(round(duration / dt))
+    where = "fleet.count" if "fleet" in tbl else "vehicles"
+    try:
+        _check_limit("vehicles", n_veh)
+        n_obs = len(tbl["obstacles"]) if isinstance(tbl.get("obstacles"), list) else 0
+        if n_obs > _limit("obstacles"):
+            where = "obstacles"
+            _check_limit("obstacles", n_obs)
+        where = "substeps" if substeps > 1 else "duration"
+        _check_limit("work", float(steps) * substeps * max(n_veh, 1),
+                     f"{steps} controller periods x {substeps} substeps x {max(n_veh, 1)} vehicle(s) =")
+        where = "record_every"
+        samples = steps // record_every + 2
+        _check_limit("record_bytes", float(samples) * max(n_veh, 1) * _RECORDED_FLOATS * 8,
+                     f"{samples} samples of {max(n_veh, 1)} vehicle(s) =")
+    except LimitError as err:
+        raise ScenarioError(str(err), where) from None
 
 
 def _toml_error(err: tomllib.TOMLDecodeError) -> str:
@@ -928,7 +985,9 @@ def load_scenario_file(path: str | os.PathLike):
     p = Path(path)
     src = str(p)
     try:
-        raw = p.read_bytes()
+        raw = read_input(p, "scenario file")
+    except LimitError as err:
+        raise ScenarioError(str(err)) from None
     except FileNotFoundError:
         raise ScenarioError(f"scenario file not found: {src}") from None
     except IsADirectoryError:

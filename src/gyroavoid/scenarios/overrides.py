@@ -2,9 +2,13 @@
 
 KEY is a dotted path into the scenario's TOML tables. A path that starts with a vehicle
 table (``controller``, ``params``, ``goal``, ``shape``, ``reference``, ``sensor``, ``guarantee``,
-``position``, ...) and no index applies to every vehicle; ``vehicles[1].controller.k_g`` to
-one; ``obstacles[0].radius`` to one obstacle; top-level keys (``dt``, ``duration``, ...) as they are. VALUE is read as a
-TOML value (``0.5``, ``"smooth"``, ``[1, 2, 3]``, ``true``); a bare word is taken as a string.
+``position``, ...) and no index applies to every vehicle, and to the ``[fleet]`` table when
+the scenario has one and the fleet table takes that key (``controller``, ``params``, ``shape``,
+``sensor``, ``guarantee``, ``model``); ``vehicles[1].controller.k_g`` to one vehicle;
+``obstacles[0].radius`` to one obstacle; top-level keys (``name``, ``dt``, ``duration``, ...)
+as they are (``name=X`` renames the scenario; ``vehicles[0].name=X`` a vehicle). An override
+that matches nothing is an error. VALUE is read as a TOML value (``0.5``, ``"smooth"``,
+``[1, 2, 3]``, ``true``); a bare word is taken as a string.
 """
 from __future__ import annotations
 
@@ -17,8 +21,9 @@ from ..errors import ScenarioError
 
 __all__ = ["parse_value", "apply_overrides"]
 
-_VEHICLE_KEYS = {"name", "model", "position", "velocity", "attitude", "angular_velocity", "goal",
+_VEHICLE_KEYS = {"model", "position", "velocity", "attitude", "angular_velocity", "goal",
                  "controller", "params", "shape", "reference", "sensor", "guarantee"}
+_FLEET_KEYS = {"model", "controller", "params", "shape", "sensor", "guarantee"}   # vehicle keys a [fleet] takes
 _INDEXED = re.compile(r"^(vehicles|obstacles)\[(\d+)\]$")
 
 
@@ -63,8 +68,17 @@ def apply_overrides(data: Mapping[str, Any], overrides: Iterable[str]) -> dict:
                 raise ScenarioError("name a field of the table", key)
             _set(arr[idx], parts[1:], value, key)
         elif parts[0] in _VEHICLE_KEYS:
-            for vehicle in out.get("vehicles", []):
-                _set(vehicle, parts, value, key)
+            targets = [v for v in out.get("vehicles", []) if isinstance(v, dict)] \
+                if isinstance(out.get("vehicles"), list) else []
+            fleet = out.get("fleet")
+            if isinstance(fleet, dict) and parts[0] in _FLEET_KEYS:
+                targets.append(fleet)
+            if not targets:
+                where = (f"the scenario's [fleet] has no {parts[0]!r} (a fleet takes "
+                         f"{', '.join(sorted(_FLEET_KEYS))})") if isinstance(fleet, dict) else "it has no vehicles"
+                raise ScenarioError(f"matches nothing in this scenario: {where}", key)
+            for target in targets:
+                _set(target, parts, value, key)
         else:
             _set(out, parts, value, key)
     return out

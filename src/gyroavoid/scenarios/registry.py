@@ -72,13 +72,16 @@ def scenario_source(name_or_path: str | os.PathLike) -> tuple[str, str]:
         f = index[s][0]
         return f.read_text(encoding="utf-8"), f"builtin/{f.name}"
     path = Path(s)
-    if not path.is_file():
+    if not path.exists():
         known = ", ".join(sorted(index)) or "none"
         raise ScenarioError(f"unknown scenario {s!r}: not a built-in scenario ({known}) and not an existing file")
+    from ..limits import LimitError, read_input
     try:
-        return path.read_text(encoding="utf-8"), str(path)
+        return read_input(path, "scenario file").decode("utf-8"), str(path)
+    except LimitError as err:
+        raise ScenarioError(str(err)) from None
     except (OSError, UnicodeDecodeError) as err:
-        raise ScenarioError(f"cannot read {s}: {err}") from None
+        raise ScenarioError(f"cannot read {s}: {' '.join(str(err).split())}") from None
 
 
 def load_scenario(name_or_path: str | os.PathLike, overrides=()):

@@ -10,6 +10,8 @@ from typing import Any
 
 import numpy as np
 
+from ..outputs import private_file
+
 from ..geometry.so3 import matrix_to_quat
 
 __all__ = ["SimulationResult"]
@@ -56,8 +58,8 @@ class SimulationResult:
         out.mkdir(parents=True, exist_ok=True)
         n_act = np.array([_n_controls(v) for v in self.scenario.vehicles], dtype=np.int64)
         C = int(n_act.max()) if n_act.size else 0
-        tmp = out / "trajectory.npz.tmp"
-        with open(tmp, "wb") as fh:
+        fd, tmp = private_file(out, ".trajectory-")  # O_EXCL: never a planted link
+        with os.fdopen(fd, "wb") as fh:
             np.savez_compressed(
                 fh, t=self.t, position=self.position, velocity=self.velocity,
                 quaternion=self.quaternion, angular_velocity=self.angular_velocity,
@@ -66,8 +68,9 @@ class SimulationResult:
                 lyapunov=self.lyapunov, vehicle_names=np.array(self.vehicle_names, dtype=str),
                 **({"latch_phase": self.latch_phase} if self.latch_phase is not None else {}))
         os.replace(tmp, out / "trajectory.npz")
-        tmp = out / "metrics.json.tmp"
-        tmp.write_text(json.dumps(_jsonable(self.metrics), indent=2) + "\n")
+        fd, tmp = private_file(out, ".metrics-")
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(json.dumps(_jsonable(self.metrics), indent=2) + "\n")
         os.replace(tmp, out / "metrics.json")
         from .scene_io import write_scene
         write_scene(self.scenario, out)

@@ -32,6 +32,8 @@ from typing import Any
 
 import numpy as np
 
+from ..outputs import private_file
+
 from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, Shape, Sphere
 
 __all__ = ["Scene", "SceneVehicle", "SceneObstacle", "SceneGoal", "SavedRun", "RunLoadError",
@@ -203,7 +205,12 @@ def _vec(x, n=3) -> np.ndarray:
 
 
 def _rot(x) -> np.ndarray:
-    return np.asarray(x, float).reshape(3, 3)
+    a = np.asarray(x, float).reshape(3, 3)
+    if not np.all(np.isfinite(a)):
+        raise ValueError("non-finite number in an attitude")
+    if np.abs(a @ a.T - np.eye(3)).max() > 1e-3:
+        raise ValueError("an attitude is not a rotation matrix (R Rᵀ differs from I by more than 1e-3)")
+    return a
 
 
 def scene_from_dict(d: dict) -> Scene:
@@ -240,8 +247,10 @@ def write_scene(scene, out_dir) -> Path:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     path = out / SCENE_FILE
-    tmp = out / (SCENE_FILE + ".tmp")
-    tmp.write_text(json.dumps(scene_to_dict(scene), indent=1) + "\n")
+    text = json.dumps(scene_to_dict(scene), indent=1) + "\n"
+    fd, tmp = private_file(out, ".scene-")   # O_EXCL: never a planted link
+    with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        fh.write(text)
     os.replace(tmp, path)
     return path
 
@@ -279,6 +288,137 @@ _ARRAYS = ("t", "position", "velocity", "quaternion", "angular_velocity", "clear
            "torque", "avoidance_weight", "lyapunov")
 
 
+def _read_json(path: Path):
+    from ..limits import LimitError, read_input
+    try:
+        return json.loads(read_input(path, path.name).decode("utf-8"))
+    except LimitError as err:
+        raise RunLoadError(str(err)) from None
+    except RecursionError:
+        raise RunLoadError(f"{path}: malformed JSON (nested too deeply)") from None
+    except (ValueError, UnicodeDecodeError) as err:
+        raise RunLoadError(f"{path}: malformed JSON ({' '.join(str(err).split())})") from None
+    except OSError as err:
+        raise RunLoadError(f"{path}: cannot read ({err.strerror or err})") from None
+
+
+def _read_scene(path: Path) -> Scene:
+    from ..limits import limit
+    data = _read_json(path)
+    if not isinstance(data, dict):
+        raise RunLoadError(f"{path}: malformed (not a JSON object)")
+    n_obs = len(data.get("obstacles") or ()) if isinstance(data.get("obstacles"), list) else 0
+    if n_obs > limit("obstacles"):
+        raise RunLoadError(f"{path}: {n_obs} obstacles, limit {limit('obstacles'):.0f} "
+                           "(raise it with GYROAVOID_MAX_OBSTACLES=...)")
+    try:
+        return scene_from_dict(data)
+    except RecursionError:
+        raise RunLoadError(f"{path}: malformed (nested too deeply)") from None
+    except (ValueError, KeyError, TypeError, IndexError, AttributeError, OverflowError) as err:
+        raise RunLoadError(f"{path}: malformed ({' '.join(str(err).split()) or type(err).__name__})") from None
+
+
+#: metrics.json fields the renderers read: number (or null), except ``collided`` (true/false)
+_METRIC_NUMBERS = ("min_clearance_m", "final_position_error_m", "final_attitude_error_deg", "time_to_goal_s",
+                   "avoidance_active_fraction", "first_collision_time_s", "min_clearance_before_latching_m")
+
+
+def _is_number(x) -> bool:
+    import math
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _read_metrics(path: Path) -> dict:
+    m = _read_json(path)
+    if not isinstance(m, dict):
+        raise RunLoadError(f"{path}: malformed (not a JSON object)")
+    if "duration_s" in m and not _is_number(m["duration_s"]):
+        raise RunLoadError(f"{path}: duration_s: must be a finite number, got {m['duration_s']!r:.40}")
+    vs = m.get("vehicles", [])
+    if not isinstance(vs, list) or not all(isinstance(v, dict) for v in vs):
+        raise RunLoadError(f"{path}: vehicles: must be an array of objects")
+    for i, v in enumerate(vs):
+        for k in _METRIC_NUMBERS:
+            if v.get(k) is not None and not _is_number(v[k]):
+                raise RunLoadError(f"{path}: vehicles[{i}].{k}: must be a finite number or null, got {v[k]!r:.40}")
+        if "collided" in v and not isinstance(v["collided"], bool):
+            raise RunLoadError(f"{path}: vehicles[{i}].collided: must be true or false, got {v['collided']!r:.40}")
+    return m
+
+
+#: trailing shape of each saved array after (T, N); None: the array is (T,)
+_SHAPES = {"t": None, "position": (3,), "velocity": (3,), "quaternion": (4,), "angular_velocity": (3,),
+           "clearance": (), "force": (3,), "torque": (3,), "avoidance_weight": (), "lyapunov": (),
+           "controls": "C"}
+_MAY_BE_INFINITE = ("clearance", "lyapunov")   # +inf clearance: nothing measured; never NaN
+
+
+def _read_trajectory(traj: Path, n_vehicles: int) -> dict:
+    """The arrays of trajectory.npz, checked (dtype, shape, size before loading; finiteness)."""
+    import stat
+    import zipfile
+
+    from ..limits import limit
+    try:
+        st = os.stat(traj)
+    except OSError as err:
+        raise RunLoadError(f"{traj}: cannot read ({err.strerror or err})") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise RunLoadError(f"{traj}: not a regular file")
+    budget = limit("record_bytes")
+    try:
+        with zipfile.ZipFile(traj) as zf:
+            infos = {i.filename[:-4]: i for i in zf.infolist() if i.filename.endswith(".npy")}
+            missing = [k for k in _ARRAYS if k not in infos]
+            if missing:
+                raise RunLoadError(f"{traj}: missing arrays {', '.join(missing)}")
+            total = sum(infos[k].file_size for k in _ARRAYS)
+            if total > budget:
+                raise RunLoadError(f"{traj}: {total:.3g} bytes uncompressed, limit {budget:.3g} "
+                                   "(raise it with GYROAVOID_MAX_RECORD=...)")
+            headers = {}
+            for k in _ARRAYS:
+                with zf.open(infos[k]) as fh:
+                    version = np.lib.format.read_magic(fh)
+                    shape, _, dtype = (np.lib.format.read_array_header_1_0(fh) if version == (1, 0)
+                                       else np.lib.format.read_array_header_2_0(fh))
+                headers[k] = (tuple(shape), np.dtype(dtype))
+            for k, (shape, dtype) in headers.items():
+                if dtype.kind != "f" or dtype.hasobject:
+                    raise RunLoadError(f"{traj}: {k}: must be a floating-point array, got dtype {dtype}")
+                if int(np.prod(shape, dtype=np.float64)) * dtype.itemsize > budget:
+                    raise RunLoadError(f"{traj}: {k}: shape {shape} is over the size limit")
+            tshape = headers["t"][0]
+            if len(tshape) != 1 or tshape[0] < 1:
+                raise RunLoadError(f"{traj}: t: must be a non-empty (T,) array, got shape {tshape}")
+            T = tshape[0]
+            for k, tail in _SHAPES.items():
+                shape = headers[k][0]
+                if tail is None:
+                    continue
+                want = (T, n_vehicles) + (((shape[2],) if len(shape) == 3 else ("C",)) if tail == "C" else tail)
+                if shape != want:
+                    raise RunLoadError(f"{traj}: {k}: shape {shape}, expected {want} "
+                                       f"({T} samples of {n_vehicles} vehicles)")
+        with np.load(traj, allow_pickle=False) as z:
+            arr = {k: np.asarray(z[k], dtype=float) for k in _ARRAYS}
+    except RunLoadError:
+        raise
+    except Exception as err:  # zipfile.BadZipFile, ValueError, OSError, EOFError ...
+        raise RunLoadError(f"{traj}: cannot read ({type(err).__name__}: {' '.join(str(err).split())})") from None
+    for k, a in arr.items():
+        ok = ~np.isnan(a) if k in _MAY_BE_INFINITE else np.isfinite(a)
+        if not ok.all():
+            raise RunLoadError(f"{traj}: {k}: holds {int((~ok).sum())} non-finite values")
+    if np.any(np.diff(arr["t"]) < 0):
+        raise RunLoadError(f"{traj}: t: must not decrease")
+    qn = np.linalg.norm(arr["quaternion"], axis=-1)
+    if np.any(np.abs(qn - 1.0) > 1e-3):
+        raise RunLoadError(f"{traj}: quaternion: {int((np.abs(qn - 1.0) > 1e-3).sum())} are not unit quaternions")
+    return arr
+
+
 def load_run(run_dir) -> SavedRun:
     """Read ``trajectory.npz``, ``metrics.json`` and ``scene.json`` from ``run_dir``.
 
@@ -298,32 +438,20 @@ def load_run(run_dir) -> SavedRun:
     scene_path = d / SCENE_FILE
     if not scene_path.is_file():
         raise RunLoadError(f"{d}: no {SCENE_FILE} here (saved by an older gyroavoid?); run the scenario again")
-    try:
-        scene = scene_from_dict(json.loads(scene_path.read_text()))
-    except (ValueError, KeyError, TypeError, IndexError, AttributeError) as err:
-        raise RunLoadError(f"{scene_path}: malformed ({' '.join(str(err).split()) or type(err).__name__})") from err
+    scene = _read_scene(scene_path)
     metrics: dict[str, Any] = {}
     mpath = d / "metrics.json"
-    if mpath.is_file():
-        try:
-            metrics = json.loads(mpath.read_text())
-        except ValueError as err:
-            raise RunLoadError(f"{mpath}: malformed JSON ({err})") from err
-    try:
-        with np.load(traj, allow_pickle=False) as z:
-            missing = [k for k in _ARRAYS if k not in z.files]
-            if missing:
-                raise RunLoadError(f"{traj}: missing arrays {', '.join(missing)}")
-            arr = {k: np.asarray(z[k]) for k in _ARRAYS}
-    except RunLoadError:
-        raise
-    except Exception as err:  # zipfile.BadZipFile, ValueError, OSError, EOFError ...
-        raise RunLoadError(f"{traj}: cannot read ({type(err).__name__}: {' '.join(str(err).split())})") from err
-    T, N = arr["position"].shape[:2] if arr["position"].ndim == 3 else (-1, -1)
-    if arr["position"].ndim != 3 or arr["t"].shape != (T,) or arr["quaternion"].shape != (T, N, 4):
-        raise RunLoadError(f"{traj}: arrays have inconsistent shapes")
-    if N != len(scene.vehicles):
-        raise RunLoadError(f"{traj}: {N} vehicles, but {scene_path.name} describes {len(scene.vehicles)}")
+    if mpath.is_file() or mpath.is_symlink():
+        metrics = _read_metrics(mpath)
+    arr = _read_trajectory(traj, len(scene.vehicles))
+    T, N = arr["position"].shape[:2]
+    C = arr["controls"].shape[2]
+    for i, v in enumerate(scene.vehicles):
+        if not 1 <= v.n_controls <= C:
+            raise RunLoadError(f"{scene_path}: vehicles[{i}].n_controls: must be 1 … {C} (the controls saved), "
+                               f"got {v.n_controls}")
+        if not (np.isfinite(v.detection_range) and v.detection_range > 0):
+            raise RunLoadError(f"{scene_path}: vehicles[{i}].detection_range: must be a finite number > 0")
     q = arr["quaternion"].astype(float)
     flat = q.reshape(-1, 4)
     good = np.all(np.isfinite(flat), axis=1) & (np.linalg.norm(np.nan_to_num(flat), axis=1) > 1e-12)

@@ -168,6 +168,27 @@ def _canonical(scenario: Scenario) -> tuple[Scenario, np.ndarray]:
     return dataclasses.replace(scenario, vehicles=tuple(scenario.vehicles[i] for i in order)), order
 
 
+def _first_non_finite(n, r_t, recorded, final, names, dt):
+    """(samples to keep, None) when every recorded state is finite; else (the samples before the
+    first non-finite one, {"vehicle", "time_s", "samples_kept"}). ``recorded``: (T, N, ...) arrays."""
+    bad = np.zeros((n, len(names)), bool)
+    for a in recorded:
+        bad |= ~np.isfinite(a[:n].reshape(n, len(names), -1)).all(axis=2)
+    rows = np.flatnonzero(bad.any(axis=1))
+    if rows.size:
+        b = int(rows[0])
+        i = int(np.flatnonzero(bad[b])[0])
+        return b, {"vehicle": names[i], "time_s": float(r_t[b]), "samples_kept": b}
+    fin = np.ones(len(names), bool)
+    for a in final:
+        fin &= np.isfinite(a.reshape(len(names), -1)).all(axis=1)
+    if not fin.all():
+        i = int(np.flatnonzero(~fin)[0])
+        t = float(r_t[n - 1]) + dt if n else 0.0
+        return n, {"vehicle": names[i], "time_s": t, "samples_kept": n}
+    return n, None
+
+
 def simulate(scenario: Scenario, *, broad_phase: int = BROAD_GRID, moving_axis: int = AXIS_RELATIVE) -> SimulationResult:
     """Simulate ``scenario`` and return its time series and metrics.
 
@@ -228,12 +249,22 @@ def simulate(scenario: Scenario, *, broad_phase: int = BROAD_GRID, moving_axis: 
         elif status != ST_DONE:  # pragma: no cover
             raise RuntimeError(f"advance_world: unknown status {status}")
     n = int(r_count[0])
+    n, diverged = _first_non_finite(n, r_t, (r_pos, r_vel, r_rot, r_omg), (w.pos, w.vel, w.rot, w.omg),
+                                    [v.name for v in scenario.vehicles], float(scenario.dt))
     t_end = float(r_t[n - 1]) if n else 0.0
     # back to the listed order
     inv = np.empty_like(order)
     inv[order] = np.arange(N)
     acc = acc[inv]
-    fpos, fvel, frot = w.pos[inv], w.vel[inv], w.rot[inv]
+    if diverged is None:
+        fpos, fvel, frot = w.pos[inv], w.vel[inv], w.rot[inv]
+    else:   # the last finite sample stands for the final state
+        k = max(n - 1, 0)
+        fpos, fvel, frot = r_pos[k][inv], r_vel[k][inv], r_rot[k][inv]
+        if n == 0:
+            fpos = np.array([v.position for v in listed.vehicles], float)
+            fvel = np.array([v.velocity for v in listed.vehicles], float)
+            frot = np.array([v.attitude for v in listed.vehicles], float)
     vm = vehicle_metrics(listed, acc, fpos, fvel, frot, t_end, latching=w.latching is not None)
     if coal_pairs is None:
         prox = "closed-form"
@@ -251,6 +282,8 @@ def simulate(scenario: Scenario, *, broad_phase: int = BROAD_GRID, moving_axis: 
         "collided": any(v["collided"] for v in vm),
         "vehicles": vm,
     }
+    if diverged is not None:
+        metrics["diverged"] = diverged
     if N > 1 or w.latching is not None:
         metrics["fleet"] = fleet_metrics(vm, w, latching=w.latching, kernel_calls=calls)
     sel = (slice(None, n), inv)

@@ -28,7 +28,7 @@ from .kernel import vehicle_control
 from .spec import Environment, VehicleSpec
 from .world import CSTATE_SIZE, VEHICLE_DTYPE, _pack_vehicle
 
-__all__ = ["ControlOutput", "AvoidanceController"]
+__all__ = ["ControlOutput", "AvoidanceController", "ROTATION_TOLERANCE"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,15 +86,30 @@ class AvoidanceController:
         (3,) body, rad/s; obstacles: proximity results or (distance m, normal (3,) from the
         vehicle towards the obstacle) pairs; those beyond the detection range are ignored.
         For the lowest latency pass ``(distances (K,), normals (K, 3))`` numpy arrays instead
-        (see :meth:`update_arrays`). Raises ValueError naming a non-finite or mis-shaped input.
+        (see :meth:`update_arrays`). Raises ValueError naming a non-finite or mis-shaped input,
+        a rotation that is not one within :data:`ROTATION_TOLERANCE` (max |RᵀR − I| entry, and
+        det R > 0) or a malformed obstacle entry.
         """
-        obs = [(o.distance, o.normal) if isinstance(o, ProximityResult) else o for o in obstacles]
+        if isinstance(obstacles, (str, bytes)) or not hasattr(obstacles, "__iter__"):
+            raise ValueError(f"obstacles: must be a list of ProximityResult or (distance, normal) pairs, "
+                             f"got {type(obstacles).__name__}")
+        obs = []
+        for k, o in enumerate(obstacles):
+            if isinstance(o, ProximityResult):
+                o = (o.distance, o.normal)
+            try:
+                d, nrm = o
+                d = float(d)
+                nrm = np.asarray(nrm, dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError(f"obstacles[{k}]: must be a ProximityResult or a (distance, normal) pair, "
+                                 f"got {type(o).__name__} {str(o)[:40]}") from None
+            if nrm.shape != (3,):
+                raise ValueError(f"obstacles[{k}]: the normal must have 3 numbers, got shape {nrm.shape}")
+            obs.append((d, nrm))
         if obs:
             dists = np.array([d for d, _ in obs], dtype=float)
-            try:
-                normals = np.array([n for _, n in obs], dtype=float).reshape(len(obs), 3)
-            except ValueError:
-                raise ValueError("obstacles: each normal must have 3 numbers") from None
+            normals = np.array([n for _, n in obs], dtype=float).reshape(len(obs), 3)
         else:
             dists, normals = np.zeros(0), np.zeros((0, 3))
         return self.update_arrays(t, position, velocity, rotation, angular_velocity, dists, normals)
@@ -119,8 +134,12 @@ class AvoidanceController:
         return ControlOutput(self._u[: self.n_commands].copy(), f_b, t_b, wgt, V, sat)
 
 
+#: largest |RᵀR − I| entry accepted for ``rotation`` (det R must also be > 0)
+ROTATION_TOLERANCE = 1e-6
+
 _ERRORS = {1: "position: must be finite", 2: "velocity: must be finite", 3: "rotation: must be finite",
-           4: "angular_velocity: must be finite", 5: "t: must be finite"}
+           4: "angular_velocity: must be finite", 5: "t: must be finite",
+           6: f"rotation: must be a rotation matrix (RᵀR = I within {ROTATION_TOLERANCE:g}, det R > 0)"}
 
 
 @jit
@@ -144,6 +163,15 @@ def _checked_step(recs, t, dt, x, v, R, w, memory, d, n, env_kind, g, rate, u):
             return code, z, z, 0.0, 0.0, False
     if not _finite(R):
         return 3, z, z, 0.0, 0.0, False
+    for a in range(3):
+        for b in range(3):
+            g = R[0, a] * R[0, b] + R[1, a] * R[1, b] + R[2, a] * R[2, b] - (1.0 if a == b else 0.0)
+            if abs(g) > ROTATION_TOLERANCE:
+                return 6, z, z, 0.0, 0.0, False
+    det = (R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1]) - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
+           + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0]))
+    if not det > 0.0:
+        return 6, z, z, 0.0, 0.0, False
     K = d.shape[0]
     normals = np.zeros((max(K, 1), 3))
     dists = np.zeros(max(K, 1))
