@@ -8,7 +8,6 @@ import signal
 import sqlite3
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -144,34 +143,32 @@ def test_rows_status_and_resume_in_process(tmp_path):
         assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
 
 
+KILL_AT_ROW = """
+import os, signal, sys
+from gyroavoid.campaign import load_campaign, run_campaign
+n = [0]
+def on_row(row):
+    n[0] += 1
+    if n[0] == int(sys.argv[3]):
+        os.killpg(0, signal.SIGKILL)     # this process and its pool workers, at once, right after the row
+run_campaign(load_campaign(sys.argv[1]), sys.argv[2], workers=2, progress=False, on_row=on_row)
+"""
+
+
 def test_sigkill_part_way_then_resume_gives_the_uninterrupted_rows(tmp_path, reference_rows):
+    """Killed (SIGKILL, with its workers) right after its 8th row — deterministic, no polling —
+    then resumed by the command line: exactly the rows of an uninterrupted run."""
     spec_file = _spec_file(tmp_path, seeds=12, duration=30.0)
     db = tmp_path / "k.sqlite"
-    cmd = [GYRO, "campaign", str(spec_file), "--db", str(db), "--workers", "2", "--no-progress"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
-    n = 0
-    deadline = time.time() + 240
-    try:
-        while time.time() < deadline and proc.poll() is None:
-            time.sleep(0.05)
-            if db.exists():
-                try:
-                    with sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5) as c:
-                        n = c.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
-                except sqlite3.OperationalError:
-                    continue
-                if n >= 8:
-                    break
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)     # the campaign and its workers, at once
-        proc.wait()
-    assert proc.returncode == -signal.SIGKILL, proc.stderr.read().decode()[-2000:]
+    proc = subprocess.run([sys.executable, "-c", KILL_AT_ROW, str(spec_file), str(db), "8"], capture_output=True,
+                          text=True, start_new_session=True, timeout=600)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr[-2000:]
     partial = read_rows(db)
-    assert 8 <= len(partial) < len(reference_rows)
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert len(partial) == 8
+    cmd = [GYRO, "campaign", str(spec_file), "--db", str(db), "--workers", "2", "--no-progress"]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
-    assert f"{len(partial)} already in the database" in r.stdout
+    assert "8 already in the database" in r.stdout
     rows = read_rows(db)
     assert len(rows) == len(reference_rows)
     assert _comparable(rows) == reference_rows

@@ -92,7 +92,10 @@ def test_hashes_differ_per_axis_value_and_are_stable():
                      ("[0.2, 0.5]", "[0.3, 0.5]"), ('"0.8 * params', '"0.7 * params')]:
         other = {r.hash for r in loads_campaign(SPEC.replace(old, new)).runs}
         changed = {r.hash for r in spec.runs} - other
-        assert 0 < len(changed) < len(spec.runs) or old.startswith('"0.8'), old
+        if old.startswith('"0.8'):      # gyro_force_limit's expression: every run uses it
+            assert len(changed) == len(spec.runs), old
+        else:
+            assert 0 < len(changed) < len(spec.runs), old
     # the label is part of the identity: the nominal cell of both entries runs in each
     nominal = [r for r in spec.runs if r.vehicle["params"] == {"thrust_max": 0.5}
                and not r.axes["guarantee.enabled"] and r.axes.get("sensor.noise_std", [0, 0]) == [0.0, 0.0]]
@@ -227,9 +230,16 @@ def test_approach_same_seed_same_geometry_whatever_the_settings():
     oa, ob = a.scenario.obstacles[0], b.scenario.obstacles[0]
     assert oa.shape == ob.shape and np.array_equal(oa.position, ob.position) and np.array_equal(oa.attitude, ob.attitude)
     assert np.array_equal(va.attitude, vb.attitude) and np.array_equal(va.velocity, vb.velocity)
-    # only the start distance differs: it is pushed back by the larger range
+    # only the start distance differs: it is pushed back by exactly the increase of the sensing
+    # range (along the approach line; a wall seen at incidence θ: by that increase / cos θ)
+    def sensing(v):
+        return max(v.controller.detection_range, (v.sensor.range or 0.0) if v.sensor is not None else 0.0)
     da, db = (np.linalg.norm(v.position - oa.position) for v in (va, vb))
-    assert db == pytest.approx(da + 1.5, abs=0.05) or db > da
+    shift = sensing(vb) - sensing(va)
+    assert shift > 0.1
+    if a.params["obstacle"] == "wall":
+        shift /= math.cos(math.radians(a.params["incidence_deg"]))
+    assert db - da == pytest.approx(shift, abs=1e-9)
     assert vb.sensor is not None and vb.sensor.seed == 7           # the sensor's noise seed: the scene seed
     assert vb.params.thrust_max == 0.2
 

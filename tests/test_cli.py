@@ -163,15 +163,22 @@ def test_library_set_up_error_is_reported(tmp_path, capsys, monkeypatch):
     assert not out.exists()
 
 
-def test_internal_errors_are_not_swallowed(tmp_path, monkeypatch):
+def test_internal_errors_are_one_line_exit_1_and_not_hidden(tmp_path, monkeypatch, capsys):
+    """A bug is reported in one line (exit 1), never as a traceback; GYROAVOID_TRACEBACK=1 re-raises it."""
     import gyroavoid.simulation as simulation
 
     def boom(scenario):
         raise RuntimeError("internal bug")
 
     monkeypatch.setattr(simulation, "simulate", boom)
+    args = ["run", str(write(tmp_path, SMALL)), "--out", str(tmp_path / "out")]
+    assert main(args) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("gyroavoid: internal error: RuntimeError: internal bug") and "\n" not in err
+    assert not (tmp_path / "out").exists()
+    monkeypatch.setenv("GYROAVOID_TRACEBACK", "1")
     with pytest.raises(RuntimeError, match="internal bug"):
-        main(["run", str(write(tmp_path, SMALL)), "--out", str(tmp_path / "out")])
+        main(args)
 
 
 def test_usage_errors_exit_2(capsys):

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import matplotlib.image as mpimg
 import numpy as np
@@ -161,12 +160,22 @@ def test_large_fleet_without_legends(tmp_path):
     _check_png(save_run_figure(res, tmp_path / "fleet.png", dpi=60), 60)
 
 
-def test_long_run_is_fast(tmp_path):
+def test_long_run_draws_a_bounded_number_of_points(tmp_path, monkeypatch):
+    """A long run's time series are drawn from at most MAX_POINTS samples per line (no wall-clock
+    bound: the time it takes is measured by the benchmarks). Counted: the points of every line
+    handed to matplotlib's LineCollection."""
+    import gyroavoid.visualization.figure as figure_mod
     res = _synthetic(1, 8000, obstacles=[ObstacleSpec(Sphere(1.0), [1.0, 0.0, 0.0])])
-    save_run_figure(res, tmp_path / "warm.png")
-    t0 = time.perf_counter()
-    save_run_figure(res, tmp_path / "long.png")
-    assert time.perf_counter() - t0 < 3.0     # ~0.3 s here; loose bound for loaded machines
+    counts = []
+    real = figure_mod.LineCollection
+
+    def counting(lines, *args, **kw):
+        counts.extend(len(line) for line in lines)
+        return real(lines, *args, **kw)
+
+    monkeypatch.setattr(figure_mod, "LineCollection", counting)
+    _check_png(save_run_figure(res, tmp_path / "long.png", dpi=60), 60)
+    assert counts and max(counts) <= figure_mod.MAX_POINTS + 2 < 8000
 
 
 # ----------------------------------------------------------------------------- meshes

@@ -313,9 +313,14 @@ def test_admissible_desired_velocity_satisfies_condition_12(v, n, d, weight, vd)
         out = admissible_desired_velocity(vd, f, weight, rule)
         # (12): ẋ_dᵀ Γẋ ≥ 0, up to the round-off of a projection (1e-14 relative)
         assert out @ f >= -1e-14 * _l1(vd) * _l1(f)
+        # the kernel's own dot product may round to the other sign than numpy's when ẋ_dᵀΓẋ is at
+        # round-off level: there both outcomes (untouched, or a projection by a round-off amount) are right
+        band = 1e-13 * np.linalg.norm(vd) * np.linalg.norm(f)
         if rule == VD_BRAKE:
             assert np.array_equal(out, np.zeros(3))  # the paper's braking: ẋ_d = 0
-        elif vd @ f >= 0:
+        elif abs(vd @ f) <= band:
+            assert np.linalg.norm(out - vd) <= 1e-12 * np.linalg.norm(vd)
+        elif vd @ f > 0:
             assert np.array_equal(out, vd)  # already admissible: untouched
         else:
             # the smallest change: the Euclidean projection of ẋ_d onto the half-space

@@ -100,8 +100,14 @@ def test_html_is_self_contained(replay_file):
     assert size < 12e6, size
 
 
+def _settle(page):
+    """Wait until the page is idle: no network activity and two animation frames drawn (no fixed sleep)."""
+    page.wait_for_load_state("networkidle")
+    page.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+
+
 def test_loads_without_errors_or_network(page, replay_file):
-    page.wait_for_timeout(300)
+    _settle(page)
     assert page.problems == []
     assert page.requests == [replay_file.as_uri()]
     bad = [u for u in page.requests if not u.startswith("file://")]
@@ -154,7 +160,7 @@ def test_dragging_the_slider_moves_the_vehicles(page):
     page.mouse.up()
     page.wait_for_function("document.getElementById('replay')._fullLayout.sliders[0].active > 100")
     active = page.evaluate("document.getElementById('replay')._fullLayout.sliders[0].active")
-    page.wait_for_timeout(200)
+    _settle(page)
     after = _vehicle_coords(page)
     assert 110 <= active <= 170
     assert all(np.abs(a - b).max() > 1.0 for a, b in zip(after, before))
@@ -173,7 +179,7 @@ def test_play_button_advances(page):
 def test_screenshot(page, tmp_path):
     from PIL import Image
 
-    page.wait_for_timeout(300)
+    _settle(page)
     png = page.screenshot(full_page=False)
     (tmp_path / "replay.png").write_bytes(png)
     img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))

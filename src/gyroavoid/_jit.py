@@ -16,10 +16,11 @@ import numba
 __all__ = ["jit", "hot", "jit_parallel", "prange", "JIT_DISABLED", "records"]
 
 
-#: the parts of the package compiled code can depend on (kernels live in the first four; they may
-#: read constants of vehicles/ and of the top-level modules). The CLI, scenarios, campaign and
-#: visualisation layers sit below the simulation and cannot be imported by a kernel.
-_KERNEL_SOURCES_EXCLUDED = ("scenarios", "campaign", "visualization", "integrations", "cli.py")
+#: the parts of the package compiled code cannot depend on: the layers below the simulation (CLI,
+#: scenarios, campaign, visualisation, integrations) and the pure-Python file and limit helpers.
+#: Everything else (geometry, dynamics, control, vehicles, simulation, _jit, errors) is hashed.
+_KERNEL_SOURCES_EXCLUDED = ("scenarios", "campaign", "visualization", "integrations", "cli.py", "outputs.py",
+                            "limits.py")
 
 
 def source_digest(root: Path | None = None) -> str:

@@ -467,7 +467,9 @@ def _cmd_campaign(args) -> int:
     st = ", ".join(f"{k} {v}" for k, v in sorted(summary.statuses.items()))
     rate = f" ({summary.runs_per_second:.2f} runs/s)" if summary.completed else ""
     print(f"campaign {spec.name}: {summary.completed} runs done in {summary.wall_time_s:.1f} s{rate}, "
-          f"{summary.skipped} already in the database{'; ' + st if st else ''}")
+          f"{summary.skipped} already in the database"
+          f"{f', {summary.elsewhere} being run by another process on this database' if summary.elsewhere else ''}"
+          f"{'; ' + st if st else ''}")
     print(f"results: {db} (gyroavoid report {db})")
     return EXIT_OK
 

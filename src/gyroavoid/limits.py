@@ -39,7 +39,7 @@ LIMITS = {
     "record_bytes": (2 * 1024**3, "GYROAVOID_MAX_RECORD", "bytes of recorded time series"),
     "vehicles": (5000, "GYROAVOID_MAX_VEHICLES", "vehicles"),
     "obstacles": (20000, "GYROAVOID_MAX_OBSTACLES", "obstacles"),
-    "campaign_runs": (200_000, "GYROAVOID_MAX_RUNS", "runs"),
+    "campaign_runs": (200_000, "GYROAVOID_MAX_RUNS", "runs (seeds x scene grid x methods x controller grid)"),
     "input_bytes": (16 * 1024**2, "GYROAVOID_MAX_INPUT", "bytes"),
 }
 
@@ -69,7 +69,7 @@ def limit(name: str) -> float:
 
 
 def _fmt(x: float) -> str:
-    return f"{x:.4g}" if x < 1e6 else f"{x:.3g}"
+    return str(int(x)) if float(x).is_integer() and abs(x) < 1e12 else f"{x:.3g}"
 
 
 def check(name: str, figure: float, what: str = "") -> None:

@@ -58,8 +58,13 @@ def _ours(folder: Path, kind: str) -> set[str] | None:
     man = read_manifest(folder)
     if man is not None:
         return set(man["files"]) | {MANIFEST} if man.get("kind") == kind else None
-    if kind == "run" and (folder / "trajectory.npz").is_file() and (folder / "metrics.json").is_file():
-        return set(RUN_FILES)           # a run folder of gyroavoid <= 0.2 (no manifest)
+    if kind == "run":                   # a run folder of gyroavoid <= 0.2 (no manifest): only its file names
+        try:
+            names = os.listdir(folder)
+        except OSError:
+            return None
+        if names and all(n in RUN_FILES or (n.endswith(".tmp") and n[:-4] in RUN_FILES) for n in names):
+            return set(names)
     return None
 
 
@@ -80,7 +85,7 @@ def check_target(out: str | os.PathLike, kind: str, option: str = "--out") -> Pa
         raise OutputError(f"{option}: {out} is the working directory or one of its parents; name a new folder")
     if p.exists() or p.is_symlink():
         if not p.is_dir():
-            raise OutputError(f"{option}: {out} exists and is not a folder")
+            raise OutputError(f"{option}: {out} exists and is not a directory")
         try:
             entries = os.listdir(p)
         except OSError as err:

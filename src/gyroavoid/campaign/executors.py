@@ -25,7 +25,7 @@ from typing import Callable, Iterable, Iterator
 
 from .runner import STATUSES, execute_run
 from .spec import CampaignSpec, RunSpec, gyroavoid_version
-from .storage import existing_hashes, insert_row, open_db, register_campaign
+from .storage import claim_run, existing_hashes, insert_row, new_owner, open_db, register_campaign, release_claims
 
 __all__ = ["CampaignSummary", "run_campaign", "iter_local", "iter_pool", "iter_dask"]
 
@@ -38,6 +38,7 @@ class CampaignSummary:
     completed: int             # run and written now
     wall_time_s: float
     statuses: Counter = field(default_factory=Counter)   # of the rows written now
+    elsewhere: int = 0         # claimed by another process sharing the database (it computes them)
 
     @property
     def runs_per_second(self) -> float:
@@ -125,6 +126,7 @@ def run_campaign(spec: CampaignSpec, db_path: str | os.PathLike, workers: int = 
     """
     t0 = time.perf_counter()
     conn = open_db(db_path)
+    owner = new_owner()
     try:
         register_campaign(conn, spec)
         have = existing_hashes(conn)
@@ -132,13 +134,22 @@ def run_campaign(spec: CampaignSpec, db_path: str | os.PathLike, workers: int = 
         summary = CampaignSummary(spec.name, len(spec.runs), len(spec.runs) - len(pending), 0, 0.0)
         if not pending:
             return summary
+
+        def claimed():   # claimed lazily, as the executor asks for the next run
+            for r in pending:
+                if claim_run(conn, r.hash, owner):
+                    yield r
+                elif conn.execute("SELECT 1 FROM runs WHERE hash = ?", (r.hash,)).fetchone() is None:
+                    summary.elsewhere += 1
+                else:
+                    summary.skipped += 1
         version = gyroavoid_version()
         if scheduler:
-            rows: Iterable[dict] = iter_dask(pending, scheduler)
+            rows: Iterable[dict] = iter_dask(claimed(), scheduler)
         elif workers > 1:
-            rows = iter_pool(pending, min(workers, len(pending)))
+            rows = iter_pool(claimed(), min(workers, len(pending)))
         else:
-            rows = iter_local(pending)
+            rows = iter_local(claimed())
         bar = _progress(len(spec.runs), summary.skipped, progress)
         try:
             for row in rows:
@@ -161,6 +172,10 @@ def run_campaign(spec: CampaignSpec, db_path: str | os.PathLike, workers: int = 
                 bar.close()
         return summary
     finally:
+        try:
+            release_claims(conn, owner)
+        except Exception:   # pragma: no cover - the database went away; claims expire anyway
+            pass
         conn.close()
         if "summary" in locals():
             summary.wall_time_s = time.perf_counter() - t0

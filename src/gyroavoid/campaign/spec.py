@@ -433,7 +433,7 @@ def _seeds(v, path="seeds") -> list[int]:
         if v < 1:
             raise _err(f"must be >= 1, got {v}", path)
         try:
-            check("campaign_runs", v, "seeds")
+            check("campaign_runs", v)
         except LimitError as err:
             raise _err(f"{err} (one run per seed at least)", path) from None
         return list(range(v))
@@ -451,7 +451,7 @@ def _seeds(v, path="seeds") -> list[int]:
         if not (isinstance(count, int) and not isinstance(count, bool) and count >= 1):
             raise _err("must be an integer >= 1", f"{path}.count")
         try:
-            check("campaign_runs", count, "seeds")
+            check("campaign_runs", count)
         except LimitError as err:
             raise _err(f"{err} (one run per seed at least)", f"{path}.count") from None
         return list(range(start, start + count))
@@ -648,7 +648,7 @@ def _campaign(data, source):
         total += len(seeds) * n_combos(flat) * sum(n_combos(method_axes[m]) for m in methods)
     from ..limits import LimitError, check
     try:
-        check("campaign_runs", total, "the campaign has")
+        check("campaign_runs", total)
     except LimitError as err:
         raise _err(str(err), "seeds") from None
     checked: set = set()
@@ -757,7 +757,9 @@ def loads_campaign(text: str, source: str | None = None) -> CampaignSpec:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(f"invalid TOML: {err}", None, source) from None
+        raise ScenarioError(f"invalid TOML: {' '.join(str(err).split())}", None, source) from None
+    except RecursionError:
+        raise ScenarioError("invalid TOML: nested too deeply", None, source) from None
     return campaign_from_dict(data, source)
 
 

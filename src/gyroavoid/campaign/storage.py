@@ -33,6 +33,8 @@ generated                   TEXT  JSON: the scene as generated (GeneratedScene.p
 =========================== ===== ==========================================================
 
 Table ``campaigns``: name, description, model, methods (JSON), runs (count), first seen.
+Table ``claims``: hash, owner (host:pid:nonce), expires — the runs a campaign process is computing
+(:func:`claim_run`), so that processes sharing a database share the work.
 """
 from __future__ import annotations
 
@@ -43,7 +45,8 @@ import time
 
 from .runner import METRIC_COLUMNS
 
-__all__ = ["COLUMNS", "open_db", "existing_hashes", "insert_row", "read_rows", "register_campaign"]
+__all__ = ["COLUMNS", "open_db", "existing_hashes", "insert_row", "read_rows", "register_campaign", "claim_run",
+           "release_claims", "new_owner", "check_campaign_db"]
 
 _INT = {"seed", "obstacle_count", "collided", "steps"}
 _TEXT = {"hash", "campaign", "version", "model", "method", "scene_kind", "scene_params", "params", "status",
@@ -71,6 +74,7 @@ def open_db(path: str | os.PathLike) -> sqlite3.Connection:
             conn.execute(f"ALTER TABLE runs ADD COLUMN {c} {_type(c)}")
     conn.execute("CREATE TABLE IF NOT EXISTS campaigns (name TEXT PRIMARY KEY, description TEXT, model TEXT, "
                  "methods TEXT, runs INTEGER, created REAL)")
+    conn.execute("CREATE TABLE IF NOT EXISTS claims (hash TEXT PRIMARY KEY, owner TEXT, expires REAL)")
     return conn
 
 
@@ -104,6 +108,60 @@ def is_campaign_db(path) -> bool:
         return False
 
 
+#: a claim on a run older than this (s) is taken over by another process
+CLAIM_LEASE_S = 6 * 3600.0
+
+
+def _owner_alive(owner: str) -> bool:
+    """Whether the process that made a claim still runs (unknown for another host: assumed so)."""
+    import socket
+    host, _, rest = owner.partition(":")
+    pid = rest.partition(":")[0]
+    if host != socket.gethostname() or not pid.isdigit():
+        return True
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def new_owner() -> str:
+    import socket
+    return f"{socket.gethostname()}:{os.getpid()}:{os.urandom(4).hex()}"
+
+
+def claim_run(conn, run_hash: str, owner: str, lease_s: float = CLAIM_LEASE_S) -> bool:
+    """Claim a run for ``owner`` unless its row exists or a live process holds it (one transaction).
+
+    Campaign processes sharing a database each claim a run before computing it, so they
+    share the work instead of each computing every run; a claim of a process that died (same
+    host) or older than ``lease_s`` is taken over.
+    """
+    now = time.time()
+    conn.execute("BEGIN IMMEDIATE")
+    try:
+        if conn.execute("SELECT 1 FROM runs WHERE hash = ?", (run_hash,)).fetchone() is not None:
+            conn.execute("COMMIT")
+            return False
+        row = conn.execute("SELECT owner, expires FROM claims WHERE hash = ?", (run_hash,)).fetchone()
+        if row is not None and row[0] != owner and row[1] > now and _owner_alive(row[0]):
+            conn.execute("COMMIT")
+            return False
+        conn.execute("INSERT OR REPLACE INTO claims VALUES (?, ?, ?)", (run_hash, owner, now + lease_s))
+        conn.execute("COMMIT")
+        return True
+    except BaseException:
+        conn.execute("ROLLBACK")
+        raise
+
+
+def release_claims(conn, owner: str) -> None:
+    conn.execute("DELETE FROM claims WHERE owner = ?", (owner,))
+
+
 def register_campaign(conn, spec) -> None:
     with conn:
         conn.execute("BEGIN")
@@ -124,6 +182,7 @@ def insert_row(conn, row: dict) -> bool:
     try:
         cur = conn.execute(f"INSERT OR IGNORE INTO runs ({', '.join(COLUMNS)}) VALUES ({', '.join('?' * len(COLUMNS))})",
                            vals)
+        conn.execute("DELETE FROM claims WHERE hash = ?", (row.get("hash"),))
         conn.execute("COMMIT")
     except BaseException:
         conn.execute("ROLLBACK")

@@ -977,6 +977,8 @@ def loads_scenario(text: str, *, source: str | None = None):
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(_toml_error(err), source=source) from None
+    except RecursionError:
+        raise ScenarioError("invalid TOML: nested too deeply", source=source) from None
     return scenario_from_dict(data, source=source)
 
 

@@ -31,7 +31,7 @@ def parse_value(text: str) -> Any:
     """A TOML value from text; a bare word that is not TOML is returned as a string."""
     try:
         return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, RecursionError):
         return text
 
 

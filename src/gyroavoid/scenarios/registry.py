@@ -100,6 +100,8 @@ def load_scenario(name_or_path: str | os.PathLike, overrides=()):
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as err:
             raise ScenarioError(_toml_error(err), None, source) from None
+        except RecursionError:
+            raise ScenarioError("invalid TOML: nested too deeply", None, source) from None
         return scenario_from_dict(apply_overrides(data, overrides), source=source)
     if isinstance(name_or_path, os.PathLike):
         return load_scenario_file(name_or_path)

@@ -156,6 +156,11 @@ def _shape_to_dict(shape: Shape) -> dict:
 
 
 def _shape_from_dict(d: dict) -> Shape:
+    if not isinstance(d, dict):
+        raise ValueError("a shape must be an object")
+    for k, v in d.items():
+        if k != "type" and not isinstance(v, list):
+            _bounded(v, f"shape.{k}")
     t = d["type"]
     if t == "sphere":
         return Sphere(float(d["radius"]))
@@ -197,11 +202,21 @@ def scene_to_dict(scene) -> dict:
     }
 
 
+_MAGNITUDE = 1e9    # the range scenario files accept (gyroavoid.limits.MAX_MAGNITUDE)
+
+
 def _vec(x, n=3) -> np.ndarray:
     a = np.asarray(x, float).reshape(n)
-    if not np.all(np.isfinite(a)):
-        raise ValueError("non-finite number")
+    if not np.all(np.isfinite(a)) or np.abs(a).max() > _MAGNITUDE:
+        raise ValueError(f"a vector must hold finite numbers within ±{_MAGNITUDE:g}, got {a.tolist()}")
     return a
+
+
+def _bounded(x, what: str) -> float:
+    v = float(x)
+    if not (np.isfinite(v) and abs(v) <= _MAGNITUDE):
+        raise ValueError(f"{what}: must be a finite number within ±{_MAGNITUDE:g}, got {v!r}")
+    return v
 
 
 def _rot(x) -> np.ndarray:
@@ -220,7 +235,7 @@ def scene_from_dict(d: dict) -> Scene:
     if int(d.get("version", 0)) > SCENE_VERSION:
         raise ValueError(f"version {d.get('version')} is newer than this gyroavoid reads ({SCENE_VERSION})")
     obstacles = tuple(SceneObstacle(_shape_from_dict(o["shape"]), _vec(o["position"]), _rot(o["attitude"]),
-                                    float(o.get("appears_at", 0.0)), str(o.get("name", "")))
+                                    _bounded(o.get("appears_at", 0.0), "appears_at"), str(o.get("name", "")))
                       for o in d.get("obstacles", []))
     vehicles = []
     for v in d["vehicles"]:
