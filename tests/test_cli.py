@@ -80,8 +80,7 @@ def test_run_writes_metrics_trajectory_and_figure(tmp_path, capsys):
         assert part in sat
     assert lines[-1] == f"results: {out}"
 
-    if not HAVE_FIGURE:
-        pytest.skip("gyroavoid.visualization.figure does not exist yet: figure.png not checked")
+    assert HAVE_FIGURE      # no silent skip: the figure module must exist
     assert (out / "figure.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

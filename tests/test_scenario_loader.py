@@ -473,8 +473,8 @@ def test_model_errors_without_the_params_prefix_are_prefixed(monkeypatch):
     assert str(error_of(text)) == "vehicles[1].params.mass: must be > 0, got -1.0"
 
 
-@pytest.mark.skipif("quadrotor" not in MODELS, reason="no quadrotor model yet")
 def test_quadrotor_params_errors_are_prefixed():
+    assert "quadrotor" in MODELS    # no silent skip: a renamed model must fail here
     text = scenario_text(vehicle_extra="params = { rotor_speed_min = 2000.0, rotor_speed_max = 1000.0 }\n").replace(
         'model = "satellite"', 'model = "quadrotor"')
     assert str(error_of(text)).startswith("vehicles[0].params.rotor_speed_")
@@ -490,8 +490,7 @@ def test_scenario_error_is_a_value_error():
 
 def test_reference_trajectory_table():
     from gyroavoid.simulation import spec
-    if not hasattr(spec, "Reference"):
-        pytest.skip("the simulation layer has no reference trajectories yet")
+    assert hasattr(spec, "Reference")    # no silent skip
     s = loads_scenario(scenario_text(vehicle_extra=(
         'reference = { kind = "waypoints", times = [0.0, 1.0, 2.0], '
         'points = [[-3.0, 0.0, 0.0], [-2.0, 1.0, 0.0], [0.0, 0.0, 0.0]], lookahead = 0.5 }\n')))

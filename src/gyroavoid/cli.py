@@ -222,7 +222,10 @@ def _cmd_run(args) -> int:
     from .simulation import simulate
     from .simulation.scene_io import RunLoadError
 
-    result = simulate(scenario)
+    import warnings
+    with warnings.catch_warnings():   # overflow on the way to a non-finite state: reported below, in one line
+        warnings.simplefilter("ignore", RuntimeWarning)
+        result = simulate(scenario)
     shown = _shown(out)
     try:
         with staged_folder(out, "run", {"scenario": scenario.name}) as stage:

@@ -77,7 +77,7 @@ def check(name: str, figure: float, what: str = "") -> None:
     lim = limit(name)
     if figure > lim:
         _, env, unit = LIMITS[name]
-        head = f"{what}: " if what else ""
+        head = f"{what} " if what.endswith("=") else f"{what}: " if what else ""
         raise LimitError(f"{head}{_fmt(figure)} {unit}, limit {_fmt(lim)} (raise it with {env}=...)")
 
 

@@ -168,12 +168,16 @@ def _canonical(scenario: Scenario) -> tuple[Scenario, np.ndarray]:
     return dataclasses.replace(scenario, vehicles=tuple(scenario.vehicles[i] for i in order)), order
 
 
-def _first_non_finite(n, r_t, recorded, final, names, dt):
+def _first_non_finite(n, r_t, recorded, final, names, dt, maybe_infinite=()):
     """(samples to keep, None) when every recorded state is finite; else (the samples before the
-    first non-finite one, {"vehicle", "time_s", "samples_kept"}). ``recorded``: (T, N, ...) arrays."""
+    first non-finite one, {"vehicle", "time_s", "samples_kept"}). ``recorded``: (T, N, ...) arrays
+    that must be finite; ``maybe_infinite``: arrays that may hold ±inf (clearance with nothing
+    measured) but not NaN; ``final``: the (N, ...) final state."""
     bad = np.zeros((n, len(names)), bool)
     for a in recorded:
         bad |= ~np.isfinite(a[:n].reshape(n, len(names), -1)).all(axis=2)
+    for a in maybe_infinite:
+        bad |= np.isnan(a[:n].reshape(n, len(names), -1)).any(axis=2)
     rows = np.flatnonzero(bad.any(axis=1))
     if rows.size:
         b = int(rows[0])
@@ -249,8 +253,9 @@ def simulate(scenario: Scenario, *, broad_phase: int = BROAD_GRID, moving_axis: 
         elif status != ST_DONE:  # pragma: no cover
             raise RuntimeError(f"advance_world: unknown status {status}")
     n = int(r_count[0])
-    n, diverged = _first_non_finite(n, r_t, (r_pos, r_vel, r_rot, r_omg), (w.pos, w.vel, w.rot, w.omg),
-                                    [v.name for v in scenario.vehicles], float(scenario.dt))
+    n, diverged = _first_non_finite(n, r_t, (r_pos, r_vel, r_rot, r_omg, r_u, r_force, r_torque, r_weight),
+                                    (w.pos, w.vel, w.rot, w.omg), [v.name for v in scenario.vehicles],
+                                    float(scenario.dt), maybe_infinite=(r_clear, r_lyap))
     t_end = float(r_t[n - 1]) if n else 0.0
     # back to the listed order
     inv = np.empty_like(order)

@@ -165,8 +165,8 @@ def _checked_step(recs, t, dt, x, v, R, w, memory, d, n, env_kind, g, rate, u):
         return 3, z, z, 0.0, 0.0, False
     for a in range(3):
         for b in range(3):
-            g = R[0, a] * R[0, b] + R[1, a] * R[1, b] + R[2, a] * R[2, b] - (1.0 if a == b else 0.0)
-            if abs(g) > ROTATION_TOLERANCE:
+            gram = R[0, a] * R[0, b] + R[1, a] * R[1, b] + R[2, a] * R[2, b] - (1.0 if a == b else 0.0)
+            if abs(gram) > ROTATION_TOLERANCE:
                 return 6, z, z, 0.0, 0.0, False
     det = (R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1]) - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
            + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0]))
