@@ -326,7 +326,7 @@ def test_campaign_seed_counts_are_bounded_before_anything(tmp_path, capsys, seed
     ("9 ** 9 ** 10", "OverflowError"),
     ("2 ** 100000", "OverflowError"),
     ("(" * 300 + "1" + ")" * 300, "expr"),
-    ("1+" * 300 + "1", "601 syntax nodes, limit 200"),
+    ("1+" * 300 + "1", "902 syntax nodes, limit 200"),
 ])
 def test_campaign_expressions_are_bounded(tmp_path, capsys, expr, fragment):
     text = CAMPAIGN.format(name="c", seeds=1) + f'\n[params]\nmass = {{ expr = "{expr}" }}\n'

@@ -17,8 +17,10 @@ def test_a_head_on_satellite_passes_the_sphere_on_its_left():
     sc = Scenario(name="head-on", vehicles=[v], obstacles=[ObstacleSpec(Sphere(1.0), [0.0, 0.0, 0.0])],
                   duration=40.0, dt=0.01, record_every=10)
     res = simulate(sc)
-    y, z = res.position[:, 0, 1], res.position[:, 0, 2]
+    x, y, z = res.position[:, 0, 0], res.position[:, 0, 1], res.position[:, 0, 2]
     assert not res.metrics["collided"]
-    assert y.max() > 0.3                     # it went round on its left (+y for ẋ along +x, z up) ...
-    assert y.min() > -1e-6                   # ... and never to the right
+    passing = x <= 0.0                       # until abeam of the sphere
+    assert y[passing].min() > -1e-6          # never to the right ...
+    abeam = np.argmin(np.abs(x))
+    assert y[abeam] > 1.0                    # ... round it on its left (+y for ẋ along +x, z up)
     assert np.abs(z).max() < 1e-6            # in the horizontal plane

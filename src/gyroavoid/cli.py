@@ -74,7 +74,9 @@ def _setup_run(args):
         raise UsageError(f"{prefix}{err}") from err
     except ValueError as err:   # a library check the loader does not wrap (includes AllocationError)
         raise UsageError(f"{args.scenario}: {_one_line(err)}") from err
-    out = _output_target(args.out if args.out is not None else Path("runs") / scenario.name, "run")
+    out = None
+    if getattr(args, "writes", True):
+        out = _output_target(args.out if args.out is not None else Path("runs") / scenario.name, "run")
     try:
         # The packing the simulator does first: any remaining set-up problem shows here.
         from .simulation.world import pack_world
@@ -358,7 +360,7 @@ def _cmd_compare(args) -> int:
     variants = _compare_variants(args)
     scenarios = []
     for overrides in variants:      # validate every variant before running any
-        ns = argparse.Namespace(scenario=args.scenario, out=None, set=overrides)
+        ns = argparse.Namespace(scenario=args.scenario, out=None, set=overrides, writes=False)
         scenarios.append(_setup_run(ns)[0])
     header = ["variant", "vehicle"] + [title for _, title, _ in COMPARE_COLUMNS]
     rows = []

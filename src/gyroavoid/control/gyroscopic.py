@@ -195,8 +195,8 @@ def gyroscopic_force(velocity, normal, distance, k_g, v_max) -> np.ndarray:
     for name, x in (("k_g", k_g), ("v_max", v_max)):
         if not x > 0:
             raise ValueError(f"gyroscopic_force: {name} must be > 0, got {x!r}")
-    scale_n = float(np.max(np.abs(n)))     # normalise without overflow (|n| up to 1.8e308)
-    if scale_n == 0.0 or float(np.linalg.norm(n / scale_n)) * scale_n < 1e-12:
+    scale_n = float(np.max(np.abs(n)))     # normalise without overflow (|n| up to 1.8e308) or underflow
+    if scale_n == 0.0:
         raise ValueError("gyroscopic_force: normal must be non-zero")
     n = n / scale_n
     n = n / float(np.linalg.norm(n))
