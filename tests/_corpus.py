@@ -104,9 +104,8 @@ def _top_patch(patch: str) -> str:
 def scenario_cases() -> list[Case]:
     cases = []
 
-    def sc(id, text, expect=(BAD,), argv_extra=()):
-        cases.append(Case(f"scenario:{id}", "scenario", ["run", "s.toml", *RUN_OPTS, *argv_extra], _write("s.toml", text),
-                          expect))
+    def sc(id, text, expect=(BAD,), opts=tuple(RUN_OPTS)):
+        cases.append(Case(f"scenario:{id}", "scenario", ["run", "s.toml", *opts], _write("s.toml", text), expect))
 
     # extreme finite values (issue 14: "LinAlgError: SVD did not converge" while saving)
     for key, val in [("mass", "1e300"), ("mass", "1e-300"), ("mass", "1e9"), ("mass", "1e-9"),
@@ -129,8 +128,10 @@ def scenario_cases() -> list[Case]:
     sc("obstacle.radius=1e300", BASE.replace("radius = 0.5", "radius = 1e300"))
     sc("obstacle.radius=1e-300", BASE.replace("radius = 0.5", "radius = 1e-300"), (OK, BAD))
     sc("appears_at=1e300", BASE + "appears_at = 1e300\n")
-    sc("appears_at=1e9 (figure)", BASE.replace("radius = 0.5", "radius = 0.5\nappears_at = 1e9"), (OK,),
-       ("--out", "out2"))
+    sc("appears_at=1e9 (figure)", BASE.replace("radius = 0.5", "radius = 0.5\nappears_at = 1e9"), (BAD,),
+       ("--out", "out", "--no-replay"))
+    sc("appears_at=0.03 (figure)", BASE.replace("radius = 0.5", "radius = 0.5\nappears_at = 0.03"), (OK,),
+       ("--out", "out", "--no-replay"))
     sc("record_every=1e20", _top_patch("duration = 1.0\ndt = 0.01\nrecord_every = 100000000000000000000"))
     sc("record_every=1e9 long", _top_patch("duration = 1e7\ndt = 1e-4\nrecord_every = 1000000000"))
     sc("duration=1e7 dt=1e-4", _top_patch("duration = 1e7\ndt = 1e-4"))
@@ -354,6 +355,7 @@ def run_folder_cases() -> list[Case]:
     rf("scene radius negative", _json_edit("scene.json", _set(["obstacles", 0, "shape", "radius"], -1.0)))
     rf("scene radius 1e300", _json_edit("scene.json", _set(["obstacles", 0, "shape", "radius"], 1e300)))
     rf("scene appears_at 1e300", _json_edit("scene.json", _set(["obstacles", 0, "appears_at"], 1e300)))
+    rf("scene appears_at 1e9", _json_edit("scene.json", _set(["obstacles", 0, "appears_at"], 1e9)))
     rf("scene shape unknown", _json_edit("scene.json", _set(["obstacles", 0, "shape", "type"], "torus")))
     rf("scene n_controls huge", _json_edit("scene.json", _set(["vehicles", 0, "n_controls"], 10**9)))
     rf("scene detection_range nan", _json_edit("scene.json", _set(["vehicles", 0, "detection_range"], float("nan"))))
@@ -567,7 +569,7 @@ def run_case(case: Case, root: Path) -> dict:
     after = _snapshot(root, case.outputs)
     changed = sorted(k for k in set(before) | set(after) if before.get(k) != after.get(k))
     leftovers = sorted({p.name for p in root.iterdir() if p.name.startswith(".")} - leftovers_before)
-    return {"id": case.id, "kind": case.kind, "code": code, "expect": list(case.expect), "stderr": err.getvalue()[-3000:],
+    return {"id": case.id, "kind": case.kind, "code": code, "expect": list(case.expect), "stderr": err.getvalue()[:6000],
             "stdout": out.getvalue()[-1000:], "changed": changed, "leftovers": leftovers}
 
 

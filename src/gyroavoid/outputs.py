@@ -56,8 +56,9 @@ def read_manifest(folder: Path) -> dict | None:
 def _ours(folder: Path, kind: str) -> set[str] | None:
     """The names in ``folder`` an earlier ``kind`` output wrote, or None if it is not one."""
     man = read_manifest(folder)
-    if man is not None:
-        return set(man["files"]) | {MANIFEST} if man.get("kind") == kind else None
+    if man is not None:    # in a run folder the run's file names are reserved (no stale view beside new results)
+        return set(man["files"]) | {MANIFEST} | (set(RUN_FILES) if kind == "run" else set()) \
+            if man.get("kind") == kind else None
     if kind == "run":                   # a run folder of gyroavoid <= 0.2 (no manifest): only its file names
         try:
             names = os.listdir(folder)

@@ -911,6 +911,10 @@ def _scenario(data: Mapping[str, Any]):
         vehicles.append(spec)
     raw_obstacles = _array_of_tables(tbl["obstacles"], "obstacles") if "obstacles" in tbl else []
     obstacles = [_obstacle(ro, j) for j, ro in enumerate(raw_obstacles)]
+    for j, o in enumerate(obstacles):
+        if o.appears_at > duration:
+            raise ScenarioError(f"must not exceed duration ({duration!r} s): the obstacle would never appear, "
+                                f"got {o.appears_at!r}", f"obstacles[{j}].appears_at")
     if "fleet" in tbl:
         for spec in _fleet(tbl["fleet"], obstacles, dt):
             if spec.name in seen:

@@ -252,7 +252,11 @@ def scene_from_dict(d: dict) -> Scene:
             control_limits=None if lim is None else (float(lim[0]), float(lim[1]))))
     if not vehicles:
         raise ValueError("no vehicles")
-    num = lambda x: None if x is None else float(x)  # noqa: E731
+    num = lambda x: None if x is None else _bounded(x, "duration")  # noqa: E731
+    duration = num(d.get("duration"))
+    late = [o.appears_at for o in obstacles if duration is not None and o.appears_at > duration]
+    if late:
+        raise ValueError(f"appears_at: {late[0]!r} s is after the end of the run ({duration!r} s)")
     return Scene(str(d.get("name", "")), tuple(vehicles), obstacles, str(d.get("description", "")),
                  num(d.get("duration")), num(d.get("dt")))
 
