@@ -104,9 +104,10 @@ def test_show_renders_without_simulating(tmp_path, capsys, monkeypatch):
     assert (out / "animation.mp4").is_file()
     # an animation already there is re-rendered by a plain 'show'; --no-figure / --no-replay skip
     (out / "figure.png").unlink()
+    page = (out / "replay.html").read_bytes()
     assert main(["show", str(out), "--no-figure", "--no-replay", "--format", "gif", "--fps", "4"]) == 0
     assert (out / "animation.mp4").is_file() and not (out / "figure.png").exists()
-    assert not (out / "replay.html").exists()
+    assert (out / "replay.html").read_bytes() == page   # not re-rendered, and not deleted: a view of this same run
 
 
 SMALL = small_scenario_toml(1.0)
