@@ -82,9 +82,10 @@ def test_popup_obstacles_appear_on_the_path_before_the_vehicle():
         for o in scene.scenario.obstacles:
             assert 0.0 < o.appears_at < T
             xr, _ = v.reference.evaluate([o.appears_at])
-            # when it appears, the reference point is appear_distance before its surface
+            # when it appears, the reference point is appear_distance before its surface (to 2 cm: the
+            # worst shortfall measured over seeds 0-39 is 1.25 cm; the slack was 0.35 m, 28 times that)
             gap = _d(v.shape, Pose(xr[0]), o.shape, Pose(o.position, o.attitude))
-            assert gap >= scene.params["appear_distance"] - v.shape.bounding_radius - 0.35
+            assert gap >= scene.params["appear_distance"] - v.shape.bounding_radius - 0.02
 
 
 def test_trap_geometry_aligns_start_obstacle_goal():

@@ -961,7 +961,10 @@ def _check_budget(tbl: Mapping, duration: float, dt: float, substeps: int, recor
         _check_limit("record_bytes", float(samples) * max(n_veh, 1) * _RECORDED_FLOATS * 8,
                      f"{samples} samples of {max(n_veh, 1)} vehicle(s) =")
     except LimitError as err:
-        raise ScenarioError(str(err), where) from None
+        hint = {"record_every": "raise record_every or dt, or shorten duration",
+                "duration": "shorten duration or raise dt", "substeps": "lower substeps, shorten duration or raise dt",
+                "obstacles": "use fewer obstacles"}.get(where, "use fewer vehicles")
+        raise ScenarioError(f"{err}; {hint}", where) from None
 
 
 def _toml_error(err: tomllib.TOMLDecodeError) -> str:
