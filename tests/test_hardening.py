@@ -373,6 +373,39 @@ def test_an_unreachable_scheduler_is_one_line_within_seconds(tmp_path, capsys):
     assert not db.exists()
 
 
+@pytest.mark.parametrize("greeting", [b"\xff" * 64, b"", b"HTTP/1.1 400 Bad Request\r\n\r\n"])
+def test_a_scheduler_address_that_is_not_dask_is_one_line(tmp_path, capsys, greeting):
+    import threading
+    pytest.importorskip("distributed")
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(4)
+    port = srv.getsockname()[1]
+
+    def serve():
+        try:
+            conn, _ = srv.accept()
+            conn.sendall(greeting)
+            conn.recv(1)
+            conn.close()
+        except OSError:
+            pass
+    threading.Thread(target=serve, daemon=True).start()
+    spec = write(tmp_path, CAMPAIGN.format(name="c", seeds=1), "c.toml")
+    db = tmp_path / "c.sqlite"
+    assert main(["campaign", str(spec), "--db", str(db), "--scheduler", f"tcp://127.0.0.1:{port}"]) == 2
+    one_error(capsys.readouterr().err, "is not a Dask scheduler")
+    assert not db.exists()
+    srv.close()
+
+
+def test_a_real_scheduler_passes_the_check():
+    distributed = pytest.importorskip("distributed")
+    from gyroavoid.cli import _check_scheduler
+    with distributed.LocalCluster(host="127.0.0.1", n_workers=0, processes=True, dashboard_address=None) as cluster:
+        _check_scheduler(cluster.scheduler_address)
+
+
 def test_two_processes_on_one_database_share_the_work(tmp_path):
     """Claims: a run claimed by a live process is left to it; a dead owner's claim is taken over."""
     from gyroavoid.campaign.storage import claim_run, new_owner, open_db, release_claims

@@ -514,10 +514,27 @@ def _check_scheduler(address: str, timeout: float = 3.0) -> None:
     if not host or port is None:
         raise UsageError(f"--scheduler: expected tcp://HOST:PORT, got {address!r}")
     try:
-        socket.create_connection((host, port), timeout=timeout).close()
+        sock = socket.create_connection((host, port), timeout=timeout)
     except OSError as err:
         raise UsageError(f"--scheduler: nothing answers at {host}:{port} within {timeout:g} s "
                          f"({_one_line(err.strerror or err)})") from None
+    with sock:
+        if u.scheme != "tcp":
+            return
+        # A Dask scheduler sends its handshake at once: an 8-byte little-endian message length first.
+        import struct
+        head = b""
+        try:
+            while len(head) < 8:
+                chunk = sock.recv(8 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+        except OSError:
+            pass
+        if len(head) < 8 or not 0 < struct.unpack("<Q", head)[0] < 1 << 26:
+            raise UsageError(f"--scheduler: {host}:{port} answers but is not a Dask scheduler "
+                             f"(no handshake within {timeout:g} s)")
 
 
 def _cmd_report(args) -> int:
