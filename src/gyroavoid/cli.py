@@ -270,7 +270,7 @@ def _cmd_show(args) -> int:
     if animate is None:   # re-render an animation the directory already has, in its format
         animate = next((n.rsplit(".", 1)[1] for n in ANIMATION_FILES if (out / n).is_file()), None)
     try:
-        with staged_files(out, "run") as stage:
+        with staged_files(out, "run", replaces=ANIMATION_FILES if animate else ()) as stage:
             views = _write_views(run, stage, figure=not args.no_figure, replay=not args.no_replay, animate=animate,
                                  speed=args.speed, fps=args.fps, shown=out)
     except OSError as err:
@@ -293,7 +293,7 @@ def _cmd_animate(args) -> int:
     if mod is None:
         return EXIT_FAILURE
     try:
-        with staged_files(out, "run") as stage:
+        with staged_files(out, "run", replaces=ANIMATION_FILES) as stage:   # one animation per run folder
             info = mod.save_animation(run, stage / f"animation.{args.format}", fps=args.fps, speed=args.speed,
                                       fmt=args.format)
     except OSError as err:

@@ -171,10 +171,11 @@ def _swap_in(stage: Path, target: Path, kind: str) -> None:
 
 
 @contextmanager
-def staged_files(target: Path, kind: str) -> Iterator[Path]:
+def staged_files(target: Path, kind: str, replaces: tuple[str, ...] = ()) -> Iterator[Path]:
     """Yield a fresh folder beside the existing output folder ``target``; on success each file
     written there replaces its namesake in ``target`` (``os.replace``: a link is replaced, not
-    followed) and the manifest is updated; on an exception nothing in ``target`` changes."""
+    followed), the files named in ``replaces`` (gyroavoid's own, e.g. the animation in the other
+    format) are removed, and the manifest is updated; on an exception nothing in ``target`` changes."""
     target = Path(target)
     stage = fresh_dir(target.parent, f".{target.name}.partial-")
     try:
@@ -186,8 +187,15 @@ def staged_files(target: Path, kind: str) -> Iterator[Path]:
                 raise IsADirectoryError(f"{dest} is a folder")
         for name in names:
             os.replace(stage / name, target / name)
+        gone = set()
+        for name in replaces:
+            p = target / name
+            if name not in names and (p.is_symlink() or p.is_file()):
+                p.unlink()          # unlinks a link itself, never its target
+                gone.add(name)
         man = read_manifest(target)
-        files = sorted(set(man["files"] if man else [n for n in RUN_FILES if (target / n).is_file()]) | set(names))
+        files = sorted((set(man["files"] if man else [n for n in RUN_FILES if (target / n).is_file()]) | set(names))
+                       - gone)
         extra = {k: v for k, v in (man or {}).items() if k not in ("format", "kind", "version", "written", "files")}
         _write_manifest(target, kind, files, extra)
     finally:
