@@ -155,6 +155,12 @@ def test_html_is_self_contained(replay_file):
     assert size < 3e6, size          # plotly.js and the run travel gzip-compressed
 
 
+def _settle(page):
+    """Wait until the page is idle: no network activity and two animation frames drawn (no fixed sleep)."""
+    page.wait_for_load_state("networkidle")
+    page.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+
+
 def test_loads_without_errors_or_network(page, replay_file):
     assert page.problems == []
     assert page.requests == [replay_file.as_uri()]
