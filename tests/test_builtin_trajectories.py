@@ -36,6 +36,7 @@ TOL_COAL_DEFAULT = 1e-6
 COAL_SCENARIOS = ("fleet-swap", "paper-fleet")
 SAVED = np.load(DATA / "builtin_trajectories.npz")
 CONVERGED = np.load(DATA / "builtin_trajectories_coal_1e-12.npz")
+SAVED_NAMES = sorted({k.split("/")[0] for k in SAVED.files})
 
 
 def _worst(res, ref_file, name):
@@ -50,13 +51,14 @@ def _worst(res, ref_file, name):
 
 
 def test_every_builtin_scenario_was_saved():
-    assert {k.split("/")[0] for k in SAVED.files} == set(builtin_names())
+    # version 0.2.0's built-ins (later ones, e.g. the safe-profile cases, are newer than the save)
+    assert {k.split("/")[0] for k in SAVED.files} <= set(builtin_names())
     assert {k.split("/")[0] for k in CONVERGED.files} == set(COAL_SCENARIOS)
-    for name in builtin_names():
+    for name in SAVED_NAMES:
         assert ("coal" in str(SAVED[f"{name}/proximity"])) == (name in COAL_SCENARIOS)
 
 
-@pytest.mark.parametrize("name", sorted(builtin_names()))
+@pytest.mark.parametrize("name", SAVED_NAMES)
 def test_builtin_trajectory_unchanged(name):
     res = simulate(load_builtin(name))
     assert res.metrics["proximity"] == "compiled"     # no pair left the kernel

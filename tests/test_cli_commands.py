@@ -34,12 +34,12 @@ def test_compare_prints_and_writes_one_row_per_variant(tmp_path, capsys):
     assert main(["compare", str(write(tmp_path, SMALL)), "--vary", "controller.k_g=1.0,50.0",
                  "--vary", "controller.detection_range=1.0,2.0", "--markdown", str(md)]) == 0
     out = capsys.readouterr().out
-    lines = out.strip().splitlines()
+    lines = [ln for ln in out.strip().splitlines() if ln.startswith("|")]   # the table (then "figure: ...")
     assert lines[0].startswith("| variant | vehicle | collided |")
     rows = lines[2:]
     assert len(rows) == 4 and all(r.count("|") == len(lines[0].split("|")) - 1 for r in rows)
     assert rows[0].startswith("| controller.k_g=1.0, controller.detection_range=1.0 | sat |")
-    assert md.read_text() == out.strip() + "\n"
+    assert md.read_text() == "\n".join(lines) + "\n"
 
 
 def test_compare_errors_exit_2_before_any_run(tmp_path, capsys, monkeypatch):

@@ -225,6 +225,9 @@ def test_a_diverging_run_stops_names_the_vehicle_and_time_exit_3_and_saves_what_
         return
     assert code == 3
     line = one_error(err, "the state of vehicle 'sat' became non-finite at t = ")
+    if "the first evaluation" in line:   # nothing finite to save: nothing written
+        assert "nothing was saved" in line and not out.exists()
+        return
     assert "samples before are saved" in line
     m = json.loads((out / "metrics.json").read_text())
     assert m["diverged"]["vehicle"] == "sat"

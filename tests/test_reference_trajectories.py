@@ -61,8 +61,8 @@ def test_builtin_reproduces_v020_bitwise(name):
         if k.endswith("wall_time_s") or "wall" in k:
             continue
         assert k in got, f"{name}: metric {k} missing"
-        if k.endswith("proximity"):
-            continue                     # "coal" then, "compiled" now (docs/distances.md)
+        if k.endswith("proximity") or k.endswith("kernel_calls") or "coal" in k:
+            continue   # bookkeeping of the distance method: coal then, compiled now (docs/distances.md)
         if exact or not isinstance(v, float):
             assert got[k] == v, f"{name}: metric {k}: {got[k]!r} != {v!r}"
         else:

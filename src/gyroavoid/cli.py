@@ -230,6 +230,12 @@ def _cmd_run(args) -> int:
         warnings.simplefilter("ignore", RuntimeWarning)
         result = simulate(scenario)
     shown = _shown(out)
+    div = result.metrics.get("diverged")
+    if div and div["samples_kept"] == 0:
+        # non-finite from the first evaluation: there is nothing to save, and the folder is left alone
+        print(f"{PROG}: error: the state of vehicle {div['vehicle']!r} became non-finite at t = {div['time_s']:.6g} s, "
+              f"the first evaluation; nothing was saved and {shown} was not changed", file=sys.stderr)
+        return EXIT_DIVERGED
     try:
         with staged_folder(out, "run", {"scenario": scenario.name}) as stage:
             result.save(stage)

@@ -37,14 +37,17 @@ __all__ = ["WORK_SIZE", "measure_world", "period_world"]
 
 @hot
 def measure_world(w, Mo, veh, obs, n_obs, pos, rot, radii, margin, ob_analytic, ob_dist, ob_normal, ob_meas,
-                  coal_ob, t, scratch):
+                  coal_ob, t, scratch, geo):
     """Measure world w's vehicle–obstacle pairs at time t (s) into ob_dist (m), ob_normal (unit,
     vehicle → obstacle) and ob_meas; returns the smallest signed distance, m (+inf: none).
-    scratch: (W, 3, 3) floats."""
+    scratch: (W, 3, 3) floats; geo: (verts (V, 3), GJK/EPA work, iwork) of measure_static_pairs
+    (geometry/gjk.py ``new_workspace``; written only by GJK pairs, so one workspace may serve
+    every world of a parallel loop only when all pairs are closed-form)."""
     a = w * Mo
-    measure_static_pairs(veh[w:w + 1], obs[a:a + Mo], n_obs[w], pos[w:w + 1], rot[w:w + 1], radii[w:w + 1], t,
-                         margin[w], ob_analytic[a:a + Mo], ob_dist[a:a + Mo], ob_normal[a:a + Mo],
-                         ob_meas[a:a + Mo], coal_ob[a:a + Mo], scratch[w])
+    verts, gjk_work, gjk_iwork = geo
+    measure_static_pairs(veh[w:w + 1], obs[a:a + Mo], n_obs[w], verts, pos[w:w + 1], rot[w:w + 1], radii[w:w + 1],
+                         t, margin[w], ob_analytic[a:a + Mo], ob_dist[a:a + Mo], ob_normal[a:a + Mo],
+                         ob_meas[a:a + Mo], coal_ob[a:a + Mo], scratch[w], gjk_work, gjk_iwork)
     clear = math.inf
     for j in range(n_obs[w]):
         if ob_meas[a + j] != 0 and ob_dist[a + j] < clear:

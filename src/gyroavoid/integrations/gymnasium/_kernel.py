@@ -91,7 +91,7 @@ def _observe(w, Mo, n_obs, pos, vel, rot, omg, ob_dist, ob_normal, ob_meas, goal
 @hot
 def world_step(w, md, action, speed_limit, k, veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, axis,
                ob_analytic, ob_dist, ob_normal, ob_meas, coal_ob, env_kind, gravity, orbit_rate, dt, substeps,
-               periods, sc_n, sc_d, sc_vis, sc_u, u, fb, tb, work, scratch, goal, lo, hi, goal_radius, k_near,
+               periods, sc_n, sc_d, sc_vis, sc_u, u, fb, tb, work, scratch, geo, goal, lo, hi, goal_radius, k_near,
                sense_range, w_progress, w_success, w_collision, w_bounds, obs_out, fout, outcome):
     """One environment step of world w in mode ``md`` (MODE_STEP or MODE_OBSERVE); see _step_all."""
     Mo = obs.shape[0] // n_obs.shape[0]
@@ -126,7 +126,7 @@ def world_step(w, md, action, speed_limit, k, veh, obs, n_obs, pos, vel, rot, om
             t = k[w] * dt
             if p > 0:   # the first period uses the measurements of the last observation
                 measure_world(w, Mo, veh, obs, n_obs, pos, rot, radii, margin, ob_analytic, ob_dist, ob_normal,
-                              ob_meas, coal_ob, t, scratch)
+                              ob_meas, coal_ob, t, scratch, geo)
             stopped, wgt, _ = period_world(w, Mo, veh, n_obs, pos, vel, rot, omg, cstate, ob_dist, ob_normal,
                                            ob_meas, axis, env_kind, gravity, orbit_rate, t, dt, substeps, sc_n,
                                            sc_d, sc_vis, sc_u, u, fb, tb, work)
@@ -136,7 +136,7 @@ def world_step(w, md, action, speed_limit, k, veh, obs, n_obs, pos, vel, rot, om
                 wmax = wgt
             k[w] += 1
     clear = measure_world(w, Mo, veh, obs, n_obs, pos, rot, radii, margin, ob_analytic, ob_dist, ob_normal, ob_meas,
-                          coal_ob, k[w] * dt, scratch)
+                          coal_ob, k[w] * dt, scratch, geo)
     g_now = _observe(w, Mo, n_obs, pos, vel, rot, omg, ob_dist, ob_normal, ob_meas, goal, k_near, sense_range,
                      obs_out)
     out = 0
@@ -167,7 +167,7 @@ def world_step(w, md, action, speed_limit, k, veh, obs, n_obs, pos, vel, rot, om
 
 def _step_all(mode, action, speed_limit, k, veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, axis,
               ob_analytic, ob_dist, ob_normal, ob_meas, coal_ob, env_kind, gravity, orbit_rate, dt, substeps,
-              periods, sc_n, sc_d, sc_vis, sc_u, u, fb, tb, work, scratch, goal, lo, hi, goal_radius, k_near,
+              periods, sc_n, sc_d, sc_vis, sc_u, u, fb, tb, work, scratch, geo, goal, lo, hi, goal_radius, k_near,
               sense_range, w_progress, w_success, w_collision, w_bounds, obs_out, fout, outcome):
     """Advance every world whose ``mode`` is MODE_STEP by ``periods`` controller periods under
     its action, observe worlds in MODE_STEP or MODE_OBSERVE, leave MODE_IDLE worlds alone.
@@ -185,7 +185,7 @@ def _step_all(mode, action, speed_limit, k, veh, obs, n_obs, pos, vel, rot, omg,
             continue
         world_step(w, md, action, speed_limit, k, veh, obs, n_obs, pos, vel, rot, omg, cstate, radii, margin, axis,
                    ob_analytic, ob_dist, ob_normal, ob_meas, coal_ob, env_kind, gravity, orbit_rate, dt, substeps,
-                   periods, sc_n, sc_d, sc_vis, sc_u, u, fb, tb, work, scratch, goal, lo, hi, goal_radius, k_near,
+                   periods, sc_n, sc_d, sc_vis, sc_u, u, fb, tb, work, scratch, geo, goal, lo, hi, goal_radius, k_near,
                    sense_range, w_progress, w_success, w_collision, w_bounds, obs_out, fout, outcome)
 
 

@@ -22,6 +22,8 @@ from ..._jit import records
 from ...dynamics.actuators import MAX_ACTUATORS
 from ...scenarios.generators import MODEL_SETTINGS, generate
 from ...control.moving import AXIS_RELATIVE
+from ...geometry.distance_kernels import is_analytic_pair
+from ...geometry.gjk import new_workspace
 from ...simulation.stepping import WORK_SIZE
 from ...simulation.world import (CSTATE_SIZE, OBSTACLE_DTYPE, VEHICLE_DTYPE, _pack_vehicle, analytic_flags,
                                  broad_phase_margin, environment_arrays, pack_obstacles)
@@ -104,7 +106,12 @@ class TaskSettings:
 #: is a step in f_d; finite differences would turn it into a spike of ḟ_d and ċ, NOTES.md), and condition
 #: (12) by projection (``desired_velocity = "project"``: only the part of the command against Γẋ is
 #: removed; braking, the paper's rule, stops a goal-seeking command in front of the obstacle).
-QUADROTOR_TASK = TaskSettings(model="quadrotor", controller={"derivatives": "exact", "desired_velocity": "project"},
+#: Both tasks use the paper profile's gains and rules (controller.profile = "paper"): the action is a
+#: velocity command the vehicle tracks, so the safe profile's cruise bound and boundary following
+#: (which acts on fixed goals only) do not apply, and the tasks were tuned and measured with the
+#: paper's gains (with the safe profile's stiffer gains the go-to-goal success fell from ≥ 90 % to 81 %).
+QUADROTOR_TASK = TaskSettings(model="quadrotor", controller={"profile": "paper", "derivatives": "exact",
+                                                             "desired_velocity": "project"},
                               dt=0.01, periods_per_step=1,
                               max_episode_steps=3000, speed_limit=1.0, goal_radius=0.25)
 #: The satellite task: Fig. 2's vehicle (vehicles/satellite.py), 100 Hz controller, one action
@@ -113,7 +120,8 @@ QUADROTOR_TASK = TaskSettings(model="quadrotor", controller={"derivatives": "exa
 #: strength whenever the satellite heads towards an obstacle within 2 m, and a goal-seeking command
 #: then circled 0.5–0.9 m short of goals that lie within 2 m of an obstacle (13 of 128 reached the
 #: goal in 120 s; smooth: 60 of 64, no collision in either).
-SATELLITE_TASK = TaskSettings(model="satellite", controller={"desired_velocity": "project", "activation": "smooth"},
+SATELLITE_TASK = TaskSettings(model="satellite", controller={"profile": "paper", "desired_velocity": "project",
+                                                             "activation": "smooth"},
                               dt=0.01, periods_per_step=10, max_episode_steps=1200,
                               speed_limit=0.4, goal_radius=0.3)
 
@@ -178,10 +186,12 @@ class ScenePool:
         obs = np.zeros(self.capacity, OBSTACLE_DTYPE)
         pack_obstacles(obs, sc.obstacles)
         flags = analytic_flags(sc.vehicles, sc.obstacles)
-        if (flags == 0).any():
+        closed = all(bool(is_analytic_pair(v.shape.kind, o.shape.kind)) for v in sc.vehicles for o in sc.obstacles)
+        if (flags == 0).any() or not closed:
+            # the vector step shares one GJK/EPA workspace between worlds (self.geo): closed forms only
             raise ValueError(f"scene: {self.task.scene!r} gives obstacles without a closed-form distance to the "
-                             f"{self.task.model} (coal is not called from the compiled step); use 'sphere-field' "
-                             "(either vehicle) or 'cylinder-forest' / 'boxes' (quadrotor)")
+                             f"{self.task.model} (the environments' parallel step measures closed forms only); "
+                             "use 'sphere-field' (either vehicle) or 'cylinder-forest' / 'boxes' (quadrotor)")
         an = np.zeros(self.capacity, np.int64)
         an[:M] = flags
         kind, grav, rate = environment_arrays(sc.environment)
@@ -238,6 +248,9 @@ class Worlds:
         self.tb = np.zeros((W, 3))
         self.work = np.zeros((W, WORK_SIZE))
         self.scratch = np.zeros((W, 3, 3))
+        # measure_world's geometry: no convex-hull vertices, and one GJK/EPA workspace that is
+        # never written, since the environments accept closed-form scenes only (see _scene)
+        self.geo = (np.zeros((1, 3)), *new_workspace())
         self.goal = np.zeros((W, 3))
         self.lo = np.full((W, 3), -np.inf)
         self.hi = np.full((W, 3), np.inf)
@@ -302,7 +315,7 @@ class Worlds:
                      self.vel, self.rot, self.omg, self.cstate, self.radii, self.margin, self.axis, self.ob_analytic,
                      self.ob_dist, self.ob_normal, self.ob_meas, self.coal_ob, self.env_kind, self.gravity,
                      self.orbit_rate, float(t.dt), int(t.substeps), self.P, self.sc_n, self.sc_d, self.sc_vis,
-                     self.sc_u, self.u, self.fb, self.tb, self.work, self.scratch, self.goal, self.lo, self.hi,
+                     self.sc_u, self.u, self.fb, self.tb, self.work, self.scratch, self.geo, self.goal, self.lo, self.hi,
                      float(t.goal_radius), int(t.nearest), float(t.sensing_range), float(t.reward_progress),
                      float(t.reward_success), float(t.reward_collision), float(t.reward_bounds), self.obs_out,
                      self.fout, self.outcome)
