@@ -120,7 +120,9 @@ def test_gyroscopic_force_zero_when_moving_away_or_at_rest(c):
     v, n, d, k_g, v_max = c
     f = gyroscopic_force(v, n, d, k_g, v_max)
     nu = n / np.linalg.norm(n)
-    if not np.any(v) or nu @ v <= 0.0:
+    # moving away by more than round-off: at exact tangency n·ẋ is a cancellation whose sign is
+    # round-off (hypothesis found ẋ ⟂ n with n·ẋ = ±1e-14), and the on/off switch may go either way
+    if not np.any(v) or nu @ v < -1e-12 * np.abs(nu) @ np.abs(v):
         assert np.array_equal(f, np.zeros(3))
 
 
