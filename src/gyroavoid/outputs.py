@@ -26,7 +26,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-__all__ = ["OutputError", "MANIFEST", "RUN_FILES", "check_target", "staged_folder", "staged_files", "read_manifest"]
+__all__ = ["OutputError", "MANIFEST", "RUN_FILES", "check_target", "staged_folder", "staged_files", "read_manifest",
+           "write_text_atomic"]
 
 MANIFEST = "gyroavoid-output.json"
 #: the files a run folder may hold (earlier gyroavoid versions wrote them without a manifest)
@@ -116,6 +117,21 @@ def private_file(folder: Path, prefix: str, suffix: str = ".tmp") -> tuple[int, 
     fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=folder)
     os.chmod(tmp, 0o666 & ~_umask())
     return fd, tmp
+
+
+def write_text_atomic(path: Path, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` through a private temporary file in the same folder
+    (:func:`private_file`) and ``os.replace``: never half-written, never through a planted link."""
+    path = Path(path)
+    fd, tmp = private_file(path.parent, "." + path.name + ".")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
 
 
 def _write_manifest(folder: Path, kind: str, files: list[str], extra: dict | None = None) -> None:

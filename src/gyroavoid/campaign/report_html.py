@@ -16,7 +16,6 @@ from __future__ import annotations
 import html
 import io
 import math
-import os
 import re
 import shlex
 from pathlib import Path
@@ -276,14 +275,9 @@ def report_html(rows: list[dict], db_path, out_dir) -> str:
 def write_html(rows: list[dict], path, db_path) -> Path:
     """Write ``report.html`` (atomically) beside the other report files; return its path."""
     path = Path(path)
-    text = report_html(rows, db_path, path.parent)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+    from ..outputs import write_text_atomic
+
+    return write_text_atomic(path, report_html(rows, db_path, path.parent))
 
 
 def find_row(rows: list[dict], prefix: str) -> dict:

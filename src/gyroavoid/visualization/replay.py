@@ -32,7 +32,6 @@ from __future__ import annotations
 import html
 import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -184,15 +183,11 @@ def save_replay(run, path, *, max_frames: int = MAX_FRAMES, speed: float = 1.0) 
     ``speed`` sets the play button's pace (1 = real time).
     """
     path = Path(path)
+    from ..outputs import write_text_atomic
+
     text = replay_html(run, max_frames=max_frames, speed=speed)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+    return write_text_atomic(path, text)
 
 
 # ----------------------------------------------------------------------------- the figure
