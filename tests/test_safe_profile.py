@@ -15,11 +15,12 @@ from hypothesis import given, settings, strategies as st
 
 from conftest import quad_scenario, satellite_scenario
 from gyroavoid.control.activation import ACTIVATION_ON_OFF, ACTIVATION_TANGENT, activation_weight
-from gyroavoid.control.boundary_follow import CS_AXIS, CS_FOLLOW, follow_subgoal
+from gyroavoid.control.boundary_follow import CS_AXIS, CS_ENGAGED, CS_FOLLOW, follow_subgoal
 from gyroavoid.control.config import ControllerConfig
 from gyroavoid.control.gyroscopic import total_gyroscopic_force
 from gyroavoid.geometry import Box, Cylinder, Sphere
 from gyroavoid.simulation import ObstacleSpec, simulate
+from gyroavoid.simulation.world import CSTATE_SIZE
 from gyroavoid.vehicles import QuadrotorParams, SatelliteParams
 
 
@@ -84,10 +85,10 @@ def test_head_on_bias_turns_to_the_preferred_side_and_is_continuous_at_the_band_
         assert np.allclose(_force(v, n, 0.1), _force(v, n, 0.0), atol=1e-4)
 
 
-def _follow(x, goal, n, d, vertical, cst=None, R=2.0, F=1.5, k_x=1.0):
-    cst = np.zeros(22) if cst is None else cst
-    xs, lam, a = follow_subgoal(np.array(x, float), np.array(goal, float), np.array([n], float), np.array([d]),
-                                np.array([True]), 1, R, 0.5, 0.2, k_x, F, vertical, cst)
+def _follow(x, goal, n, d, vertical, cst=None, R=2.0, F=1.5, k_x=1.0, v=(0.0, 0.0, 0.0), v_c=1.0):
+    cst = np.zeros(CSTATE_SIZE) if cst is None else cst
+    xs, lam, a = follow_subgoal(np.array(x, float), np.array(v, float), np.array(goal, float), np.array([n], float),
+                                np.array([d]), np.array([True]), 1, R, 0.5, 0.2, k_x, F, vertical, v_c, cst)
     fb = k_x * (np.array(xs) - np.array(x))
     fb = fb / math.sqrt(1.0 + (np.linalg.norm(fb) / F) ** 2)       # φ_F(k_x (x_s − x)): the force it makes
     fg = k_x * (np.array(goal, float) - x)
@@ -114,7 +115,7 @@ def test_boundary_following_gives_a_tangent_force_of_the_goal_force_size():
 
 
 def test_boundary_following_keeps_its_axis_and_releases_when_the_goal_is_in_front():
-    cst = np.zeros(22)
+    cst = np.zeros(CSTATE_SIZE)
     _follow((0, 0, 0), (3, -0.5, 0), (1, 0, 0), 0.3, vertical=True, cst=cst)
     axis = cst[CS_AXIS:CS_AXIS + 3].copy()
     # the goal moves to the other side: the circulation does not flip (hysteresis)
@@ -123,6 +124,37 @@ def test_boundary_following_keeps_its_axis_and_releases_when_the_goal_is_in_fron
     # the goal in front of the supporting plane: no following, the plain pull, memory cleared
     fb, fg, lam, a, _ = _follow((0, 0, 0), (-3, 1, 0), (1, 0, 0), 0.3, vertical=True, cst=cst)
     assert lam == 0.0 and np.allclose(fb, fg, rtol=1e-12) and cst[CS_FOLLOW] == 0.0 and not a.any()
+
+
+def test_boundary_following_engages_only_once_the_vehicle_slows_and_then_stays():
+    """The stall latch: at cruise speed nothing is followed; slowing below v_c/2 engages it
+    continuously; speeding up again does not let go until the goal is in front."""
+    cst = np.zeros(CSTATE_SIZE)
+    args = ((0, 0, 1), (3, 0, 1), (1, 0, 0), 1.0, True)
+    fb, fg, lam, a, _ = _follow(*args, cst=cst, v=(0.0, 0.9, 0.0))
+    assert lam == 0.0 and np.allclose(fb, fg, rtol=1e-12) and not a.any()
+    lams = [_follow(*args, cst=cst, v=(0.0, s, 0.0))[2] for s in np.linspace(0.5, 0.25, 51)]
+    assert lams[0] == 0.0 and lams[-1] == 1.0 and np.all(np.diff(lams) >= 0) and np.abs(np.diff(lams)).max() < 0.1
+    _, _, lam, _, _ = _follow(*args, cst=cst, v=(0.0, 1.0, 0.0))
+    assert lam == 1.0 and cst[CS_ENGAGED] == 1.0
+    _follow((0, 0, 1), (-3, 0, 1), (1, 0, 0), 1.0, True, cst=cst, v=(0.0, 1.0, 0.0))
+    assert cst[CS_ENGAGED] == 0.0 and cst[CS_FOLLOW] == 0.0
+
+
+def test_boundary_following_keeps_the_altitude_hold_of_a_multirotor():
+    """Circulating about ±e_z, the goal force's vertical part is kept (it never presses into a
+    vertical obstacle): the goal 1 m above and behind a wall gives an upward pull."""
+    fb, fg, lam, _, _ = _follow((0, 0, 0), (3, 0, 1), (1, 0, 0), 1.0, vertical=True)
+    assert lam == 1.0 and fb[2] == pytest.approx(fg[2], rel=1e-12)
+    assert abs(fb[0]) < 1e-12 and np.linalg.norm(fb) == pytest.approx(np.linalg.norm(fg), rel=1e-9)
+    # under a face whose normal is nearly vertical the axis is chosen again (e_z would circulate
+    # under it for ever): the tangent then leads round the edge, towards the goal
+    cst = np.zeros(CSTATE_SIZE)
+    _follow((0, 0, 0), (3, 0, 3), (1, 0, 0), 1.0, True, cst=cst)
+    assert tuple(cst[CS_AXIS:CS_AXIS + 3]) in ((0.0, 0.0, 1.0), (0.0, 0.0, -1.0))
+    n_up = np.array([0.1, 0.0, 1.0]) / np.linalg.norm([0.1, 0.0, 1.0])
+    fb, _, lam, _, _ = _follow((0, 0, 0), (3, 0, 3), n_up, 1.0, True, cst=cst)
+    assert abs(cst[CS_AXIS + 2]) < 0.5 and fb[0] > 0.0
 
 
 def test_boundary_following_is_continuous_where_it_fades_in():
@@ -237,3 +269,88 @@ def test_goal_straight_behind_a_sphere_arrives(model):
     r, m, _ = _run(sc)
     assert not m["collided"]
     assert m["final_position_error_m"] < 0.02
+
+
+# --------------------------------------------------------------------------- goal release
+
+from gyroavoid.control.goal_release import release_factor, release_radius  # noqa: E402
+from gyroavoid.control.saturation import limited_spring_potential  # noqa: E402
+
+
+@settings(max_examples=200, deadline=None)
+@given(dx=st.tuples(*[st.floats(-30, 30, allow_nan=False)] * 3), v=st.tuples(*[st.floats(-3, 3, allow_nan=False)] * 3),
+       F=st.sampled_from([math.inf, 0.2, 1.0, 5.0]), k_x=st.floats(0.1, 5.0), m=st.floats(0.03, 20.0))
+def test_release_radius_inverts_the_goal_potential(dx, v, F, k_x, m):
+    """Φ(r_E) = E: the radius is the largest goal distance the energy allows."""
+    goal = (0.0, 0.0, 0.0)
+    r_e = release_radius(m, k_x, F, dx, v, goal)
+    kin = 0.5 * m * float(np.dot(v, v))
+    E = (0.5 * k_x * float(np.dot(dx, dx)) if F == math.inf else limited_spring_potential(k_x, dx, F)) + kin
+    phi = 0.5 * k_x * r_e ** 2 if F == math.inf else limited_spring_potential(k_x, (r_e, 0.0, 0.0), F)
+    assert phi == pytest.approx(E, rel=1e-9, abs=1e-12)
+    assert r_e >= np.linalg.norm(dx) * (1 - 1e-12)
+
+
+@settings(max_examples=400, deadline=None)
+@given(d=st.floats(-0.5, 3.0), n=_unit, g=st.tuples(*[st.floats(-3, 3, allow_nan=False)] * 3),
+       extra=st.floats(0.0, 2.0), slack=st.floats(0.0, 0.5), margin=st.floats(0.01, 0.5))
+def test_release_is_never_granted_within_the_margin(d, n, g, extra, slack, margin):
+    """ρ > 0 only where the obstacle is more than the margin away (r_E ≥ ‖x_g − x‖ always)."""
+    n = np.array(n) / np.linalg.norm(n)
+    r_e = float(np.linalg.norm(g)) + extra
+    rho = release_factor(d, n, tuple(g), r_e, slack, margin)
+    assert 0.0 <= rho <= 1.0
+    if d <= margin:
+        assert rho == 0.0
+    assert release_factor(d, n, tuple(g), -1.0, slack, margin) == 0.0
+
+
+def test_release_keeps_the_term_workless():
+    v = np.array([0.3, -0.2, 0.1])
+    n = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    d = np.array([0.6, 0.8])
+    for r_e in (-1.0, 0.1, 0.3, 1.0):
+        f, _ = total_gyroscopic_force(v, n, d, np.array([True, True]), 2, 1.0, 1.0, 1.0, ACTIVATION_TANGENT, 0.5, 0.5, 0.0,
+                                      (0.0, 0.0, 1.0), 0.1, (-0.2, 0.1, 0.0), r_e, 0.0, 0.1)
+        assert abs(float(f @ v)) < 1e-14
+
+
+def test_goal_in_front_of_a_sphere_arrives_at_free_space_pace():
+    """The creeping of the issue: the goal between the vehicle and a sphere just beyond it.
+    The approach heads at the sphere, so without release the whole term slows the last metre."""
+    ball = ObstacleSpec(Sphere(0.35), position=[1.94, 0.05, 1.52])
+    out = {}
+    for release in (False, True):
+        sc = quad_scenario([ball], start=(5.0, 0.0, 1.6), goal=(3.0, 0.04, 1.61), duration=20.0,
+                           profile="safe", goal_release=release)
+        r, m, _ = _run(sc)
+        assert not m["collided"]
+        out[release] = np.linalg.norm(r.position[:, 0] - np.array([3.0, 0.04, 1.61]), axis=1), r
+    err_off, _ = out[False]
+    err_on, r_on = out[True]
+    t = r_on.t
+    # released: within 1 cm of the goal by 8 s, where the held term is still far off
+    assert err_on[np.searchsorted(t, 8.0)] < 0.01
+    assert err_off[np.searchsorted(t, 8.0)] > 3 * err_on[np.searchsorted(t, 8.0)]
+    free = quad_scenario([], start=(5.0, 0.0, 1.6), goal=(3.0, 0.04, 1.61), duration=20.0, profile="safe")
+    rf, _, _ = _run(free)
+    err_free = np.linalg.norm(rf.position[:, 0] - np.array([3.0, 0.04, 1.61]), axis=1)
+    # and at the free-space pace: the released run is the obstacle-free run once it is let go
+    i = np.searchsorted(t, 10.0)
+    assert err_on[i] < 2 * err_free[i] + 1e-3
+
+
+def test_released_satellite_energy_never_increases():
+    """Algorithm 1, fixed goal: E = ½m‖ẋ‖² + Φ never increases, with release and the term together."""
+    ball = ObstacleSpec(Sphere(0.5), position=[-1.4, 0.0, 0.0])
+    sc = satellite_scenario([ball], start=(3.0, 0.3, 0.0), goal=(0.0, 0.0, 0.0), duration=60.0, dt=0.02,
+                            orbit_rate=0.0, profile="safe")
+    r, m, _ = _run(sc)
+    c = sc.vehicles[0].controller
+    F_x, _ = c.goal_force_limits()
+    mass = sc.vehicles[0].params.mass
+    E = np.array([0.5 * mass * float(v @ v) + limited_spring_potential(c.k_x, tuple(x), F_x)
+                  for x, v in zip(r.position[:, 0], r.velocity[:, 0])])
+    assert not m["collided"]
+    assert np.diff(E).max() < 1e-7 * E[0]
+    assert m["final_position_error_m"] < 0.01

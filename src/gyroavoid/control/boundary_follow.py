@@ -15,6 +15,7 @@ n_j (vehicle → obstacle) and goal offset g = x_g − x:
     h_j = n_jᵀg − max(d_j, 0)                  how far the goal lies beyond the obstacle's
                                                supporting plane, m (> 0: behind it)
     λ_j = S((R − d_j) / (R/10)) · S(h_j / (b R))  R the detection range, b = follow_band
+    λ = ε · max_j λ_j,  ε = max over the encounter of S((v_c/2 − ‖ẋ‖) / (v_c/4))   the stall latch
 
 The weight is whole from 0.9 R inwards and for goals more than bR behind the plane: a partial
 weight leaves part of the pull pressing in, and the vehicle settles where Γẋ balances it,
@@ -22,21 +23,36 @@ crawling (measured: a goal-angle band h/‖g‖ stalled the quadrotor 37 m along
 where the goal is seen at a grazing angle; a ramp over the outer quarter of the range let the
 tangent-activated Γẋ push it out to 0.87 R, into the ramp, where it crawled at 0.1 m/s).
 
-(S the quintic smoothstep, C²). The obstacle with the largest λ = λ_j* is followed: the goal
+(S the quintic smoothstep, C²). The stall latch ε (memory slot CS_ENGAGED) engages following only
+once the vehicle has slowed below half its cruise speed v_c while some obstacle has λ_j > 0 — the
+sign of a constrained minimum ahead — and, being a running maximum, never lets go before no
+obstacle is followed (then ε = 0): ε is continuous in time, so the sub-goal is too. Without it
+every thin cylinder between the vehicle and its goal was followed at R/2, a detour into the
+next one: in the quadrotor's cylinder forests 121 of 200 scenes arrived with following from the
+first sight, 184 without following (gyroavoid campaign, 200 seeds each). The obstacle with the
+largest λ_j* is followed: the goal
 force f_g = φ_F(k_x g) of the bounded goal term (control/saturation.py) is replaced by
 
-    f_b = (1 − λ) f_g + λ ‖f_g‖ (t + σ n) / √(1 + σ²),   t = a × n / ‖a × n‖,   σ = 2d/R − 1,
+    f_b = (1 − λ) f_g + λ [(uᵀf_g) u + ‖f_g − (uᵀf_g) u‖ (t + σ n) / √(1 + σ²)],
+    t = a × n / ‖a × n‖,   u = t × n,   σ = 2d/R − 1,
 
-a force of the same size along the tangent t of a circulation around a fixed axis a, tilted
+a force of the same size: the goal force's part along the axis u (a made normal to n) is
+kept — it is tangent to the obstacle, and about ±e_z it is a multirotor's altitude hold; the
+rest turns along the tangent t of a circulation around a fixed axis a, tilted
 towards the obstacle beyond the follow distance R/2 and away from it inside (σ ∈ [−1, 1] on
 [0, R]): the vehicle goes round at the cruise speed about half its detection range away. The
 axis a, the direction the vehicle goes round, is chosen once when the obstacle starts being
 followed (hysteresis) and kept while λ > 0:
 
 - under gravity (multirotors) a = ±e_z: round the obstacle in the horizontal plane, on the side
-  the goal's tangential direction p = ĝ − (nᵀĝ)n points to (left when it points to neither);
-- otherwise a = n × p̂, the plane that contains n and the goal; when ‖p‖ < 0.05 (goal almost
-  straight behind) a is the head-on axis of control/gyroscopic.py (world z made normal to n).
+  p points to (left when it points to neither);
+- otherwise a = n × p̂, the plane that contains n and p; when ‖p‖ < 0.05 (goal almost
+  straight behind) a is the head-on axis of control/gyroscopic.py (world z made normal to n);
+
+p the direction the vehicle already goes round, the tangential part of ẋ, when it is at least a
+tenth of the speed (following engages after the gyroscopic term has turned the vehicle: going
+on keeps the turn, reversing it overshot the cruise speed by 15 %), else the goal's tangential
+direction p = ĝ − (nᵀĝ)n.
 
 f_b is delivered through a sub-goal x_s = x + y / k_x, y = f_b / √(1 − ‖f_b‖²/F²) (the inverse of
 φ_F; ‖f_b‖ ≤ ‖f_g‖ < F), so Algorithms 1 and 2 run unchanged with x_d = x_s.
@@ -60,21 +76,34 @@ from .._jit import jit
 from .activation import smoothstep5
 from .gyroscopic import _head_on_axis
 
-__all__ = ["CS_FOLLOW", "CS_AXIS", "FOLLOW_DISTANCE_BAND", "follow_subgoal"]
+__all__ = ["CS_FOLLOW", "CS_AXIS", "CS_ENGAGED", "FOLLOW_DISTANCE_BAND", "follow_subgoal"]
 
 # controller-memory slots (cst) of this law
 CS_FOLLOW = 18   # 1 + index of the static obstacle being followed; 0: none
 CS_AXIS = 19     # its circulation axis a (3), world frame
+CS_ENGAGED = 22  # the stall latch ε in [0, 1] (module docstring)
 
 FOLLOW_DISTANCE_BAND = 0.1    # λ's distance factor rises over the outer tenth of the range
 _P_MIN = 0.05    # ‖p‖ below this: the goal is almost straight behind, use the head-on axis
+_T_MIN = 0.3     # ‖a × n‖ below this (a within 17° of n): choose the axis again
+_STALL_HI = 0.5  # the stall latch starts rising below this fraction of the cruise speed ...
+_STALL_LO = 0.25  # ... and is whole below this one
 
 
 @jit(inline="always")
-def _choose_axis(n, gx, gy, gz, vertical):
-    """The circulation axis a for normal n and unit goal direction ĝ = (gx, gy, gz)."""
+def _choose_axis(n, gx, gy, gz, vertical, v):
+    """The circulation axis a for normal n, unit goal direction ĝ = (gx, gy, gz) and velocity v.
+
+    The way round is the one the vehicle already goes (the tangential part of v, when it is at
+    least a tenth of the speed: following engages after the gyroscopic term has turned it), else
+    the goal's side."""
     ng = n[0] * gx + n[1] * gy + n[2] * gz
     px, py, pz = gx - ng * n[0], gy - ng * n[1], gz - ng * n[2]
+    nv = n[0] * v[0] + n[1] * v[1] + n[2] * v[2]
+    qx, qy, qz = v[0] - nv * n[0], v[1] - nv * n[1], v[2] - nv * n[2]
+    qm = math.sqrt(qx * qx + qy * qy + qz * qz)
+    if qm > 1e-6 and qm * qm > 0.01 * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]):
+        px, py, pz = qx / qm, qy / qm, qz / qm
     if vertical and abs(n[2]) < 0.9:
         # t = e_z × n = (−n_y, n_x, 0): going round to the left; the goal's side decides
         side = -n[1] * px + n[0] * py
@@ -90,15 +119,15 @@ def _choose_axis(n, gx, gy, gz, vertical):
 
 
 @jit(inline="always")
-def follow_subgoal(x, goal, normals, dists, visible, count, detection_range, distance_band, follow_band,
-                   k_x, F, vertical, cst):
+def follow_subgoal(x, v, goal, normals, dists, visible, count, detection_range, distance_band, follow_band,
+                   k_x, F, vertical, cruise_speed, cst):
     """The sub-goal of boundary following for one vehicle among static obstacles.
 
-    x, goal (3,) m; normals (K, 3) unit, vehicle → obstacle; dists (K,) m (signed); visible
+    x, goal (3,) m; v (3,) m/s; normals (K, 3) unit, vehicle → obstacle; dists (K,) m (signed); visible
     (K,) bool, the first ``count`` entries used; detection_range R m; distance_band (unused:
     the activation's, kept for the call's shape); follow_band b (h's band in units of R); k_x N/m; F = F_x N (finite, > 0) of the
-    bounded goal term; vertical: circulate about ±e_z (under gravity); cst: controller memory
-    (slots CS_FOLLOW, CS_AXIS updated). Returns (x_s 3-tuple m, λ in [0, 1], axis a 3-tuple:
+    bounded goal term; vertical: circulate about ±e_z (under gravity); cruise_speed v_c m/s (> 0);
+    cst: controller memory (slots CS_FOLLOW, CS_AXIS, CS_ENGAGED updated). Returns (x_s 3-tuple m, λ in [0, 1], axis a 3-tuple:
     the preferred turn axis for the gyroscopic term's head-on bias, zero when λ = 0).
     """
     gx = goal[0] - x[0]
@@ -122,19 +151,32 @@ def follow_subgoal(x, goal, normals, dists, visible, count, detection_range, dis
                 jb = j
     if jb < 0:
         cst[CS_FOLLOW] = 0.0
+        cst[CS_ENGAGED] = 0.0
+        return (goal[0], goal[1], goal[2]), 0.0, (0.0, 0.0, 0.0)
+    # the stall latch: following engages only once the vehicle slows down (a constrained minimum
+    # ahead), and stays engaged until no obstacle is followed
+    speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    eps = max(cst[CS_ENGAGED], smoothstep5((_STALL_HI * cruise_speed - speed) / ((_STALL_HI - _STALL_LO) * cruise_speed)))
+    cst[CS_ENGAGED] = eps
+    best *= eps
+    if best <= 0.0:
+        cst[CS_FOLLOW] = 0.0
         return (goal[0], goal[1], goal[2]), 0.0, (0.0, 0.0, 0.0)
     n = normals[jb]
     if cst[CS_FOLLOW] != jb + 1.0:
-        a = _choose_axis(n, gx / gn, gy / gn, gz / gn, vertical)
+        a = _choose_axis(n, gx / gn, gy / gn, gz / gn, vertical, v)
         cst[CS_FOLLOW] = jb + 1.0
         for c in range(3):
             cst[CS_AXIS + c] = a[c]
     ax, ay, az = cst[CS_AXIS], cst[CS_AXIS + 1], cst[CS_AXIS + 2]
     tx, ty, tz = ay * n[2] - az * n[1], az * n[0] - ax * n[2], ax * n[1] - ay * n[0]
     tm = math.sqrt(tx * tx + ty * ty + tz * tz)
-    if tm < 1e-6:
-        # n turned parallel to a (the vehicle went over a pole of the circulation): new axis
-        ax, ay, az = _choose_axis(n, gx / gn, gy / gn, gz / gn, False)
+    if tm < _T_MIN:
+        # n turned (nearly) parallel to a: the vehicle went over a pole of the circulation, or
+        # under gravity it is below or above a face whose normal is nearly vertical, where
+        # going round about ±e_z never clears the face's plane: the axis of the plane of n and
+        # the goal instead (a jump of the sub-goal, at most once per followed obstacle)
+        ax, ay, az = _choose_axis(n, gx / gn, gy / gn, gz / gn, False, (0.0, 0.0, 0.0))
         cst[CS_AXIS], cst[CS_AXIS + 1], cst[CS_AXIS + 2] = ax, ay, az
         tx, ty, tz = ay * n[2] - az * n[1], az * n[0] - ax * n[2], ax * n[1] - ay * n[0]
         tm = math.sqrt(tx * tx + ty * ty + tz * tz)
@@ -142,11 +184,16 @@ def follow_subgoal(x, goal, normals, dists, visible, count, detection_range, dis
     q = k_x / math.sqrt(1.0 + (k_x * gn / F) ** 2)
     fgx, fgy, fgz = q * gx, q * gy, q * gz
     fg = q * gn
+    # its part along the axis made normal to n, â⊥ = t × n (unit, ⟂ n and ⟂ t), is kept: it never
+    # presses into the obstacle and, about ±e_z, it is the altitude hold of a multirotor
+    ux, uy, uz = (ty * n[2] - tz * n[1]) / tm, (tz * n[0] - tx * n[2]) / tm, (tx * n[1] - ty * n[0]) / tm
+    fa = ux * fgx + uy * fgy + uz * fgz
+    fp = math.sqrt(max(fg * fg - fa * fa, 0.0))
     sig = min(max(2.0 * dists[jb] / detection_range - 1.0, -1.0), 1.0)   # towards the follow distance R/2
-    s = best * fg / math.sqrt(1.0 + sig * sig)
-    bx = (1.0 - best) * fgx + s * (tx / tm + sig * n[0])
-    by = (1.0 - best) * fgy + s * (ty / tm + sig * n[1])
-    bz = (1.0 - best) * fgz + s * (tz / tm + sig * n[2])
+    s = best * fp / math.sqrt(1.0 + sig * sig)
+    bx = (1.0 - best) * fgx + best * fa * ux + s * (tx / tm + sig * n[0])
+    by = (1.0 - best) * fgy + best * fa * uy + s * (ty / tm + sig * n[1])
+    bz = (1.0 - best) * fgz + best * fa * uz + s * (tz / tm + sig * n[2])
     # x_s with φ_F(k_x (x_s − x)) = f_b
     r = 1.0 / (k_x * math.sqrt(max(1.0 - (bx * bx + by * by + bz * bz) / (F * F), 1e-12)))
     return (x[0] + r * bx, x[1] + r * by, x[2] + r * bz), best, (ax, ay, az)

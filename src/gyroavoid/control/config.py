@@ -13,7 +13,9 @@ Profiles (``profile``):
   speed (``cruise_speed``, default v_max: what the detection range and k_g are sized for),
   see :meth:`ControllerConfig.goal_force_limits`; the turn axis is biased near head-on
   (``head_on_band``); and the goal pull follows the boundary of an obstacle it presses into
-  (``boundary_follow``, control/boundary_follow.py).
+  (``boundary_follow``, control/boundary_follow.py); and obstacles that the goal's energy ball
+  cannot reach are let go, so the vehicle arrives at a goal just in front of an obstacle at its
+  free-space pace (``goal_release``, control/goal_release.py).
 - ``"paper"``: version 0.2's rules, the paper's law as printed with this project's documented
   departures (errata, smooth activation for the quadrotor): linear goal terms unless
   ``force_limit_*`` are given, the paper's axis of eq. (8), no boundary following. The
@@ -74,6 +76,8 @@ class ControllerConfig:
     head_on_band: float = 0.1                 # safe: sin β below which the turn axis is biased (control/gyroscopic.py)
     boundary_follow: bool = True              # safe: follow the boundary of an obstacle the goal lies behind
     follow_band: float = 0.2                  # safe: band of h (goal beyond the plane), in detection ranges (boundary_follow.py)
+    goal_release: bool = True                 # safe: let go of obstacles the goal's energy ball cannot reach (goal_release.py)
+    release_margin: float = 0.1               # safe: clearance margin (and band) of the release, in detection ranges
 
     @property
     def safe(self) -> bool:
@@ -112,8 +116,9 @@ class ControllerConfig:
                              f"{', '.join(DESIRED_VELOCITY_RULES)}, got {self.desired_velocity!r}")
         if self.profile not in PROFILES:
             raise ValueError(f"controller.profile: must be one of {', '.join(PROFILES)}, got {self.profile!r}")
-        if not isinstance(self.boundary_follow, bool):
-            raise ValueError(f"controller.boundary_follow: must be true or false, got {self.boundary_follow!r}")
+        for name in ("boundary_follow", "goal_release"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"controller.{name}: must be true or false, got {getattr(self, name)!r}")
         if self.derivatives not in DERIVATIVES:
             raise ValueError(f"controller.derivatives: must be one of {', '.join(DERIVATIVES)}, got {self.derivatives!r}")
         for f in fields(self):
@@ -130,7 +135,7 @@ class ControllerConfig:
                         raise ValueError(f"controller.{f.name}: must be a finite number >= 0, got {v!r}")
                 else:
                     _check_positive(f"controller.{f.name}", v)
-        for name in ("distance_band", "heading_band", "follow_band", "head_on_band"):
+        for name in ("distance_band", "heading_band", "follow_band", "head_on_band", "release_margin"):
             if getattr(self, name) > 1.0:
                 raise ValueError(f"controller.{name}: must be in (0, 1], got {getattr(self, name)!r}")
         if self.type == "apf" and self.apf_range > self.detection_range:

@@ -30,6 +30,7 @@ import numpy as np
 from .._jit import jit
 from ..geometry.vec3 import ZERO3, as_array, axpy, dot, scale
 from .activation import ACTIVATION_ON_OFF, activation_weight, smoothstep5
+from .goal_release import release_factor
 
 __all__ = [
     "D_MIN", "gyroscopic_term", "gyroscopic_force", "total_gyroscopic_force",
@@ -118,24 +119,30 @@ def gyroscopic_term(v, n, d, k_g, v_max, weight):
 
 @jit
 def total_gyroscopic_force(v, normals, distances, visible, count, k_g, v_max, detection_range,
-                           activation, distance_band, heading_band, force_limit, pref=ZERO3, head_on_band=0.0):
+                           activation, distance_band, heading_band, force_limit, pref=ZERO3, head_on_band=0.0,
+                           goal_offset=ZERO3, release_radius=-1.0, release_slack=0.0, release_margin=1.0):
     """Sum of weighted gyroscopic terms over the visible obstacles, and the largest weight.
 
     normals (K, 3), distances (K,), visible (K,) bool for the first ``count`` entries;
     force_limit F_max (N): when > 0 the total F is smoothly bounded, F / √(1 + (‖F‖/F_max)²)
     (a C^∞ scalar factor, so the result is still ⟂ ẋ and does no work); 0 means no bound.
     pref (3,), head_on_band: the head-on bias of :func:`_gyro_biased` (0: the paper's axis).
+    goal_offset (3,) = x_g − x m, release_radius r_E m (< 0: no release), release_slack m,
+    release_margin m: the goal release of control/goal_release.py (each weight times 1 − ρ).
     Returns (force (3,) N, max weight in [0, 1]).
     """
     f, wmax = _total_gyroscopic(v, normals, distances, visible, count, k_g, v_max, detection_range,
                                 activation, distance_band, heading_band, force_limit,
-                                (pref[0], pref[1], pref[2]), head_on_band)
+                                (pref[0], pref[1], pref[2]), head_on_band,
+                                (goal_offset[0], goal_offset[1], goal_offset[2]), release_radius,
+                                release_slack, release_margin)
     return as_array(f), wmax
 
 
 @jit(inline="always")
 def _total_gyroscopic(v, normals, distances, visible, count, k_g, v_max, detection_range,
-                      activation, distance_band, heading_band, force_limit, pref, head_on_band):
+                      activation, distance_band, heading_band, force_limit, pref, head_on_band,
+                      goal_offset, release_radius, release_slack, release_margin):
     """The allocation-free form of :func:`total_gyroscopic_force`: ((fx, fy, fz), weight)."""
     fx = 0.0
     fy = 0.0
@@ -149,6 +156,9 @@ def _total_gyroscopic(v, normals, distances, visible, count, k_g, v_max, detecti
             n = normals[k]
             cosb = (n[0] * v[0] + n[1] * v[1] + n[2] * v[2]) / speed
             wk = activation_weight(activation, distances[k], cosb, detection_range, distance_band, heading_band)
+            if wk > 0.0 and release_radius >= 0.0:
+                wk *= 1.0 - release_factor(distances[k], n, goal_offset, release_radius, release_slack,
+                                           release_margin)
             if wk > 0.0:
                 gx, gy, gz = _gyro_biased(v, n, distances[k], k_g, v_max, wk, pref, head_on_band)
                 fx += gx

@@ -55,6 +55,14 @@ class Shape:
         """Radius of the smallest origin-centred sphere containing the shape, m."""
         raise NotImplementedError
 
+    @property
+    def inner_radius(self) -> float:
+        """A lower bound of the support function over all directions, m: every plane through the
+        origin has the shape on both sides at least this far (the inradius about the origin; 0
+        when not known). Used with :attr:`bounding_radius` to bound a vehicle's reach
+        (control/goal_release.py)."""
+        return 0.0
+
     def vertices(self) -> np.ndarray | None:
         """Vertices for polytopes (box, convex hull), shape (V, 3); None for curved shapes."""
         return None
@@ -80,6 +88,10 @@ class Sphere(Shape):
     def bounding_radius(self):
         return self.radius
 
+    @property
+    def inner_radius(self):
+        return self.radius
+
 
 @dataclass(frozen=True)
 class Box(Shape):
@@ -101,6 +113,10 @@ class Box(Shape):
     @property
     def bounding_radius(self):
         return 0.5 * float(np.linalg.norm(self.size))
+
+    @property
+    def inner_radius(self):
+        return 0.5 * min(self.size)
 
     def vertices(self):
         h = 0.5 * np.asarray(self.size)
@@ -130,6 +146,10 @@ class Cylinder(Shape):
     def bounding_radius(self):
         return math.hypot(self.radius, 0.5 * self.length)
 
+    @property
+    def inner_radius(self):
+        return min(self.radius, 0.5 * self.length)
+
 
 @dataclass(frozen=True)
 class Capsule(Shape):
@@ -153,6 +173,10 @@ class Capsule(Shape):
     def bounding_radius(self):
         return self.radius + 0.5 * self.length
 
+    @property
+    def inner_radius(self):
+        return self.radius
+
 
 @dataclass(frozen=True)
 class Ellipsoid(Shape):
@@ -174,6 +198,10 @@ class Ellipsoid(Shape):
     @property
     def bounding_radius(self):
         return max(self.radii)
+
+    @property
+    def inner_radius(self):
+        return min(self.radii)
 
 
 @dataclass(frozen=True, eq=False)

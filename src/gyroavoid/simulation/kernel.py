@@ -28,6 +28,7 @@ from ..control.activation import ACTIVATION_ON_OFF
 from ..control.apf import apf_force
 from ..control.cbf import cbf_filter
 from ..control.boundary_follow import follow_subgoal
+from ..control.goal_release import release_radius
 from ..control.fully_actuated import algorithm1
 from ..control.gyroscopic import VD_BRAKE, _admissible, _total_gyroscopic, engagement
 from ..control.moving import _moving_sum
@@ -400,18 +401,27 @@ def vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, 
     x_sub = ZERO3
     pref = ZERO3
     if follow:
-        x_sub, _, pref = follow_subgoal(x, rec.goal_pos, normals, dists, visible, n_static, rec.detection_range,
+        x_sub, _, pref = follow_subgoal(x, v, rec.goal_pos, normals, dists, visible, n_static, rec.detection_range,
                                         rec.distance_band, rec.follow_band, rec.k_x, rec.F_x,
-                                        env_kind == ENV_GRAVITY, cst)
+                                        env_kind == ENV_GRAVITY,
+                                        rec.follow_speed, cst)
+    # goal release (safe profile, fixed goals): static obstacles the goal's energy ball cannot
+    # reach are let go (control/goal_release.py)
+    r_e = -1.0
+    if rec.release == 1 and rec.ref_kind == 0 and not (latching or wait):
+        r_e = release_radius(rec.mass, rec.k_x, rec.F_x if rec.F_x > 0.0 else math.inf, x, v, rec.goal_pos)
+    g_off = (rec.goal_pos[0] - x[0], rec.goal_pos[1] - x[1], rec.goal_pos[2] - x[2])
     if n_mov <= 0:
         f_gyro, weight = _total_gyroscopic(v, normals, dists, visible, count, rec.k_g, rec.v_max,
                                            rec.detection_range, rec.activation,
                                            rec.distance_band, rec.heading_band, rec.gyro_force_limit,
-                                           pref, rec.head_on_band)
+                                           pref, rec.head_on_band, g_off, r_e, rec.release_slack,
+                                           rec.release_margin)
     else:
         f_st, weight = _total_gyroscopic(v, normals, dists, visible, n_static, rec.k_g, rec.v_max,
                                          rec.detection_range, rec.activation,
-                                         rec.distance_band, rec.heading_band, 0.0, pref, rec.head_on_band)
+                                         rec.distance_band, rec.heading_band, 0.0, pref, rec.head_on_band,
+                                         g_off, r_e, rec.release_slack, rec.release_margin)
         f_mov, w_mov = _moving_sum(v, normals[n_static:count], dists[n_static:count],
                                              velocities[n_static:count], visible[n_static:count], n_mov,
                                              rec.k_g, rec.v_max, rec.detection_range, rec.activation,

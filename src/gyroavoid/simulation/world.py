@@ -48,8 +48,8 @@ CTRL_NONE = 0
 CTRL_GYROSCOPIC = 1
 CTRL_APF = 2       # baseline: artificial potential field (control/apf.py)
 CTRL_CBF = 3       # baseline: control barrier function safety filter (control/cbf.py)
-CSTATE_SIZE = 22   # per-vehicle controller memory (Algorithm 2: f_d, c, u, u̇, ...; 16: CBF infeasible flag;
-                   # 17: thrust clamped to the envelope; 18–21: boundary following, control/boundary_follow.py)
+CSTATE_SIZE = 23   # per-vehicle controller memory (Algorithm 2: f_d, c, u, u̇, ...; 16: CBF infeasible flag;
+                   # 17: thrust clamped to the envelope; 18–22: boundary following, control/boundary_follow.py)
 _CTRL_CODES = {"none": CTRL_NONE, "gyroscopic": CTRL_GYROSCOPIC, "apf": CTRL_APF, "cbf": CTRL_CBF}
 VV_ANALYTIC = 1    # vv_flag bit: the kernel measures the pair (closed form or GJK/EPA), not coal
 VV_ADJACENT = 2    # vv_flag bit: the two vehicles' slots are adjacent (they may latch together)
@@ -66,7 +66,9 @@ VEHICLE_DTYPE = np.dtype([
     ("activation", np.int64), ("distance_band", np.float64), ("heading_band", np.float64),
     # safe profile (control/config.py): head-on bias of the turn axis (0: the paper's axis) and
     # boundary following (follow = 0: off; control/boundary_follow.py)
-    ("head_on_band", np.float64), ("follow", np.int64), ("follow_band", np.float64),
+    ("head_on_band", np.float64), ("follow", np.int64), ("follow_band", np.float64), ("follow_speed", np.float64),
+    # goal release (release = 0: off; control/goal_release.py): margin m, r_v − r_in m
+    ("release", np.int64), ("release_margin", np.float64), ("release_slack", np.float64),
     ("apf_gain", np.float64), ("apf_range", np.float64), ("cbf_alpha0", np.float64), ("cbf_alpha1", np.float64),
     ("cbf_margin", np.float64), ("cbf_force_limit", np.float64),
     ("vd_rule", np.int64), ("derivatives", np.int64),
@@ -244,6 +246,10 @@ def _pack_vehicle(rec, spec, dt: float, index: int) -> None:
     rec["head_on_band"] = c.head_on_band if c.safe else 0.0
     rec["follow"] = 1 if c.safe and c.boundary_follow else 0
     rec["follow_band"] = c.follow_band
+    rec["follow_speed"] = c.cruise_speed if c.cruise_speed > 0.0 else c.v_max   # v_c of the stall latch
+    rec["release"] = 1 if c.safe and c.goal_release else 0
+    rec["release_margin"] = c.release_margin * c.detection_range
+    rec["release_slack"] = max(spec.shape.bounding_radius - spec.shape.inner_radius, 0.0)
     rec["distance_band"], rec["heading_band"] = c.distance_band, c.heading_band
     rec["vd_rule"] = VD_PROJECT if c.desired_velocity == "project" else VD_BRAKE
     rec["derivatives"] = 1 if c.derivatives == "exact" else 0
