@@ -263,3 +263,26 @@ def test_bounded_chain_campaign_flies_the_comparison_scenes():
     assert all(r.controller == {"type": "gyroscopic", "profile": "paper", "force_limit_position": 1.5,
                                 "force_limit_velocity": 1.5, "torque_reserve": 0.05}
                for r in bounded.runs)
+
+
+def test_safe_10k_campaigns_cover_every_kind_with_wide_walls_and_head_on():
+    """Issue 15: 10,000 scenes per vehicle over every generator kind, wide walls with the goal
+    behind, the sphere exactly on the line and head-on approaches, gyroscopic only."""
+    from gyroavoid.scenarios.generators import generator_names
+    from gyroavoid.scenarios.generators import generate
+    import gyroavoid.campaign.spec as spec_mod
+    for model in ("quadrotor", "satellite"):
+        spec = spec_mod.load_campaign(f"safe-{model}-10k")
+        assert spec.model == model and tuple(spec.methods) == ("gyroscopic",) and spec.n_scenes == 10_000
+        kinds = {r.kind for r in spec.runs}
+        assert kinds == set(generator_names())
+        labels = {r.label for r in spec.runs}
+        assert {"wide wall", "sphere on the line", "approach wall"} <= labels
+        wide = [r for r in spec.runs if r.label == "wide wall"]
+        assert min(r.scene_params["wall_width"] for r in wide) >= 4.0
+        assert max(r.scene_params["wall_width"] for r in wide) > 11.0
+        # every entry builds its first scene
+        for label in labels:
+            r = next(r for r in spec.runs if r.label == label)
+            g = generate(r.kind, r.seed, model, None, **r.scene_params)
+            assert g.scenario.obstacles

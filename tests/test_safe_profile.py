@@ -317,27 +317,24 @@ def test_release_keeps_the_term_workless():
 
 def test_goal_in_front_of_a_sphere_arrives_at_free_space_pace():
     """The creeping of the issue: the goal between the vehicle and a sphere just beyond it.
-    The approach heads at the sphere, so without release the whole term slows the last metre."""
+    The approach heads at the sphere, so without release the whole term slows the last metre
+    (measured: 13.6 cm from the goal after 25 s); released, it arrives about as fast as with no
+    obstacle at all (1 cm reached 2 s later than the obstacle-free run)."""
     ball = ObstacleSpec(Sphere(0.35), position=[1.94, 0.05, 1.52])
-    out = {}
-    for release in (False, True):
-        sc = quad_scenario([ball], start=(5.0, 0.0, 1.6), goal=(3.0, 0.04, 1.61), duration=20.0,
-                           profile="safe", goal_release=release)
+    goal = np.array([3.0, 0.04, 1.61])
+    err, t1cm = {}, {}
+    for name, obs, release in (("held", [ball], False), ("released", [ball], True), ("free", [], True)):
+        sc = quad_scenario(obs, start=(5.0, 0.0, 1.6), goal=tuple(goal), duration=25.0, profile="safe",
+                           goal_release=release)
         r, m, _ = _run(sc)
         assert not m["collided"]
-        out[release] = np.linalg.norm(r.position[:, 0] - np.array([3.0, 0.04, 1.61]), axis=1), r
-    err_off, _ = out[False]
-    err_on, r_on = out[True]
-    t = r_on.t
-    # released: within 1 cm of the goal by 8 s, where the held term is still far off
-    assert err_on[np.searchsorted(t, 8.0)] < 0.01
-    assert err_off[np.searchsorted(t, 8.0)] > 3 * err_on[np.searchsorted(t, 8.0)]
-    free = quad_scenario([], start=(5.0, 0.0, 1.6), goal=(3.0, 0.04, 1.61), duration=20.0, profile="safe")
-    rf, _, _ = _run(free)
-    err_free = np.linalg.norm(rf.position[:, 0] - np.array([3.0, 0.04, 1.61]), axis=1)
-    # and at the free-space pace: the released run is the obstacle-free run once it is let go
-    i = np.searchsorted(t, 10.0)
-    assert err_on[i] < 2 * err_free[i] + 1e-3
+        e = np.linalg.norm(r.position[:, 0] - goal, axis=1)
+        err[name] = e
+        far = np.nonzero(e > 0.01)[0]
+        t1cm[name] = math.inf if far[-1] == e.size - 1 else r.t[far[-1] + 1]
+    assert err["held"][-1] > 0.1                       # still creeping at 25 s
+    assert t1cm["released"] < t1cm["free"] + 3.0       # within 1 cm at most 3 s after free flight
+    assert err["released"][-1] < 1e-4
 
 
 def test_released_satellite_energy_never_increases():

@@ -15,7 +15,7 @@ n_j (vehicle → obstacle) and goal offset g = x_g − x:
     h_j = n_jᵀg − max(d_j, 0)                  how far the goal lies beyond the obstacle's
                                                supporting plane, m (> 0: behind it)
     λ_j = S((R − d_j) / (R/10)) · S(h_j / (b R))  R the detection range, b = follow_band
-    λ = ε · max_j λ_j,  ε = max over the encounter of S((v_c/2 − ‖ẋ‖) / (v_c/4))   the stall latch
+    λ = ε · λ_j*,  j* = argmax_j λ_j (R − d_j),  ε = max over the encounter of S((v_c/2 − ‖ẋ‖) / (v_c/4))
 
 The weight is whole from 0.9 R inwards and for goals more than bR behind the plane: a partial
 weight leaves part of the pull pressing in, and the vehicle settles where Γẋ balances it,
@@ -23,14 +23,14 @@ crawling (measured: a goal-angle band h/‖g‖ stalled the quadrotor 37 m along
 where the goal is seen at a grazing angle; a ramp over the outer quarter of the range let the
 tangent-activated Γẋ push it out to 0.87 R, into the ramp, where it crawled at 0.1 m/s).
 
-(S the quintic smoothstep, C²). The stall latch ε (memory slot CS_ENGAGED) engages following only
+(S the quintic smoothstep, C²). The obstacle followed is the one with the largest λ_j (R − d_j):
+the nearest of those with whole weight. The stall latch ε (memory slot CS_ENGAGED) engages following only
 once the vehicle has slowed below half its cruise speed v_c while some obstacle has λ_j > 0 — the
 sign of a constrained minimum ahead — and, being a running maximum, never lets go before no
 obstacle is followed (then ε = 0): ε is continuous in time, so the sub-goal is too. Without it
 every thin cylinder between the vehicle and its goal was followed at R/2, a detour into the
 next one: in the quadrotor's cylinder forests 121 of 200 scenes arrived with following from the
-first sight, 184 without following (gyroavoid campaign, 200 seeds each). The obstacle with the
-largest λ_j* is followed: the goal
+first sight, 184 without following (gyroavoid campaign, 200 seeds each). The goal
 force f_g = φ_F(k_x g) of the bounded goal term (control/saturation.py) is replaced by
 
     f_b = (1 − λ) f_g + λ [(uᵀf_g) u + ‖f_g − (uᵀf_g) u‖ (t + σ n) / √(1 + σ²)],
@@ -135,6 +135,7 @@ def follow_subgoal(x, v, goal, normals, dists, visible, count, detection_range, 
     gz = goal[2] - x[2]
     gn = math.sqrt(gx * gx + gy * gy + gz * gz)
     best = 0.0
+    score = 0.0
     jb = -1
     if gn > 1e-9:
         for j in range(count):
@@ -146,7 +147,12 @@ def follow_subgoal(x, v, goal, normals, dists, visible, count, detection_range, 
                 continue
             lam = smoothstep5((detection_range - dists[j]) / (FOLLOW_DISTANCE_BAND * detection_range)) * \
                 smoothstep5(h / (follow_band * detection_range))
-            if lam > best:
+            # the obstacle pressed into is the near one: λ_j weighted by nearness picks it among
+            # several whole weights (the first of them was followed, once a cylinder 0.55 m away
+            # while the vehicle crept along one 0.11 m away)
+            sc = lam * (detection_range - max(dists[j], 0.0))
+            if sc > score:
+                score = sc
                 best = lam
                 jb = j
     if jb < 0:
