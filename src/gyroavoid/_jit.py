@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numba
 
-__all__ = ["jit", "hot", "jit_parallel", "prange", "JIT_DISABLED", "records"]
+__all__ = ["jit", "hot", "jit_parallel", "prange", "JIT_DISABLED", "records", "compile_notice", "COMPILE_NOTICE"]
 
 
 #: the parts of the package compiled code cannot depend on: the layers below the simulation (CLI,
@@ -122,3 +122,35 @@ def hot(fn=None, **kwargs):
 def jit_parallel(fn):
     """A parallel (``prange``) compilation of the same Python function."""
     return numba.njit(cache=True, nogil=True, error_model="numpy", parallel=True)(fn)
+
+
+#: the line printed (standard error) when the first compiled call of a process is still running
+#: after ``COMPILE_NOTICE_DELAY`` s: on a cold cache numba compiles every kernel then
+COMPILE_NOTICE = ("gyroavoid: compiling the numba kernels on first use (once per source version, then cached "
+                  "on disk); this can take a few minutes...")
+COMPILE_NOTICE_DELAY = 3.0   # s; loading a warm cache takes well under this
+_notice = {"armed": True}
+
+
+class compile_notice:
+    """Context manager around a first compiled call: prints :data:`COMPILE_NOTICE` once per
+    process to standard error if the call is still running after ``COMPILE_NOTICE_DELAY`` s
+    (the library's simulate/simulate_batch/AvoidanceController and so the CLI use it)."""
+
+    def __enter__(self):
+        self._timer = None
+        if _notice["armed"] and not JIT_DISABLED:
+            import sys
+            import threading
+
+            _notice["armed"] = False
+            self._timer = threading.Timer(COMPILE_NOTICE_DELAY,
+                                          lambda: print(COMPILE_NOTICE, file=sys.stderr, flush=True))
+            self._timer.daemon = True
+            self._timer.start()
+        return self
+
+    def __exit__(self, *exc):
+        if self._timer is not None:
+            self._timer.cancel()
+        return False

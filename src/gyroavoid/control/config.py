@@ -74,6 +74,8 @@ class ControllerConfig:
     head_on_band: float = 0.1                 # safe: sin β below which the turn axis is biased (control/gyroscopic.py)
     boundary_follow: bool = True              # safe: follow the boundary of an obstacle the goal lies behind
     follow_band: float = 0.2                  # safe: band of h (goal beyond the plane), in detection ranges (boundary_follow.py)
+    motor_compensation: bool = True           # multirotor: lead the rotor commands by the motor lag τ_m (kernel.py)
+    chain_coupling: float = 1.0               # k_c, kg/s²: Algorithm 2's V₂ weight 1/k_c on ‖η‖², ‖ζ‖² (1: the paper)
 
     @property
     def safe(self) -> bool:
@@ -114,6 +116,8 @@ class ControllerConfig:
             raise ValueError(f"controller.profile: must be one of {', '.join(PROFILES)}, got {self.profile!r}")
         if not isinstance(self.boundary_follow, bool):
             raise ValueError(f"controller.boundary_follow: must be true or false, got {self.boundary_follow!r}")
+        if not isinstance(self.motor_compensation, bool):
+            raise ValueError(f"controller.motor_compensation: must be true or false, got {self.motor_compensation!r}")
         if self.derivatives not in DERIVATIVES:
             raise ValueError(f"controller.derivatives: must be one of {', '.join(DERIVATIVES)}, got {self.derivatives!r}")
         for f in fields(self):

@@ -64,7 +64,7 @@ DERIV_EXACT = 1
 @hot
 def algorithm2(mass, J, e, k_x, k_v, k_eta, k_zeta, k_yaw, u_floor, derivatives, h,
                x, v, R, w, xd, vd, ad, jd, sd, f_ext, f_ext_dot, f_gyro, cst,
-               F_x=math.inf, F_v=math.inf, u_lo=-math.inf, u_hi=math.inf):
+               F_x=math.inf, F_v=math.inf, u_lo=-math.inf, u_hi=math.inf, coupling=1.0):
     """One call of Algorithm 2. Updates ``cst``; returns (u (N), τ (3-tuple) N m, V₂).
 
     mass kg; J (3,) kg m²; e (3,) unit thrust axis, body; gains k_x N/m, k_v N s/m,
@@ -72,7 +72,15 @@ def algorithm2(mass, J, e, k_x, k_v, k_eta, k_zeta, k_yaw, u_floor, derivatives,
     period); state x, v (3,), R (3, 3), w (3,) body; reference x_d, ẋ_d, ẍ_d, x⃛_d, x⁗_d
     (3,); f_ext, ḟ_ext, f_gyro = Γẋ (3,) N world; cst (≥ 18,) controller memory.
     Bounds (N; defaults: none, the paper): F_x, F_v of the bounded goal force (+inf: linear);
-    [u_lo, u_hi] the thrust envelope of the anti-windup clamp.
+    [u_lo, u_hi] the thrust envelope of the anti-windup clamp. coupling k_c (kg/s², default 1:
+    the paper) weights the backstepping errors in V₂ (see below).
+
+    Coupling: with V₂ = ½k_x‖Δx‖² + ½m‖Δẋ‖² + (‖η‖² + ‖ζ‖²)/(2k_c) the cross term Δẋᵀη of
+    V̇₂ is cancelled by c = Rᵀ(−k_η η + ḟ_d − k_c Δẋ) (line 5) and line 9 is unchanged, so
+    eq. (28) holds as printed (k_c = 1 is the paper's unweighted V₂). The term k_c Δẋ (N/s) is
+    mass-independent: in steady flight it leaves η = −k_c Δẋ/k_η, a force error that for a
+    30 g vehicle at 1 m/s is as large as its whole goal force; vehicles.quadrotor sets
+    k_c = 2 m s⁻² (1 for the paper's 0.5 kg) so the error is the same fraction of m at any mass.
     """
     first = cst[CS_INIT] == 0.0
     # line 1: desired force (eq. 19), goal part bounded by F_x, F_v (control/saturation.py)
@@ -111,8 +119,8 @@ def algorithm2(mass, J, e, k_x, k_v, k_eta, k_zeta, k_yaw, u_floor, derivatives,
         fd_dot = add(sub(fg_dot, f_ext_dot), g_dot)
         fd_ddot = add(fg_ddot, g_ddot)
         eta_dot = sub(lin2(u, Rdot_e, udot, Re), fd_dot)
-        c = matTvec(R, sub(lin2(-k_eta, eta, 1.0, fd_dot), dv))    # eq. (25)
-        c_dot = sub(matTvec(R, sub(lin2(-k_eta, eta_dot, 1.0, fd_ddot), dacc)), cross(w, c))
+        c = matTvec(R, sub(lin2(-k_eta, eta, 1.0, fd_dot), scale(dv, coupling)))    # eq. (25)
+        c_dot = sub(matTvec(R, sub(lin2(-k_eta, eta_dot, 1.0, fd_ddot), scale(dacc, coupling))), cross(w, c))
         for i in range(3):
             cst[CS_G + i] = f_gyro[i]
             cst[CS_GDOT + i] = g_dot[i]
@@ -121,7 +129,7 @@ def algorithm2(mass, J, e, k_x, k_v, k_eta, k_zeta, k_yaw, u_floor, derivatives,
             fd_dot = ZERO3
         else:
             fd_dot = scale(sub(f_d, (cst[CS_FD], cst[CS_FD + 1], cst[CS_FD + 2])), 1.0 / h)   # line 2
-        c = matTvec(R, sub(lin2(-k_eta, eta, 1.0, fd_dot), dv))    # line 5 (eq. 25)
+        c = matTvec(R, sub(lin2(-k_eta, eta, 1.0, fd_dot), scale(dv, coupling)))    # line 5 (eq. 25)
         if first:
             c_dot = ZERO3
         else:
@@ -148,5 +156,5 @@ def algorithm2(mass, J, e, k_x, k_v, k_eta, k_zeta, k_yaw, u_floor, derivatives,
     cst[CS_U] = u
     # V₂ (eq. 26), evaluated before the update; the bounded spring's potential when F_x < inf
     spring = 0.5 * k_x * dot(dx, dx) if F_x == math.inf else limited_spring_potential(k_x, dx, F_x)
-    V2 = spring + 0.5 * (mass * dot(dv, dv) + dot(eta, eta) + dot(zeta, zeta))
+    V2 = spring + 0.5 * (mass * dot(dv, dv) + (dot(eta, eta) + dot(zeta, zeta)) / coupling)
     return u, tau, V2

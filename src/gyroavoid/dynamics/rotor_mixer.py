@@ -38,9 +38,10 @@ import math
 import numpy as np
 
 from .._jit import hot, jit
+from .bounded_allocation import ALLOC_WORK_SIZE, allocate_bounded_ws
 
 __all__ = ["MIX_EXACT", "MIX_YAW", "MIX_ROLL_PITCH", "MIX_THRUST", "mix_prioritised", "mix_prioritised_level",
-           "rotor_wrench"]
+           "rotor_wrench", "mix_rotors", "rotors_wrench"]
 
 MIX_EXACT = 0        # the command is met
 MIX_YAW = 1          # yaw was reduced (thrust, roll and pitch exact)
@@ -159,3 +160,127 @@ def rotor_wrench(k_t, k_m, arm, speeds):
     s3 = speeds[2] * speeds[2]
     s4 = speeds[3] * speeds[3]
     return k_t * (s1 + s2 + s3 + s4), (arm * k_t * (s4 - s2), arm * k_t * (s3 - s1), k_m * (s1 - s2 + s3 - s4))
+
+
+# ---------------------------------------------------------------------------------------------
+# Any multirotor: N rotors as data (vehicles/quadrotor.py builds B), same priorities by bisection
+
+_MIX_TOL = 1e-9     # a wrench is reachable when the weighted allocation error ≤ _MIX_TOL (1 + ‖w‖)
+_MIX_BISECT = 24    # halvings per priority level (scale resolved to 6e-8)
+
+
+@jit(inline="always")
+def _reach(B, n, tx, ty, tz, fz, y_lo, y_hi, weights, y, work, wv):
+    """Allocate the body wrench (τ = (tx, ty, tz), f = (0, 0, fz)) in the box; True if met."""
+    wv[0] = tx
+    wv[1] = ty
+    wv[2] = tz
+    wv[3] = 0.0
+    wv[4] = 0.0
+    wv[5] = fz
+    err, _ = allocate_bounded_ws(B, n, wv, y_lo, y_hi, weights, y, False, work)
+    return err <= _MIX_TOL * (1.0 + math.sqrt(tx * tx + ty * ty + tz * tz + fz * fz))
+
+
+@hot
+def mix_rotors(B, n, y_lo, y_hi, speed_min, speed_max, weights, thrust, tau, speeds, work):
+    """Rotor speeds of an N-rotor vehicle for (u, τ), priority thrust > roll/pitch > yaw.
+
+    The general form of :func:`mix_prioritised`. B (6, ≥ n): column j is the body wrench
+    [τ (N m); f (N)] of rotor j at y_j = ω_j²/ω_max² = 1 (eqs. 15–16 for any layout:
+    τ_j = r_j × e k_t ω_max² + σ_j k_m ω_max² e, f_j = e k_t ω_max², e = body z); y_lo, y_hi
+    (≥ n,): the box [ω_min²/ω_max², 1]; weights (6,) the allocation's row weights; thrust N;
+    tau (3,) N m; speeds (≥ n,) output rad/s; work ≥ ALLOC_WORK_SIZE + 6 floats.
+
+    The command is met exactly when the box allows (:func:`~gyroavoid.dynamics.bounded_allocation.
+    allocate_bounded_ws`, to round-off); else, as in the closed form: the yaw torque is scaled
+    by the largest s ∈ [0, 1] that can be met; when even s = 0 cannot, roll/pitch are scaled
+    together by the largest ρ met with zero yaw, then yaw by the largest s at that ρ; when
+    even ρ = 0 cannot, the thrust is the nearest one (least-squares). Each scale by bisection
+    (the reachable set is convex and holds the lower level). Returns (MIX_* level, thrust
+    applied N, torque applied 3-tuple N m), the applied wrench being B y of the speeds
+    written (ω_j = ω_max √y_j, clamped to [speed_min, speed_max]).
+    """
+    ws = work[:ALLOC_WORK_SIZE]
+    wv = work[ALLOC_WORK_SIZE:ALLOC_WORK_SIZE + 6]
+    bad = False
+    u = thrust
+    if not math.isfinite(u):
+        u = 0.0
+        bad = True
+    tx = tau[0]
+    ty = tau[1]
+    tz = tau[2]
+    if not math.isfinite(tx):
+        tx = 0.0
+        bad = True
+    if not math.isfinite(ty):
+        ty = 0.0
+        bad = True
+    if not math.isfinite(tz):
+        tz = 0.0
+        bad = True
+    level = MIX_EXACT
+    if not _reach(B, n, tx, ty, tz, u, y_lo, y_hi, weights, speeds, ws, wv):
+        if _reach(B, n, tx, ty, 0.0, u, y_lo, y_hi, weights, speeds, ws, wv):
+            level = MIX_YAW
+            rho = 1.0
+        elif _reach(B, n, 0.0, 0.0, 0.0, u, y_lo, y_hi, weights, speeds, ws, wv):
+            level = MIX_ROLL_PITCH
+            lo = 0.0
+            hi = 1.0
+            for _ in range(_MIX_BISECT):
+                mid = 0.5 * (lo + hi)
+                if _reach(B, n, mid * tx, mid * ty, 0.0, u, y_lo, y_hi, weights, speeds, ws, wv):
+                    lo = mid
+                else:
+                    hi = mid
+            rho = lo
+        else:
+            level = MIX_THRUST
+            rho = 0.0
+        s = 0.0
+        if level != MIX_THRUST and tz != 0.0:
+            lo = 0.0
+            hi = 1.0
+            for _ in range(_MIX_BISECT):
+                mid = 0.5 * (lo + hi)
+                if _reach(B, n, rho * tx, rho * ty, mid * tz, u, y_lo, y_hi, weights, speeds, ws, wv):
+                    lo = mid
+                else:
+                    hi = mid
+            s = lo
+        # final allocation of the degraded command (least squares in the box for MIX_THRUST)
+        _reach(B, n, rho * tx, rho * ty, s * tz, u, y_lo, y_hi, weights, speeds, ws, wv)
+    if bad and level == MIX_EXACT:
+        level = MIX_YAW
+    f = 0.0
+    t0 = 0.0
+    t1 = 0.0
+    t2 = 0.0
+    for j in range(n):
+        yj = min(max(speeds[j], y_lo[j]), y_hi[j])
+        w = min(max(speed_max * math.sqrt(max(yj, 0.0)), speed_min), speed_max)
+        speeds[j] = w
+        yj = (w / speed_max) ** 2
+        t0 += B[0, j] * yj
+        t1 += B[1, j] * yj
+        t2 += B[2, j] * yj
+        f += B[5, j] * yj
+    return level, f, (t0, t1, t2)
+
+
+@hot
+def rotors_wrench(B, n, speed_max, speeds):
+    """(thrust N, torque 3-tuple N m) of rotor speeds (≥ n,) rad/s through the B of :func:`mix_rotors`."""
+    f = 0.0
+    t0 = 0.0
+    t1 = 0.0
+    t2 = 0.0
+    for j in range(n):
+        yj = (speeds[j] / speed_max) ** 2
+        t0 += B[0, j] * yj
+        t1 += B[1, j] * yj
+        t2 += B[2, j] * yj
+        f += B[5, j] * yj
+    return f, (t0, t1, t2)

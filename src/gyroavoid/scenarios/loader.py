@@ -348,13 +348,24 @@ def _params(model_cls, v: Any, vpath: str):
     from ..dynamics.actuators import allocation_pseudo_inverse
 
     path = _join(vpath, "params")
-    tbl = _table(v, path)
+    tbl = dict(_table(v, path))
+    presets = getattr(model_cls, "presets", None)   # a model with named parameter sets (vehicles/multirotors.py)
+    preset_name = None
+    if presets is not None and "preset" in tbl:
+        preset_name = _string(tbl.pop("preset"), _join(path, "preset"))
+        if preset_name not in presets():
+            close = difflib.get_close_matches(preset_name, list(presets()), n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ScenarioError(f"unknown preset {preset_name!r}{hint}; known presets: {', '.join(presets())}",
+                                _join(path, "preset"))
     names = _init_fields(model_cls)
-    _check_keys(tbl, names, path, f" for model {getattr(model_cls, 'model_name', model_cls.__name__)!r}")
+    _check_keys(tbl, names + (["preset"] if presets is not None else []), path,
+                f" for model {getattr(model_cls, 'model_name', model_cls.__name__)!r}")
     hints = _hints(model_cls)
     kwargs = {k: _coerce(val, hints.get(k, Any), _join(path, k)) for k, val in tbl.items()}
     with _reraise(vpath, "params"):
-        params = model_cls(**kwargs)
+        params = model_cls(**kwargs) if preset_name is None else \
+            dataclasses.replace(presets()[preset_name](), **kwargs)
         validated = params.validated()
         if validated is not None:
             params = validated

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._jit import jit_parallel, prange, records
+from .._jit import compile_notice, jit_parallel, prange, records
 from ..dynamics.actuators import MAX_ACTUATORS
 from .kernel import ST_DONE, advance_world, new_accumulators
 from .metrics import vehicle_metrics
@@ -227,7 +227,8 @@ def simulate_batch(scenarios: list[Scenario], *, record_every: int | None = None
         r_count, r_t, r_pos, r_vel, r_rot, r_omg, r_clear, r_u, r_force, r_torque, r_weight, r_lyap, r_phase,
         acc, u_prev, P["sense_mem"], status)
     t_kernel = time.perf_counter()
-    _world_loop_parallel(*args)
+    with compile_notice():
+        _world_loop_parallel(*args)
     t_kernel = time.perf_counter() - t_kernel
     if np.any(status != ST_DONE):
         raise RuntimeError("simulate_batch: a world stopped early (coal pairs or pair capacity): "

@@ -36,11 +36,12 @@ from ..control.underactuated import CS_CLAMPED, CS_FLAG, CS_U, algorithm2
 from ..dynamics.actuators import MAX_ACTUATORS
 from ..dynamics.bounded_allocation import ALLOC_WORK_SIZE
 from ..dynamics.external import ENV_GRAVITY, external_force, external_force_rate
-from ..dynamics.rotor_mixer import mix_prioritised
+from ..dynamics.rotor_mixer import MIX_EXACT, mix_prioritised, mix_rotors, rotors_wrench
 from ..geometry.vec3 import ZERO3, matTvec, matvec, scale
 from .reference import _reference_state, desired_state
 from .sensing import sense_obstacles
 from ..dynamics.integrator import rkmk4_step
+from ..dynamics.aero import aero_wrench
 from ..geometry.gjk import IWORK_ROWS, WORK_ROWS, compiled_pair_distance, is_compiled_pair
 from .broadphase import candidate_pairs
 from .latching import PHASE_FREE, PHASE_LATCHED, PHASE_LATCHING, latching_target, update_phase, waiting
@@ -50,7 +51,7 @@ __all__ = ["N_ACC", "A_MIN_CLEAR", "A_FIRST_COLL", "A_PATH", "A_EFFORT", "A_ACTI
            "A_SAT", "A_STEPS", "A_MIN_CLEAR_T", "A_TRACK_SQ", "A_TRACK_MAX", "A_PEAK_TORQUE", "A_PEAK_DU",
            "A_V_PREV", "A_MAX_DV", "A_CBF_INF", "CS_CBF_INFEASIBLE", "A_MIN_FREE", "A_MIN_FREE_T", "A_CONTACT", "A_CAPTURE_T", "A_LATCH_T",
            "A_LATCH_SPEED", "A_MAX_PAIRS", "A_WRENCH_ERR", "A_FORCE_ERR", "A_TORQUE_ERR", "A_U_MAX", "A_U_MIN",
-           "A_UNSEEN", "A_RANGE_ERR", "ST_DONE", "ST_COAL", "ST_GROW", "ST_STOPPED",
+           "A_UNSEEN", "A_RANGE_ERR", "A_NET_IMPULSE", "A_ROTOR_ENERGY", "ST_DONE", "ST_COAL", "ST_GROW", "ST_STOPPED",
            "new_accumulators", "prepare_pairs", "vehicle_control", "vehicle_control_fleet", "advance_world"]
 
 WORK_SIZE = ALLOC_WORK_SIZE + 9   # per-call scratch of the controller: allocation workspace, R_d
@@ -87,6 +88,8 @@ A_U_MAX = 26       # largest actuator command (thrust N or rotor speed rad/s)
 A_U_MIN = 27       # smallest actuator command
 A_UNSEEN = 28      # controller periods with an obstacle within the detection range the sensor did not report
 A_RANGE_ERR = 29   # largest |sensed − true distance| over obstacles known and measured, m
+A_NET_IMPULSE = 30  # net-force impulse ∫ ‖R f_body + f_ext‖ dt = ∫ m ‖ẍ‖ dt, N s (0 at hover or cruise)
+A_ROTOR_ENERGY = 31  # rotor mechanical energy ∫ Σ k_m ω_i³ dt (drag moment × speed) of the commands, J
 N_ACC = 32
 
 # advance_world status
@@ -317,9 +320,16 @@ def _apply_model(rec, dt, x, v, R, w, cst, xd, vd, ad, jd, sd, f_ext, f_avoid, w
     thrust, tau_cmd, V = algorithm2(rec.mass, rec.J, rec.e, rec.k_x, rec.k_v, rec.k_eta, rec.k_zeta,
                                     rec.k_yaw, rec.u_floor, rec.derivatives, dt,
                                     x, v, R, w, xd, vd_eff, ad, jd, sd, f_ext, f_ext_dot, f_avoid, cst,
-                                    F_x, F_v, lo, hi)
-    sat, thrust_app, tau_app = mix_prioritised(rec.k_t, rec.k_m, rec.arm, thrust, tau_cmd,
-                                               rec.rotor_min, rec.rotor_max, u)
+                                    F_x, F_v, lo, hi, rec.chain_c if rec.chain_c > 0.0 else 1.0)
+    if rec.mixer == 0:     # eq. (15)'s "+" quadrotor: the closed form
+        sat, thrust_app, tau_app = mix_prioritised(rec.k_t, rec.k_m, rec.arm, thrust, tau_cmd,
+                                                   rec.rotor_min, rec.rotor_max, u)
+    else:                  # any multirotor: the same priorities through its B (rotor_mixer.mix_rotors)
+        level, thrust_app, tau_app = mix_rotors(rec.B, rec.n_act, rec.u_lo, rec.u_hi, rec.rotor_min, rec.rotor_max,
+                                                rec.alloc_w, thrust, tau_cmd, u, work)
+        sat = level != MIX_EXACT
+    if rec.motor_lead > 0.0:
+        motor_lead(rec.n_act, rec.motor_lead, dt, rec.rotor_min, rec.rotor_max, u, cst)
     saturated = sat or cst[CS_FLAG] > 0.0 or cst[CS_CLAMPED] > 0.0
     e_t = 0.0
     for i in range(3):
@@ -329,6 +339,32 @@ def _apply_model(rec, dt, x, v, R, w, cst, xd, vd, ad, jd, sd, f_ext, f_avoid, w
     e_f = abs(thrust_app - thrust)
     e_t = math.sqrt(e_t)
     return V, saturated, thrust_app, math.sqrt(e_f * e_f + e_t * e_t), e_f, e_t
+
+
+CS_LEAD = 22          # controller memory: previous desired rotor speeds of the lag compensation (12)
+CS_LEAD_INIT = 34     # 1 once CS_LEAD holds them
+CS_ROTOR = 35         # the simulated motors' rotor speeds, rad/s (12): plant state kept beside the controller's
+CS_ROTOR_INIT = 47    # 1 once CS_ROTOR holds them (the motors start at the first command)
+
+
+@hot
+def motor_lead(n, tau_m, dt, speed_min, speed_max, u, cst):
+    """Lead the rotor commands ``u`` (n,) rad/s by the motor lag τ_m (in place).
+
+    A motor ω̇ = (ω_c − ω)/τ_m follows a desired ω_d(t) exactly when commanded
+    ω_c = ω_d + τ_m ω̇_d (the model's inverse; the error e = ω − ω_d then obeys ė = −e/τ_m).
+    ω̇_d is the finite difference of the mixer's speeds over the controller period, as
+    Algorithm 2 differences f_d and c (lines 2 and 6); the lead is zero on the first call,
+    and the command is clamped to [ω_min, ω_max]. Departure from the paper, which assumes
+    instant rotors (docs/multirotors.md).
+    """
+    first = cst[CS_LEAD_INIT] == 0.0
+    for j in range(n):
+        wd = u[j]
+        dw = 0.0 if first else (wd - cst[CS_LEAD + j]) / dt
+        cst[CS_LEAD + j] = wd
+        u[j] = min(max(wd + tau_m * dw, speed_min), speed_max)
+    cst[CS_LEAD_INIT] = 1.0
 
 
 @jit
@@ -490,6 +526,9 @@ def advance_world(veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, mar
     gjk_work = np.zeros((WORK_ROWS, 10))
     gjk_iwork = np.zeros((IWORK_ROWS, 3), np.int64)
     work = np.empty(WORK_SIZE)
+    lag_w = np.zeros(U)
+    lag_f = np.zeros(3)
+    lag_t = np.zeros(3)
     s_d = np.zeros(max(M, 1))
     s_n = np.zeros((max(M, 1), 3))
     s_vis = np.zeros(max(M, 1), np.bool_)
@@ -713,6 +752,16 @@ def advance_world(veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, mar
                 if unseen:
                     acc[i, A_UNSEEN] += 1.0
                 acc[i, A_EFFORT] += thr * dt
+                fx = external_force(env_kind, gravity, orbit_rate, rec.mass, pos[i], vel[i])
+                net = 0.0
+                for c in range(3):
+                    net += (rot[i, c, 0] * f_b[0] + rot[i, c, 1] * f_b[1] + rot[i, c, 2] * f_b[2] + fx[c]) ** 2
+                acc[i, A_NET_IMPULSE] += math.sqrt(net) * dt
+                if rec.model != MODEL_FULLY_ACTUATED:
+                    pw = 0.0
+                    for c in range(rec.n_act):
+                        pw += rec.k_m * u_all[i, c] ** 3
+                    acc[i, A_ROTOR_ENERGY] += pw * dt
                 if rec.ref_kind != 0:
                     xr, _, _, _, _ = _reference_state(rec, t)
                     te = math.sqrt((pos[i, 0] - xr[0]) ** 2 + (pos[i, 1] - xr[1]) ** 2 + (pos[i, 2] - xr[2]) ** 2)
@@ -730,9 +779,36 @@ def advance_world(veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, mar
             x0 = pos[i, 0]
             y0 = pos[i, 1]
             z0 = pos[i, 2]
-            for s in range(substeps):
-                rkmk4_step(pos[i], vel[i], rot[i], omg[i], h_sub, rec.mass, rec.J, fb[i], tb[i],
-                           env_kind, gravity, orbit_rate)
+            lagged = rec.motor_tau > 0.0
+            if rec.model != MODEL_FULLY_ACTUATED and (lagged or rec.aero == 1) and rec.controller != CTRL_NONE:
+                # first-order motors ω̇ = (ω_c − ω)/τ_m (exact over each substep; the motors start at the
+                # first command); the wrench of each substep from the speeds at its midpoint, plus the
+                # aerodynamics (dynamics/aero.py) at the substep's start
+                cs = cstate[i]
+                if lagged and cs[CS_ROTOR_INIT] == 0.0:
+                    for c in range(rec.n_act):
+                        cs[CS_ROTOR + c] = u_all[i, c]
+                    cs[CS_ROTOR_INIT] = 1.0
+                a_half = math.exp(-0.5 * h_sub / rec.motor_tau) if lagged else 0.0
+                for s in range(substeps):
+                    for c in range(rec.n_act):
+                        lag_w[c] = u_all[i, c] + (cs[CS_ROTOR + c] - u_all[i, c]) * a_half if lagged else u_all[i, c]
+                    f_l, t_l = rotors_wrench(rec.B, rec.n_act, rec.rotor_max, lag_w)
+                    for c in range(3):
+                        lag_f[c] = rec.e[c] * f_l
+                        lag_t[c] = t_l[c]
+                    if rec.aero == 1:
+                        aero_wrench(rec.n_act, rec.rotor_pos, rec.c_drag, rec.k_d, rec.k_z, rec.k_h, rec.k_flap,
+                                    rot[i], vel[i], omg[i], lag_w, lag_f, lag_t)
+                    rkmk4_step(pos[i], vel[i], rot[i], omg[i], h_sub, rec.mass, rec.J, lag_f, lag_t,
+                               env_kind, gravity, orbit_rate)
+                    if lagged:
+                        for c in range(rec.n_act):
+                            cs[CS_ROTOR + c] = u_all[i, c] + (cs[CS_ROTOR + c] - u_all[i, c]) * a_half * a_half
+            else:
+                for s in range(substeps):
+                    rkmk4_step(pos[i], vel[i], rot[i], omg[i], h_sub, rec.mass, rec.J, fb[i], tb[i],
+                               env_kind, gravity, orbit_rate)
             acc[i, A_PATH] += math.sqrt((pos[i, 0] - x0) ** 2 + (pos[i, 1] - y0) ** 2 + (pos[i, 2] - z0) ** 2)
         k += 1
     return k, ST_DONE

@@ -13,7 +13,8 @@ from ..geometry.so3 import rotation_angle_deg
 from .kernel import (A_ACTIVE, A_CAPTURE_T, A_CONTACT, A_EFFORT, A_FIRST_COLL, A_LAST_OUT, A_LATCH_SPEED,
                      A_LATCH_T, A_MAX_DV, A_MAX_PAIRS, A_MIN_CLEAR, A_MIN_FREE, A_PATH, A_PEAK_DU,
                      A_PEAK_TORQUE, A_SAT, A_STEPS, A_TRACK_MAX, A_TRACK_SQ, A_CBF_INF, A_FORCE_ERR,
-                     A_RANGE_ERR, A_TORQUE_ERR, A_U_MAX, A_U_MIN, A_UNSEEN, A_WRENCH_ERR)
+                     A_RANGE_ERR, A_TORQUE_ERR, A_U_MAX, A_U_MIN, A_UNSEEN, A_WRENCH_ERR,
+                     A_NET_IMPULSE, A_ROTOR_ENERGY)
 
 __all__ = ["vehicle_metrics", "fleet_metrics", "summary_lines", "FLEET_LISTING_LIMIT"]
 
@@ -69,6 +70,7 @@ def vehicle_metrics(scenario, acc: np.ndarray, final_pos, final_vel, final_rot, 
             "time_to_goal_s": ttg,
             "path_length_m": float(a[A_PATH]),
             "control_effort": float(a[A_EFFORT]),
+            "net_force_impulse_N_s": float(a[A_NET_IMPULSE]),
             "avoidance_active_fraction": float(a[A_ACTIVE] / steps),
             "saturated_fraction": float(a[A_SAT] / steps),
             "cbf_infeasible_fraction": float(a[A_CBF_INF] / steps) if spec.controller.type == "cbf" else None,
@@ -87,6 +89,7 @@ def vehicle_metrics(scenario, acc: np.ndarray, final_pos, final_vel, final_rot, 
             else:
                 out[-1]["max_rotor_speed_rad_s"] = _finite(a[A_U_MAX])
                 out[-1]["min_rotor_speed_rad_s"] = _finite(a[A_U_MIN])
+                out[-1]["rotor_energy_J"] = float(a[A_ROTOR_ENERGY])
         if getattr(spec, "sensor", None) is not None:
             # periods with an obstacle inside the detection range that the sensor did not report,
             # and the largest |sensed − true| distance of a reported obstacle

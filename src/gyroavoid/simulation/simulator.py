@@ -26,6 +26,7 @@ from .metrics import fleet_metrics, vehicle_metrics
 from .result import SimulationResult
 from .spec import Scenario
 from .world import World, pack_world
+from .._jit import compile_notice
 
 __all__ = ["simulate"]
 
@@ -241,7 +242,8 @@ def simulate(scenario: Scenario, *, broad_phase: int = BROAD_GRID, moving_axis: 
     stopped = False
     k, ready, calls = 0, False, 0
     while k <= total:
-        k, status = call(k, total + 1 - k, ready)
+        with compile_notice():
+            k, status = call(k, total + 1 - k, ready)
         calls += 1
         ready = False
         if status == ST_COAL:

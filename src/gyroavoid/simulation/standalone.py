@@ -23,7 +23,7 @@ from ..dynamics.actuators import MAX_ACTUATORS
 from ..dynamics.external import ENV_GRAVITY, ENV_NONE, ENV_ORBIT
 from ..geometry.proximity import ProximityResult
 from ..control.underactuated import CS_INIT, CS_U, CS_UDOT
-from .._jit import jit, records
+from .._jit import compile_notice, jit, records
 from .kernel import vehicle_control
 from .spec import Environment, VehicleSpec
 from .world import CSTATE_SIZE, VEHICLE_DTYPE, _pack_vehicle
@@ -126,8 +126,9 @@ class AvoidanceController:
             raise ValueError("AvoidanceController.update: shapes must be position (3,), velocity (3,), "
                              "rotation (3, 3), angular_velocity (3,), distances (K,), normals (K, 3)")
         env_kind, g, rate = self._env
-        code, f_b, t_b, wgt, V, sat = _checked_step(self._rec, float(t), self.dt, x, v, R, w, self.memory,
-                                                    d, n, env_kind, g, rate, self._u)
+        with compile_notice():
+            code, f_b, t_b, wgt, V, sat = _checked_step(self._rec, float(t), self.dt, x, v, R, w, self.memory,
+                                                        d, n, env_kind, g, rate, self._u)
         if code:
             raise ValueError(_ERRORS[code] if code > 0 else f"obstacles[{-code - 1}]: needs a finite distance and a "
                              "finite, non-zero normal")

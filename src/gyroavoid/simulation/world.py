@@ -48,8 +48,10 @@ CTRL_NONE = 0
 CTRL_GYROSCOPIC = 1
 CTRL_APF = 2       # baseline: artificial potential field (control/apf.py)
 CTRL_CBF = 3       # baseline: control barrier function safety filter (control/cbf.py)
-CSTATE_SIZE = 22   # per-vehicle controller memory (Algorithm 2: f_d, c, u, u̇, ...; 16: CBF infeasible flag;
-                   # 17: thrust clamped to the envelope; 18–21: boundary following, control/boundary_follow.py)
+CSTATE_SIZE = 48   # per-vehicle controller memory (Algorithm 2: f_d, c, u, u̇, ...; 16: CBF infeasible flag;
+                   # 17: thrust clamped to the envelope; 18–21: boundary following, control/boundary_follow.py;
+                   # 22–33 the lag compensation's previous desired rotor speeds, 34 its flag;
+                   # 35–46 the simulated motors' rotor speeds, 47 their flag (kernel.CS_*))
 _CTRL_CODES = {"none": CTRL_NONE, "gyroscopic": CTRL_GYROSCOPIC, "apf": CTRL_APF, "cbf": CTRL_CBF}
 VV_ANALYTIC = 1    # vv_flag bit: the kernel measures the pair (closed form or GJK/EPA), not coal
 VV_ADJACENT = 2    # vv_flag bit: the two vehicles' slots are adjacent (they may latch together)
@@ -76,6 +78,15 @@ VEHICLE_DTYPE = np.dtype([
     ("arm", np.float64), ("k_t", np.float64), ("k_m", np.float64),
     ("rotor_min", np.float64), ("rotor_max", np.float64), ("e", np.float64, 3),
     ("k_yaw", np.float64), ("u_floor", np.float64),
+    # multirotor as data (vehicles/quadrotor.py): mixer 0 = closed form of eq. (15) ("+" quad), 1 = N rotors
+    # through B (rows [τ; f] per unit ω²/ω_max², box [u_lo, u_hi]); motor_tau: the plant's first-order motor
+    # lag τ_m s (0: instant); motor_lead: the controller's lag compensation time constant s (0: none)
+    ("mixer", np.int64), ("motor_tau", np.float64), ("motor_lead", np.float64),
+    ("chain_c", np.float64),
+    # aerodynamics of the plant (dynamics/aero.py; aero = 0: none): rotor hubs (body, m), parasitic drag
+    # c_D (3,), rotor drag k_d, induced inflow k_z, translational lift k_h, flapping k_flap
+    ("aero", np.int64), ("rotor_pos", np.float64, (_U, 3)), ("c_drag", np.float64, 3),
+    ("k_d", np.float64), ("k_z", np.float64), ("k_h", np.float64), ("k_flap", np.float64),   # k_c of Algorithm 2's V₂ weighting (control/underactuated.py; 0 read as 1)
     # reference trajectory (see simulation/reference.py)
     ("ref_kind", np.int64), ("ref_prm", np.float64, 16), ("lookahead", np.float64),
     ("ref_n", np.int64), ("ref_t", np.float64, MAX_WAYPOINTS), ("ref_c", np.float64, (MAX_WAYPOINTS - 1, 6, 3)),
@@ -209,11 +220,11 @@ def _pack_vehicle(rec, spec, dt: float, index: int) -> None:
         rec["env_lo"], rec["env_hi"] = 0.0, 0.0
     else:
         rec["model"] = MODEL_UNDERACTUATED
-        p.pack(rec)
+        p.pack(rec)           # n_act, mixer, B and the box [u_lo, u_hi] of the squared speeds, motor_tau, ...
         rec["bounded_alloc"] = 0
-        rec["u_lo"][:] = 0.0
-        rec["u_hi"][:] = 0.0
         rec["alloc_w"] = force_priority_weights(0.01)
+        rec["motor_lead"] = p.motor_time_constant if c.motor_compensation else 0.0
+        rec["chain_c"] = c.chain_coupling
         try:
             rec["env_lo"], rec["env_hi"] = p.thrust_envelope(c.torque_reserve)
         except ValueError as err:

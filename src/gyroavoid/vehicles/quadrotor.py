@@ -43,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..dynamics.actuators import MAX_ACTUATORS
 from ..control.config import DEFAULT_PROFILE, PROFILES, ControllerConfig
 from ..geometry.shapes import Shape, Sphere
 
@@ -66,13 +67,24 @@ class QuadrotorParams:
     yaw_damping: float = 2.0                                # k_yaw of Algorithm 2's yaw-rate damping, 1/s
     thrust_floor: float = 0.05                              # u is kept above this before dividing, N
     rotor_speed_limits: tuple[float, float] | None = None   # (min, max) rad/s: sets rotor_speed_min/max
+    # Multirotor as data (docs/multirotors.md). None: the paper's "+" quadrotor of eq. (15) at ``arm``.
+    rotor_positions: tuple[tuple[float, float, float], ...] | None = None   # (n, 3) body frame, m
+    rotor_directions: tuple[float, ...] | None = None   # (n,) +1: drag moment +k_m ω² e on the body, −1: −
+    motor_time_constant: float = 0.0                    # τ_m s of ω̇ = (ω_cmd − ω)/τ_m; 0: instant motors
+    # RotorPy's aerodynamics for the simulated plant (dynamics/aero.py; all 0: none, the paper)
+    drag_coefficients: tuple[float, float, float] = (0.0, 0.0, 0.0)   # c_Dx, c_Dy, c_Dz parasitic, N/(m/s)²
+    rotor_drag: float = 0.0                             # k_d, rotor (H-force) drag, kg/rad
+    induced_inflow: float = 0.0                         # k_z, kg/rad
+    translational_lift: float = 0.0                     # k_h, kg/m
+    flapping: float = 0.0                               # k_flap, kg m/rad
 
     model_name = "quadrotor"
     fully_actuated = False
 
     def __post_init__(self):
         lim = self.rotor_speed_limits
-        if lim is None:
+        if lim is None or (isinstance(lim, tuple) and len(lim) == 2 and lim == (self.rotor_speed_min,
+                                                                              self.rotor_speed_max)):
             return
         if isinstance(lim, (str, bytes)) or not hasattr(lim, "__len__") or len(lim) != 2:
             raise ValueError(f"params.rotor_speed_limits: must be [min, max] (rad/s), got {lim!r}")
@@ -93,6 +105,12 @@ class QuadrotorParams:
         object.__setattr__(self, "rotor_speed_min", lo)
         object.__setattr__(self, "rotor_speed_max", hi)
 
+    @staticmethod
+    def presets() -> dict:
+        """Named parameter sets, name → factory (vehicles/multirotors.py)."""
+        from .multirotors import PRESETS
+        return PRESETS
+
     def validated(self) -> "QuadrotorParams":
         for name in ("mass", "arm", "rotor_radius", "k_t", "k_m", "rotor_speed_max", "yaw_damping",
                      "thrust_floor"):
@@ -105,7 +123,87 @@ class QuadrotorParams:
             raise ValueError(f"params.rotor_speed_min: must be a finite number >= 0, got {self.rotor_speed_min!r}")
         if self.rotor_speed_min >= self.rotor_speed_max:
             raise ValueError("params.rotor_speed_min: must be below rotor_speed_max")
+        if isinstance(self.motor_time_constant, bool) or not isinstance(self.motor_time_constant, (int, float)) \
+                or not math.isfinite(self.motor_time_constant) or self.motor_time_constant < 0.0:
+            raise ValueError(f"params.motor_time_constant: must be a finite number >= 0 (s), "
+                             f"got {self.motor_time_constant!r}")
+        if len(self.drag_coefficients) != 3:
+            raise ValueError(f"params.drag_coefficients: must have 3 numbers, got {len(self.drag_coefficients)}")
+        for name, x in (("drag_coefficients", min(self.drag_coefficients)), ("rotor_drag", self.rotor_drag),
+                        ("induced_inflow", self.induced_inflow), ("translational_lift", self.translational_lift),
+                        ("flapping", self.flapping)):
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0.0:
+                raise ValueError(f"params.{name}: must be finite numbers >= 0, got {x!r}")
+        pos, dirs = self.layout()
+        n = pos.shape[0]
+        if not 4 <= n <= MAX_ACTUATORS:
+            raise ValueError(f"params.rotor_positions: needs 4 to {MAX_ACTUATORS} rotors, got {n}")
+        if not np.all(np.isfinite(pos)):
+            raise ValueError("params.rotor_positions: must be finite numbers (m)")
+        if dirs.shape != (n,):
+            raise ValueError(f"params.rotor_directions: needs one entry per rotor ({n}), got {dirs.size}")
+        if not np.all(np.abs(np.abs(dirs) - 1.0) == 0.0):
+            raise ValueError(f"params.rotor_directions: each must be +1 or -1, got {tuple(dirs.tolist())}")
+        M = self.mixing_matrix()
+        row = np.abs(M).max(axis=1, keepdims=True)
+        rank = int(np.linalg.matrix_rank(M / np.where(row > 0.0, row, 1.0), tol=1e-9))
+        if rank < 4:
+            raise ValueError(f"params.rotor_positions: this layout cannot produce thrust and three independent "
+                             f"torques (mixing matrix rank {rank} < 4; e.g. all rotors on one line)")
         return self
+
+    # ------------------------------------------------------------------ the rotors as data
+    def layout(self) -> tuple[np.ndarray, np.ndarray]:
+        """(positions (n, 3) m, body; spin signs σ (n,)) of the rotors.
+
+        Default: eq. (15)'s "+" quadrotor, rotor 1 at (l, 0, 0), 2 at (0, −l, 0), 3 at (−l, 0, 0),
+        4 at (0, l, 0), σ = (+1, −1, +1, −1), so that τ_x = l k_t (s₄ − s₂), τ_y = l k_t (s₃ − s₁),
+        τ_z = k_m (s₁ − s₂ + s₃ − s₄) exactly as printed.
+        """
+        if self.rotor_positions is None:
+            l = self.arm
+            pos = np.array([[l, 0.0, 0.0], [0.0, -l, 0.0], [-l, 0.0, 0.0], [0.0, l, 0.0]])
+        else:
+            pos = np.array(self.rotor_positions, dtype=float).reshape(-1, 3)
+        if self.rotor_directions is None:
+            dirs = np.array([1.0 if j % 2 == 0 else -1.0 for j in range(pos.shape[0])])
+        else:
+            dirs = np.array(self.rotor_directions, dtype=float).reshape(-1)
+        return pos, dirs
+
+    @property
+    def has_aero(self) -> bool:
+        """True when any aerodynamic coefficient is non-zero (the simulator then models them)."""
+        return any(float(c) != 0.0 for c in self.drag_coefficients) or any(
+            float(c) != 0.0 for c in (self.rotor_drag, self.induced_inflow, self.translational_lift, self.flapping))
+
+    @property
+    def n_rotors(self) -> int:
+        return self.layout()[0].shape[0]
+
+    @property
+    def is_paper_layout(self) -> bool:
+        """True for eq. (15)'s "+" quadrotor: the closed-form mixer (rotor_mixer.mix_prioritised)."""
+        return self.rotor_positions is None and self.rotor_directions is None
+
+    def mixing_matrix(self) -> np.ndarray:
+        """(4, n): [u; τ_x; τ_y; τ_z] = M s for squared speeds s = ω² (eqs. 15–16 for any layout).
+
+        Column j: k_t (1, y_j, −x_j) and σ_j k_m (the thrust k_t ω² along the body z axis e
+        at r_j = (x_j, y_j, z_j) gives the moment r_j × e k_t ω² = k_t ω² (y_j, −x_j, 0); z_j
+        does not enter, so non-planar layouts work as well).
+        """
+        pos, dirs = self.layout()
+        return np.vstack([np.full(pos.shape[0], self.k_t), self.k_t * pos[:, 1], -self.k_t * pos[:, 0],
+                          self.k_m * dirs])
+
+    @property
+    def torque_arm(self) -> float:
+        """Smallest rotor distance from the thrust axis, m (``arm`` for the paper's layout)."""
+        if self.rotor_positions is None:
+            return self.arm
+        pos, _ = self.layout()
+        return float(np.min(np.hypot(pos[:, 0], pos[:, 1])))
 
     def thrust_envelope(self, torque_reserve: float = 0.0) -> tuple[float, float]:
         """(lo, hi) N: the total-thrust range of Algorithm 2's chain (docs/control-bounds.md §2.2).
@@ -115,9 +213,10 @@ class QuadrotorParams:
         ``params.thrust_floor``) when the range is empty.
         """
         tr = float(torque_reserve)
-        lo = 4.0 * self.k_t * self.rotor_speed_min * self.rotor_speed_min
-        hi = 4.0 * self.k_t * self.rotor_speed_max * self.rotor_speed_max
-        m = tr / self.arm
+        n = float(self.n_rotors)
+        lo = n * self.k_t * self.rotor_speed_min * self.rotor_speed_min
+        hi = n * self.k_t * self.rotor_speed_max * self.rotor_speed_max
+        m = tr / self.torque_arm
         if lo + m >= hi - m:
             raise ValueError(f"controller.torque_reserve: {tr:g} N m does not fit the rotors' thrust range "
                              f"[{lo:.4g}, {hi:.4g}] N (it needs torque_reserve / arm = {m:.4g} N at each end; "
@@ -131,10 +230,14 @@ class QuadrotorParams:
     @property
     def hover_rotor_speed(self) -> float:
         """Rotor speed that holds the vehicle against 9.81 m/s² gravity, rad/s."""
-        return math.sqrt(self.mass * 9.81 / (4.0 * self.k_t))
+        return math.sqrt(self.mass * 9.81 / (self.n_rotors * self.k_t))
 
     def default_shape(self) -> Shape:
-        return Sphere(self.arm + self.rotor_radius)
+        """Bounding sphere: the farthest rotor hub plus the rotor radius (arm + radius for eq. 15)."""
+        if self.rotor_positions is None:
+            return Sphere(self.arm + self.rotor_radius)
+        pos, _ = self.layout()
+        return Sphere(float(np.max(np.linalg.norm(pos, axis=1))) + self.rotor_radius)
 
     def default_controller(self, profile: str = DEFAULT_PROFILE) -> ControllerConfig:
         """The default gains; ``profile`` "paper" (version 0.2, Fig. 4: the numbers above) or "safe".
@@ -159,16 +262,50 @@ class QuadrotorParams:
                 apf_gain=0.02, apf_range=0.8, cbf_alpha0=1.0, cbf_alpha1=2.0, cbf_margin=0.1, cbf_force_limit=9.81,
                 profile="paper")
         m = self.mass
-        w, zeta = SAFE_BANDWIDTH, 1.0
+        k_zeta, k_eta, w = self.chain_bandwidths()
+        zeta = 1.0
         return ControllerConfig(
-            type="gyroscopic", k_x=m * w * w, k_v=2.0 * zeta * m * w, k_eta=6.0, k_zeta=12.0,
+            type="gyroscopic", k_x=m * w * w, k_v=2.0 * zeta * m * w, k_eta=k_eta, k_zeta=k_zeta,
             k_g=10.0 * m, v_max=1.0, gyro_force_limit=0.3 * m * 9.81, detection_range=1.0, activation="smooth",
             apf_gain=0.04 * m, apf_range=0.8, cbf_alpha0=2.25, cbf_alpha1=3.0, cbf_margin=0.1,
-            cbf_force_limit=2.0 * m * 9.81, profile="safe")
+            cbf_force_limit=2.0 * m * 9.81, chain_coupling=2.0 * m, profile="safe")
+
+    def chain_bandwidths(self) -> tuple[float, float, float]:
+        """(k_ζ, k_η, ω) 1/s of the safe profile's defaults, from the vehicle (docs/multirotors.md §2).
+
+        Algorithm 2 assumes the commanded thrust and torques act at once; a motor of time
+        constant τ_m passes them up to ω_m = 1/τ_m. The stages are kept a factor 2 apart,
+        fastest first: k_ζ = min(12, ω_m/2) (the paper vehicle's 12 1/s where the motors are
+        instant), k_η = k_ζ/2, and the position loop ω = min(1.5, k_η/4) rad/s (ζ = 1), so each
+        stage sees the one below it as settled, as the backstepping argument does.
+        """
+        tau_m = float(self.motor_time_constant)
+        k_zeta = 12.0 if tau_m <= 0.0 else min(12.0, 0.5 / tau_m)
+        k_eta = 0.5 * k_zeta
+        return k_zeta, k_eta, min(SAFE_BANDWIDTH, 0.25 * k_eta)
 
     def pack(self, rec) -> None:
         """Fill the quadrotor fields of a VEHICLE_DTYPE record."""
-        rec["n_act"] = 4
+        pos, _ = self.layout()
+        n = pos.shape[0]
+        H = self.rotor_speed_max * self.rotor_speed_max
+        M = self.mixing_matrix() * H          # per unit y = ω²/ω_max² (rotor_mixer.mix_rotors)
+        rec["n_act"] = n
+        rec["mixer"] = 0 if self.is_paper_layout else 1
+        rec["B"][:, :] = 0.0
+        rec["B"][0:3, :n] = M[1:4]
+        rec["B"][5, :n] = M[0]
+        rec["u_lo"][:] = 0.0
+        rec["u_hi"][:] = 0.0
+        rec["u_lo"][:n] = (self.rotor_speed_min / self.rotor_speed_max) ** 2
+        rec["u_hi"][:n] = 1.0
+        rec["motor_tau"] = self.motor_time_constant
+        rec["rotor_pos"][:, :] = 0.0
+        rec["rotor_pos"][:n] = pos
+        rec["c_drag"] = self.drag_coefficients
+        rec["k_d"], rec["k_z"] = self.rotor_drag, self.induced_inflow
+        rec["k_h"], rec["k_flap"] = self.translational_lift, self.flapping
+        rec["aero"] = 1 if self.has_aero else 0
         rec["arm"] = self.arm
         rec["k_t"] = self.k_t
         rec["k_m"] = self.k_m

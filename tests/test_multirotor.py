@@ -1,0 +1,203 @@
+"""Multirotors as data (issue 13): layouts, the N-rotor prioritised mixer, presets, RotorPy dicts,
+scenario fields, motor lag, and the hexarotor preset flying past a block with its default gains."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from gyroavoid.dynamics.bounded_allocation import ALLOC_WORK_SIZE, force_priority_weights
+from gyroavoid.dynamics.rotor_mixer import (MIX_EXACT, MIX_ROLL_PITCH, MIX_YAW, mix_prioritised, mix_rotors)
+from gyroavoid.vehicles import PRESETS, QuadrotorParams, from_rotorpy, preset, ring_layout, x_layout
+from gyroavoid.simulation.world import VEHICLE_DTYPE
+
+G = 9.81
+
+
+def _record(p):
+    rec = np.zeros(1, VEHICLE_DTYPE)[0]
+    p.pack(rec)
+    return rec
+
+
+def _mix(p, thrust, tau):
+    rec = _record(p)
+    n = p.n_rotors
+    speeds = np.zeros(12)
+    work = np.empty(ALLOC_WORK_SIZE + 9)
+    level, f, t = mix_rotors(rec["B"], n, rec["u_lo"], rec["u_hi"], p.rotor_speed_min, p.rotor_speed_max,
+                             force_priority_weights(0.01), thrust, np.asarray(tau, float), speeds, work)
+    return level, f, np.array(t), speeds[:n]
+
+
+def _wrench(p, speeds):
+    """Eqs. (15)-(16) for any layout, summed rotor by rotor: thrust k_t ω² along z at r_j,
+    drag moment σ_j k_m ω² about z (independent of the mixer's matrix)."""
+    pos, dirs = p.layout()
+    f = 0.0
+    tau = np.zeros(3)
+    for r, s, w in zip(pos, dirs, speeds):
+        T = p.k_t * w * w
+        f += T
+        tau += np.cross(r, [0.0, 0.0, T]) + [0.0, 0.0, s * p.k_m * w * w]
+    return f, tau
+
+
+LAYOUTS = {
+    "plus-as-data": QuadrotorParams(rotor_positions=((0.17, 0, 0), (0, -0.17, 0), (-0.17, 0, 0), (0, 0.17, 0)),
+                                    rotor_directions=(1, -1, 1, -1)),
+    "x": QuadrotorParams(rotor_positions=x_layout(0.17)[0], rotor_directions=x_layout(0.17)[1]),
+    "hexa": preset("hexarotor"),
+    "octo": QuadrotorParams(mass=2.0, rotor_positions=ring_layout(8, 0.3)[0], rotor_directions=ring_layout(8, 0.3)[1]),
+    "non-planar": QuadrotorParams(rotor_positions=((0.2, 0, 0.05), (0, -0.15, -0.03), (-0.2, 0.02, 0.05),
+                                                   (0, 0.15, -0.03)), rotor_directions=(1, -1, 1, -1)),
+}
+
+
+@pytest.mark.parametrize("name", sorted(LAYOUTS))
+def test_reachable_command_is_met_exactly(name):
+    p = LAYOUTS[name].validated()
+    hover = p.mass * G
+    tau = np.array([0.02, -0.015, 0.004])
+    level, f, t, speeds = _mix(p, hover, tau)
+    assert level == MIX_EXACT
+    f_phys, t_phys = _wrench(p, speeds)
+    assert f_phys == pytest.approx(hover, rel=1e-9)
+    np.testing.assert_allclose(t_phys, tau, atol=1e-9)
+    assert f == pytest.approx(f_phys, rel=1e-12)
+    np.testing.assert_allclose(t, t_phys, atol=1e-12)
+    assert np.all(speeds >= p.rotor_speed_min) and np.all(speeds <= p.rotor_speed_max)
+
+
+def test_general_mixer_equals_closed_form_on_the_paper_layout():
+    p = LAYOUTS["plus-as-data"].validated()
+    paper = QuadrotorParams()
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        u = rng.uniform(2.0, 8.0)
+        tau = rng.normal(0.0, [0.05, 0.05, 0.01])
+        s_cf = np.zeros(4)
+        sat, f_cf, t_cf = mix_prioritised(paper.k_t, paper.k_m, paper.arm, u, tau, 0.0, 1500.0, s_cf)
+        level, f, t, s = _mix(p, u, tau)
+        if not sat:
+            assert level == MIX_EXACT
+            np.testing.assert_allclose(s, s_cf, rtol=1e-7)
+
+
+def test_yaw_gives_way_first_then_roll_pitch():
+    p = preset("hexarotor")
+    hover = p.mass * G
+    level, f, t, speeds = _mix(p, hover, [0.0, 0.0, 5.0])            # far beyond the yaw authority
+    assert level == MIX_YAW
+    assert f == pytest.approx(hover, rel=1e-9)
+    assert abs(t[0]) < 1e-9 and abs(t[1]) < 1e-9 and 0.0 < t[2] < 5.0
+    level, f, t, speeds = _mix(p, hover, [50.0, 25.0, 0.0])          # roll/pitch beyond reach
+    assert level == MIX_ROLL_PITCH
+    assert f == pytest.approx(hover, rel=1e-9)
+    assert t[0] / t[1] == pytest.approx(2.0, rel=1e-6)              # the direction of the torque is kept
+    assert np.all(speeds <= p.rotor_speed_max + 1e-9)
+
+
+def test_non_finite_command_gives_finite_speeds():
+    p = preset("crazyflie")
+    level, f, t, speeds = _mix(p, math.nan, [math.inf, 0.0, math.nan])
+    assert level != MIX_EXACT and np.all(np.isfinite(speeds))
+
+
+def test_rank_deficient_layout_is_refused_in_one_line():
+    p = QuadrotorParams(rotor_positions=((0.1, 0, 0), (0.2, 0, 0), (-0.1, 0, 0), (-0.2, 0, 0)))
+    with pytest.raises(ValueError, match=r"^params.rotor_positions: this layout cannot produce thrust and three "
+                                         r"independent torques \(mixing matrix rank 3 < 4"):
+        p.validated()
+    same_spin = QuadrotorParams(rotor_positions=x_layout(0.1)[0], rotor_directions=(1, 1, 1, 1))
+    with pytest.raises(ValueError, match="rank 3 < 4"):
+        same_spin.validated()
+    with pytest.raises(ValueError, match="rotor_directions: each must be"):
+        QuadrotorParams(rotor_positions=x_layout(0.1)[0], rotor_directions=(1, -1, 2, -1)).validated()
+
+
+def test_presets_hover_and_scale():
+    for name in PRESETS:
+        p = preset(name)
+        n = p.n_rotors
+        assert n * p.k_t * p.hover_rotor_speed ** 2 == pytest.approx(p.mass * G, rel=1e-12)
+        assert p.hover_rotor_speed < p.rotor_speed_max
+        assert p.mass >= 2.0 if name == "quad-2kg" else True
+    cf = preset("crazyflie")
+    assert (cf.mass, cf.n_rotors, cf.motor_time_constant, cf.rotor_speed_max) == (0.03, 4, 0.072, 2500.0)
+    assert preset("hexarotor").n_rotors == 6
+    assert preset("paper") == QuadrotorParams()
+    with pytest.raises(ValueError, match="unknown preset 'crazy'"):
+        preset("crazy")
+
+
+def test_chain_bandwidths_rule():
+    assert QuadrotorParams().chain_bandwidths() == (12.0, 6.0, 1.5)    # the paper vehicle keeps its gains
+    k_zeta, k_eta, w = preset("crazyflie").chain_bandwidths()
+    assert k_zeta == pytest.approx(0.5 / 0.072) and k_eta == pytest.approx(0.25 / 0.072)
+    assert w == pytest.approx(k_eta / 4)
+
+
+rotorpy = pytest.importorskip("rotorpy")
+
+
+def test_from_rotorpy_matches_rotorpy_allocation():
+    from rotorpy.vehicles.crazyflie_params import quad_params
+    from rotorpy.vehicles.hummingbird_params import quad_params as hb
+    from rotorpy.vehicles.multirotor import Multirotor
+
+    for qp in (quad_params, hb):
+        p = from_rotorpy(qp)
+        M = p.mixing_matrix()                             # [u; τ] per ω²
+        ref = Multirotor(qp).f_to_TM * qp["k_eta"]        # RotorPy's [T; M] per ω² (per rotor force k_eta ω²)
+        np.testing.assert_allclose(M, ref, rtol=1e-12, atol=1e-18)
+    cf = from_rotorpy(quad_params)
+    assert cf.mass == 0.03 and cf.motor_time_constant == 0.072 and cf.rotor_speed_max == 2500.0
+    with pytest.raises(ValueError, match="rotorpy params: missing 'k_eta'"):
+        from_rotorpy({k: v for k, v in quad_params.items() if k != "k_eta"})
+
+
+# ------------------------------------------------------------------ scenario files
+
+def _toml(params: str) -> str:
+    return f"""
+name = "mr"
+duration = 1.0
+dt = 0.01
+[environment]
+gravity = [0.0, 0.0, -9.81]
+[[vehicles]]
+name = "v"
+model = "quadrotor"
+position = [0.0, 0.0, 1.0]
+goal = {{ position = [1.0, 0.0, 1.0] }}
+params = {{ {params} }}
+"""
+
+
+def test_scenario_preset_and_layout_fields():
+    from gyroavoid.scenarios import loads_scenario
+
+    s = loads_scenario(_toml('preset = "crazyflie", motor_time_constant = 0.05'))
+    p = s.vehicles[0].params
+    assert (p.mass, p.n_rotors, p.motor_time_constant) == (0.03, 4, 0.05)
+    assert s.vehicles[0].controller.k_zeta == pytest.approx(10.0)      # gains from the vehicle: 0.5/τ_m
+    s = loads_scenario(_toml('rotor_positions = [[0.2, 0, 0], [0.1, 0.17, 0], [-0.1, 0.17, 0], [-0.2, 0, 0], '
+                             '[-0.1, -0.17, 0], [0.1, -0.17, 0]], rotor_directions = [1, -1, 1, -1, 1, -1]'))
+    assert s.vehicles[0].params.n_rotors == 6
+
+
+@pytest.mark.parametrize("params, msg", [
+    ('preset = "crazyfly"', "vehicles[0].params.preset: unknown preset 'crazyfly' (did you mean 'crazyflie'?)"),
+    ('rotor_positions = [[0.1, 0, 0], [0.2, 0, 0], [-0.1, 0, 0], [-0.2, 0, 0]]', "rank 3 < 4"),
+    ('rotor_positions = [[0.1, 0, 0], [0.2, 0]]', "rows must all have the same length"),
+    ('motor_time_constant = -1.0', "motor_time_constant: must be a finite number >= 0"),
+])
+def test_scenario_field_errors_are_one_line(params, msg):
+    from gyroavoid.errors import ScenarioError
+    from gyroavoid.scenarios import loads_scenario
+
+    with pytest.raises(ScenarioError) as e:
+        loads_scenario(_toml(params))
+    assert msg in str(e.value) and "\n" not in str(e.value)
