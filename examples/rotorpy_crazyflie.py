@@ -1,7 +1,7 @@
 """Fly RotorPy's Crazyflie past a 0.5 × 0.5 × 3 m block with gyroavoid, in RotorPy's own loop.
 
     pip install "gyroavoid[rotorpy]"
-    python examples/rotorpy_crazyflie.py [--aero] [--t-final 25]
+    python examples/rotorpy_crazyflie.py [--aero] [--no-compensation] [--t-final 30]
 
 RotorPy's ``Multirotor(crazyflie_params)`` (its 72 ms motors; aerodynamics with ``--aero``)
 is simulated by RotorPy's ``Environment`` at 100 Hz; gyroavoid's
@@ -18,9 +18,10 @@ import copy
 import numpy as np
 
 
-def fly(t_final: float = 25.0, aero: bool = False, start=(-3.0, 0.05, 1.0), goal=(3.0, 0.0, 1.0),
-        sim_rate: int = 100) -> dict:
-    """Run the flight; returns a dict of the measured numbers and RotorPy's result."""
+def fly(t_final: float = 30.0, aero: bool = False, start=(-3.0, 0.05, 1.0), goal=(3.0, 0.0, 1.0),
+        sim_rate: int = 100, motor_compensation: bool = True) -> dict:
+    """Run the flight; returns a dict of the measured numbers and RotorPy's result.
+    ``motor_compensation=False``: the controller ignores the 72 ms motor lag (for comparison)."""
     from rotorpy.environments import Environment
     from rotorpy.trajectories.hover_traj import HoverTraj
     from rotorpy.vehicles.crazyflie_params import quad_params
@@ -32,7 +33,9 @@ def fly(t_final: float = 25.0, aero: bool = False, start=(-3.0, 0.05, 1.0), goal
     world = World({"bounds": {"extents": [-5.0, 5.0, -5.0, 5.0, 0.0, 4.0]},
                    "blocks": [{"extents": [-0.25, 0.25, -0.25, 0.25, 0.0, 3.0], "color": [1, 0, 0]}]})
     params = copy.deepcopy(quad_params)
-    ctrl = GyroavoidController(params, goal=goal, world=world, dt=1.0 / sim_rate)
+    from gyroavoid.vehicles import from_rotorpy
+    gains = from_rotorpy(params).default_controller().with_overrides(motor_compensation=motor_compensation)
+    ctrl = GyroavoidController(params, goal=goal, world=world, dt=1.0 / sim_rate, controller=gains)
     hover = ctrl.params.hover_rotor_speed
     x0 = {"x": np.array(start, float), "v": np.zeros(3), "q": np.array([0.0, 0.0, 0.0, 1.0]), "w": np.zeros(3),
           "wind": np.zeros(3), "rotor_speeds": np.full(4, hover)}
@@ -53,9 +56,10 @@ def fly(t_final: float = 25.0, aero: bool = False, start=(-3.0, 0.05, 1.0), goal
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--aero", action="store_true", help="RotorPy's aerodynamics on (rotor drag, induced inflow)")
-    ap.add_argument("--t-final", type=float, default=25.0, help="flight time, s")
+    ap.add_argument("--no-compensation", action="store_true", help="controller ignores the motor lag")
+    ap.add_argument("--t-final", type=float, default=30.0, help="flight time, s")
     a = ap.parse_args()
-    out = fly(a.t_final, a.aero)
+    out = fly(a.t_final, a.aero, motor_compensation=not a.no_compensation)
     for k, v in out.items():
         if k != "result":
             print(f"{k}: {v}")

@@ -191,7 +191,8 @@ def test_scenario_preset_and_layout_fields():
 @pytest.mark.parametrize("params, msg", [
     ('preset = "crazyfly"', "vehicles[0].params.preset: unknown preset 'crazyfly' (did you mean 'crazyflie'?)"),
     ('rotor_positions = [[0.1, 0, 0], [0.2, 0, 0], [-0.1, 0, 0], [-0.2, 0, 0]]', "rank 3 < 4"),
-    ('rotor_positions = [[0.1, 0, 0], [0.2, 0]]', "rows must all have the same length"),
+    ('rotor_positions = [[0.1, 0, 0], [0.2, 0]]',
+     "vehicles[0].params.rotor_positions[1]: must be an array of 3 numbers, got 2"),
     ('motor_time_constant = -1.0', "motor_time_constant: must be a finite number >= 0"),
 ])
 def test_scenario_field_errors_are_one_line(params, msg):
@@ -201,3 +202,47 @@ def test_scenario_field_errors_are_one_line(params, msg):
     with pytest.raises(ScenarioError) as e:
         loads_scenario(_toml(params))
     assert msg in str(e.value) and "\n" not in str(e.value)
+
+
+# ------------------------------------------------------------------ flying, in gyroavoid's simulator
+
+def _block_run(p, duration=30.0, dt=0.005, start=(-3.0, 0.05, 1.0), goal=(3.0, 0.0, 1.0), **controller):
+    from gyroavoid.geometry.shapes import Box
+    from gyroavoid.simulation import simulate
+    from gyroavoid.simulation.spec import Environment, Goal, ObstacleSpec, Scenario, VehicleSpec
+
+    ctrl = p.default_controller().with_overrides(**controller)
+    v = VehicleSpec(name="v", params=p, goal=Goal(list(goal), None, 0.02), position=list(start), controller=ctrl)
+    ob = ObstacleSpec(shape=Box((0.5, 0.5, 3.0)), position=(0.0, 0.0, 1.5))
+    sc = Scenario(name="block", vehicles=[v], obstacles=[ob], duration=duration, dt=dt,
+                  environment=Environment(gravity=(0.0, 0.0, -G)), record_every=10)
+    return simulate(sc)
+
+
+def test_hexarotor_preset_flies_past_the_block_with_its_motor_lag():
+    """The issue's criteria in gyroavoid's own simulator: hexarotor preset (30 ms motors simulated),
+    default gains: no collision, within 2 cm of the goal, never 5 cm below the start, rotor
+    commands within the speed limits."""
+    p = preset("hexarotor")
+    assert p.motor_time_constant == 0.03
+    r = _block_run(p)
+    m = r.metrics["vehicles"][0]
+    assert not m["collided"] and m["min_clearance_m"] > 0.3
+    assert m["final_position_error_m"] < 0.02
+    assert 1.0 - r.position[:, 0, 2].min() < 0.05
+    assert p.rotor_speed_min <= m["min_rotor_speed_rad_s"] and m["max_rotor_speed_rad_s"] <= p.rotor_speed_max
+    assert m["rotor_energy_J"] > 0.0 and m["net_force_impulse_N_s"] > 0.0
+
+
+def test_rotor_energy_and_net_impulse_against_closed_form_at_hover():
+    """At an exact hover: rotor energy = n k_m ω_h³ T (ω_h = √(m g / n k_t)), net-force impulse 0."""
+    p = preset("hexarotor", motor_time_constant=0.0)
+    from gyroavoid.simulation import simulate
+    from gyroavoid.simulation.spec import Environment, Goal, Scenario, VehicleSpec
+
+    v = VehicleSpec(name="v", params=p, goal=Goal([0.0, 0.0, 1.0], None, 0.02), position=[0.0, 0.0, 1.0])
+    sc = Scenario(name="hover", vehicles=[v], duration=2.0, dt=0.01, environment=Environment(gravity=(0, 0, -G)))
+    m = simulate(sc).metrics["vehicles"][0]
+    wh = p.hover_rotor_speed
+    assert m["rotor_energy_J"] == pytest.approx(6 * p.k_m * wh ** 3 * 2.0, rel=1e-9)
+    assert m["net_force_impulse_N_s"] < 1e-9

@@ -472,7 +472,9 @@ def _table_fields(group: str, model: str) -> tuple[str, ...]:
     from ..control.config import DEFAULT_PROFILE
     from ..simulation.sensing import SensorConfig
     if group == "params":
-        return tuple(f.name for f in dataclasses.fields(MODEL_SETTINGS[model].params) if f.init)
+        cls = MODEL_SETTINGS[model].params
+        extra = ("preset",) if hasattr(cls, "presets") else ()   # named parameter sets (vehicles/multirotors.py)
+        return tuple(f.name for f in dataclasses.fields(cls) if f.init) + extra
     if group == "sensor":
         return tuple(f.name for f in dataclasses.fields(SensorConfig) if f.init) + ("enabled",)
     return tuple(_GUARANTEE_KEYS) + ("enabled",)
