@@ -35,7 +35,7 @@ def fly(t_final: float = 30.0, aero: bool = False, start=(-3.0, 0.05, 1.0), goal
     params = copy.deepcopy(quad_params)
     from gyroavoid.vehicles import from_rotorpy
     gains = from_rotorpy(params).default_controller().with_overrides(motor_compensation=motor_compensation)
-    ctrl = GyroavoidController(params, goal=goal, world=world, dt=1.0 / sim_rate, controller=gains)
+    ctrl = GyroavoidController(params, goal=goal, world=world, dt=1.0 / sim_rate, controller=gains, ground=0.0)
     hover = ctrl.params.hover_rotor_speed
     x0 = {"x": np.array(start, float), "v": np.zeros(3), "q": np.array([0.0, 0.0, 0.0, 1.0]), "w": np.zeros(3),
           "wind": np.zeros(3), "rotor_speeds": np.full(4, hover)}

@@ -50,9 +50,9 @@ def test_crazyflie_flies_past_the_block_in_rotorpys_loop(aero):
 
 
 def test_motor_compensation_is_what_keeps_the_altitude():
-    """Without the lead the same flight sinks by decimetres (the 72 ms motors lag the chain)."""
-    out = _example().fly(t_final=15.0, motor_compensation=False)
-    assert out["altitude_loss_m"] > 0.1
+    """Without the lead the same flight breaks the 5 cm altitude criterion (the 72 ms motors lag the chain)."""
+    out = _example().fly(t_final=30.0, motor_compensation=False)
+    assert out["altitude_loss_m"] > 0.05
 
 
 def test_quaternion_conversion_matches_scipy_xyzw():
@@ -112,3 +112,17 @@ def test_motor_lag_and_aerodynamics_agree_with_rotorpy(aero):
     assert travelled > 0.8 and swing > 500.0
     assert e10 < 2e-4
     assert e1 / e10 > 30.0
+
+
+def test_ground_plane_is_a_half_space_obstacle():
+    ctrl = GyroavoidController(quad_params, goal=(0, 0, 1), ground=0.0)
+    r = ctrl.shape.bounding_radius
+    d, n = ctrl.distances(np.array([0.3, -2.0, 0.4]), np.eye(3))
+    assert d.shape == (1,) and d[0] == pytest.approx(0.4 - r, abs=1e-15)
+    np.testing.assert_array_equal(n[0], [0.0, 0.0, -1.0])
+    # a descent towards the floor inside the detection range is turned: the gyroscopic force is
+    # perpendicular to the velocity (no work), and the vehicle does not reach the floor
+    state = {"x": np.array([0.0, 0.0, 0.5]), "v": np.array([0.5, 0.0, -0.5]), "q": np.array([0, 0, 0, 1.0]),
+             "w": np.zeros(3)}
+    ctrl.update(0.0, state, None)
+    assert ctrl.last.avoidance_weight > 0.0

@@ -103,7 +103,7 @@ class GyroavoidController:
 
     def __init__(self, quad_params: Mapping[str, Any] | None = None, goal: Sequence[float] | None = None,
                  world=None, dt: float = 0.01, obstacles: Sequence[ObstacleSpec] = (), params=None,
-                 controller=None, shape: Shape | None = None, tolerance: float = 0.02):
+                 controller=None, shape: Shape | None = None, tolerance: float = 0.02, ground: float | None = None):
         if params is None:
             if quad_params is None:
                 raise ValueError("GyroavoidController: give quad_params (a RotorPy dict) or params")
@@ -119,6 +119,9 @@ class GyroavoidController:
         self._kind = int(self.shape.kind)
         self._prm = np.asarray(self.shape.params(), float)
         self.last = None      # the last ControlOutput
+        if ground is not None and not np.isfinite(ground):
+            raise ValueError(f"ground: must be a finite height (m) or None, got {ground!r}")
+        self.ground = None if ground is None else float(ground)
         if self._goal is not None:
             self._build()
 
@@ -136,10 +139,15 @@ class GyroavoidController:
             self._ctrl.reset()
 
     def distances(self, x, R) -> tuple[np.ndarray, np.ndarray]:
-        """Signed distances (K,) m and unit normals (K, 3) from the vehicle at (x, R) to the obstacles."""
+        """Signed distances (K,) m and unit normals (K, 3) from the vehicle at (x, R) to the obstacles
+        (and, with ``ground``, last, to the half-space z ≤ ground: distance z − ground − r with r the
+        shape's bounding radius, exact for the default sphere; normal (0, 0, −1), towards it)."""
         K = len(self.obstacles)
-        d = np.zeros(K)
-        n = np.zeros((K, 3))
+        d = np.zeros(K + (self.ground is not None))
+        n = np.zeros((d.shape[0], 3))
+        if self.ground is not None:
+            d[K] = float(x[2]) - self.ground - self.shape.bounding_radius
+            n[K] = (0.0, 0.0, -1.0)
         for k, o in enumerate(self.obstacles):
             dk, nk, _, _ = convex_signed_distance(self._kind, self._prm, x, R, o.shape.kind,
                                                   np.asarray(o.shape.params(), float), o.position, o.attitude)
