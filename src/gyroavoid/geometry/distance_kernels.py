@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from .._jit import jit
-from .shapes import SHAPE_BOX, SHAPE_CAPSULE, SHAPE_CYLINDER, SHAPE_SPHERE
+from .shapes import SHAPE_BOX, SHAPE_CAPSULE, SHAPE_CYLINDER, SHAPE_HALFSPACE, SHAPE_SPHERE
 
 __all__ = ["is_analytic_pair", "point_signed_distance", "pair_signed_distance"]
 
@@ -30,9 +30,9 @@ def is_analytic_pair(kind_a, kind_b):
               or kind_b == SHAPE_CAPSULE)
     simple_a = (kind_a == SHAPE_SPHERE or kind_a == SHAPE_BOX or kind_a == SHAPE_CYLINDER
                 or kind_a == SHAPE_CAPSULE)
-    if kind_a == SHAPE_SPHERE and simple:
+    if kind_a == SHAPE_SPHERE and (simple or kind_b == SHAPE_HALFSPACE):
         return True
-    if kind_b == SHAPE_SPHERE and simple_a:
+    if kind_b == SHAPE_SPHERE and (simple_a or kind_a == SHAPE_HALFSPACE):
         return True
     return kind_a == SHAPE_CAPSULE and kind_b == SHAPE_CAPSULE
 
@@ -94,6 +94,8 @@ def _local_point_distance(kind, prm, q0, q1, q2):
         c2 = min(max(q2, -hl), hl)
         g0, g1, g2, d = _unit(q0 - c0, q1 - c1, q2 - c2, 1.0, 0.0, 0.0)
         return d, c0, c1, c2, g0, g1, g2
+    if kind == SHAPE_HALFSPACE:      # z ≤ 0: the height, the foot point, the normal +z
+        return q2, q0, q1, 0.0, 0.0, 0.0, 1.0
     if kind == SHAPE_CAPSULE:
         r = prm[0]
         hl = prm[1]

@@ -77,8 +77,9 @@ def is_convex_kind(kind):
 @jit(inline="always")
 def is_compiled_pair(kind_a, kind_b):
     """True when :func:`compiled_pair_distance` measures this pair of shape kinds (closed form
-    or GJK/EPA); False means coal must measure it from Python."""
-    return is_convex_kind(kind_a) and is_convex_kind(kind_b)
+    or GJK/EPA); False means coal must measure it from Python (a half-space against a
+    non-sphere: its support is unbounded)."""
+    return (is_convex_kind(kind_a) and is_convex_kind(kind_b)) or is_analytic_pair(kind_a, kind_b)
 
 
 @jit(inline="always")

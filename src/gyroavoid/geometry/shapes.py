@@ -17,6 +17,7 @@ import numpy as np
 __all__ = [
     "SHAPE_SPHERE", "SHAPE_BOX", "SHAPE_CYLINDER", "SHAPE_CAPSULE", "SHAPE_ELLIPSOID", "SHAPE_CONVEX",
     "Shape", "Sphere", "Box", "Cylinder", "Capsule", "Ellipsoid", "ConvexHull", "Pose", "hexagonal_prism",
+    "HalfSpace", "SHAPE_HALFSPACE",
 ]
 
 SHAPE_SPHERE = 0     # params: radius
@@ -25,6 +26,7 @@ SHAPE_CYLINDER = 2   # params: radius, half length (along z)
 SHAPE_CAPSULE = 3    # params: radius, half length of the core segment (along z)
 SHAPE_ELLIPSOID = 4  # params: semi-axes a, b, c
 SHAPE_CONVEX = 5     # params: first row and number of rows of its points in the world's vertex table
+SHAPE_HALFSPACE = 6  # params: none; the half-space z <= 0 of its own frame (a ground plane)
                      # (set when a world is packed; ConvexHull.params() gives zeros), geometry/gjk.py
 
 
@@ -79,6 +81,38 @@ class Sphere(Shape):
     @property
     def bounding_radius(self):
         return self.radius
+
+
+@dataclass(frozen=True)
+class HalfSpace(Shape):
+    """The half-space z ≤ 0 of the obstacle's frame: a ground plane through the obstacle's position,
+    its outward normal the obstacle attitude's z axis. Convex, so the avoidance guarantee holds.
+
+    ``extent`` (m) only sizes the square patch drawn for it in figures (the shape is unbounded;
+    its bounding radius is +inf). Measured in the kernels against a sphere (closed form), by coal
+    otherwise.
+    """
+    extent: float = 10.0
+    kind: ClassVar[int] = SHAPE_HALFSPACE
+    type_name: ClassVar[str] = "halfspace"
+
+    def __post_init__(self):
+        object.__setattr__(self, "extent", _positive("extent", self.extent))
+
+    def params(self):
+        return np.zeros(4)
+
+    def to_coal(self):
+        import coal
+        return coal.Halfspace(np.array([0.0, 0.0, 1.0]), 0.0)
+
+    @property
+    def bounding_radius(self):
+        return math.inf
+
+    def vertices(self):
+        h = 0.5 * self.extent
+        return np.array([[sx * h, sy * h, z] for sx in (-1, 1) for sy in (-1, 1) for z in (-0.01, 0.0)])
 
 
 @dataclass(frozen=True)

@@ -47,6 +47,7 @@ _SHAPE_KEYS: dict[str, tuple[str, ...]] = {
     "ellipsoid": ("radii",),
     "convex": ("points",),
     "hexagonal_prism": ("circumradius", "thickness"),
+    "halfspace": (),      # obstacles only: z <= 0 of the obstacle's frame (position, attitude), a ground
 }
 SHAPE_TYPES = tuple(_SHAPE_KEYS)
 
@@ -338,6 +339,8 @@ def _shape(tbl: Mapping, t: str, path: str):
                 raise ScenarioError(f"needs at least 4 points, got {len(pts)}", p("points"))
             arr = np.array([_vector(q, f"{p('points')}[{i}]") for i, q in enumerate(pts)])
             return S.ConvexHull(arr)
+        if t == "halfspace":
+            return S.HalfSpace()
         if t == "hexagonal_prism":
             return S.hexagonal_prism(_number(tbl["circumradius"], p("circumradius")),
                                      _number(tbl["thickness"], p("thickness")))
@@ -529,6 +532,9 @@ def _model_parts(tbl: Mapping, model: str, path: str, dt: float):
         sp = _join(path, "shape")
         shape_tbl = _table(tbl["shape"], sp)
         t = _shape_type(shape_tbl, sp)
+        if t == "halfspace":
+            raise ScenarioError("a vehicle cannot be a half-space (it is unbounded); use it as an obstacle",
+                                _join(sp, "type"))
         _check_keys(shape_tbl, ("type",) + _SHAPE_KEYS[t], sp, f" for a {t}")
         shape = _shape(shape_tbl, t, sp)
     sensor = _sensor(tbl["sensor"], path) if "sensor" in tbl else None

@@ -40,7 +40,7 @@ import numpy as np
 
 from ..outputs import private_file
 
-from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, Shape, Sphere
+from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, HalfSpace, Shape, Sphere
 from .display import RichDisplay
 
 __all__ = ["Scene", "SceneVehicle", "SceneObstacle", "SceneGoal", "SavedRun", "RunLoadError",
@@ -178,6 +178,8 @@ def _shape_to_dict(shape: Shape) -> dict:
         return {"type": "ellipsoid", "radii": list(shape.radii)}
     if isinstance(shape, ConvexHull):
         return {"type": "convex", "points": np.asarray(shape.points, float).tolist()}
+    if isinstance(shape, HalfSpace):
+        return {"type": "halfspace", "extent": shape.extent}
     raise TypeError(f"scene.json: cannot describe shape {type(shape).__name__}")
 
 
@@ -200,6 +202,8 @@ def _shape_from_dict(d: dict) -> Shape:
         return Ellipsoid(tuple(float(x) for x in d["radii"]))
     if t == "convex":
         return ConvexHull(np.asarray(d["points"], float))
+    if t == "halfspace":
+        return HalfSpace(float(d.get("extent", 10.0)))
     raise ValueError(f"unknown shape type {t!r}")
 
 

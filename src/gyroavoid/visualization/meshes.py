@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, Shape, Sphere
+from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, HalfSpace, Shape, Sphere
 
 __all__ = ["Mesh", "shape_mesh", "sphere_wireframe", "silhouette_edges"]
 
@@ -107,7 +107,7 @@ _CACHE_SIZE = 256
 def _cache_key(shape: Shape, resolution: int):
     # keyed by type and numbers, not by the shape object: shapes' == is not reliable for
     # every subclass (ConvexHull compares equal to any other hull)
-    if not isinstance(shape, (Sphere, Ellipsoid, Capsule, Cylinder, Box, ConvexHull)):
+    if not isinstance(shape, (Sphere, Ellipsoid, Capsule, Cylinder, Box, ConvexHull, HalfSpace)):
         raise TypeError(f"shape_mesh: no mesh for {type(shape).__name__}")
     if isinstance(shape, ConvexHull):
         pts = np.ascontiguousarray(shape.points, dtype=float)
@@ -143,6 +143,8 @@ def _build_local_mesh(shape: Shape, resolution: int) -> Mesh:
         m = _polytope(shape.vertices())
     elif isinstance(shape, ConvexHull):
         m = _polytope(np.asarray(shape.points, dtype=float))
+    elif isinstance(shape, HalfSpace):       # unbounded: a thin square patch of side ``extent``
+        m = _polytope(shape.vertices())
     else:
         raise TypeError(f"shape_mesh: no mesh for {type(shape).__name__}")
     for a in (m.vertices, m.triangles, m.edges, m.wire):
