@@ -126,3 +126,16 @@ def test_ground_plane_is_a_half_space_obstacle():
              "w": np.zeros(3)}
     ctrl.update(0.0, state, None)
     assert ctrl.last.avoidance_weight > 0.0
+
+
+def test_goal_from_the_flat_output_and_hover_commands():
+    """No goal given: RotorPy's reference position at the first call becomes the goal; at rest
+    there, level, the commands are the hover speed √(m g / (4 k_eta)) (no avoidance)."""
+    ctrl = GyroavoidController(quad_params)
+    hover = np.sqrt(quad_params["mass"] * 9.81 / (4 * quad_params["k_eta"]))
+    state = {"x": np.array([1.0, 2.0, 1.5]), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3)}
+    out = ctrl.update(0.0, state, {"x": np.array([1.0, 2.0, 1.5])})
+    np.testing.assert_array_equal(ctrl.goal, [1.0, 2.0, 1.5])
+    np.testing.assert_allclose(out["cmd_motor_speeds"], hover, rtol=1e-9)
+    with pytest.raises(ValueError, match="no goal given"):
+        GyroavoidController(quad_params).update(0.0, state, {})

@@ -125,10 +125,12 @@ class GyroavoidController:
         if self._goal is not None:
             self._build()
 
-    def _build(self) -> None:
+    def _build(self) -> AvoidanceController:
+        assert self._goal is not None
         spec = VehicleSpec(name="rotorpy", params=self.params, goal=Goal(self._goal, None, self.tolerance),
                            position=self._goal.copy(), controller=self.controller_config, shape=self.shape)
         self._ctrl = AvoidanceController(spec, self.dt, Environment(gravity=GRAVITY))
+        return self._ctrl
 
     @property
     def goal(self) -> np.ndarray | None:
@@ -157,17 +159,18 @@ class GyroavoidController:
 
     def update(self, t: float, state: Mapping[str, Any], flat_output: Mapping[str, Any] | None = None) -> dict:
         """RotorPy's controller call: state {'x', 'v', 'q' (x, y, z, w), 'w' (body rad/s), ...}."""
-        if self._ctrl is None:
+        ctrl = self._ctrl
+        if ctrl is None:
             if flat_output is None or "x" not in flat_output:
                 raise ValueError("GyroavoidController: no goal given and the flat output has no 'x'")
             self._goal = np.asarray(flat_output["x"], float).reshape(3).copy()
-            self._build()
+            ctrl = self._build()
         x = np.asarray(state["x"], float).reshape(3)
         v = np.asarray(state["v"], float).reshape(3)
         R = rotation_from_quaternion(state["q"])
         w = np.asarray(state["w"], float).reshape(3)
         d, n = self.distances(x, R)
-        out = self._ctrl.update_arrays(float(t), x, v, R, w, d, n)
+        out = ctrl.update_arrays(float(t), x, v, R, w, d, n)
         self.last = out
         speeds = out.commands.copy()
         thrust = float(out.force_body[2])
