@@ -81,7 +81,7 @@ __all__ = ["CS_FOLLOW", "CS_AXIS", "CS_ENGAGED", "FOLLOW_DISTANCE_BAND", "follow
 # controller-memory slots (cst) of this law
 CS_FOLLOW = 18   # 1 + index of the static obstacle being followed; 0: none
 CS_AXIS = 19     # its circulation axis a (3), world frame
-CS_ENGAGED = 22  # the stall latch ε in [0, 1] (module docstring)
+CS_ENGAGED = 48  # the stall latch ε in [0, 1] (module docstring)
 
 FOLLOW_DISTANCE_BAND = 0.1    # λ's distance factor rises over the outer tenth of the range
 _P_MIN = 0.05    # ‖p‖ below this: the goal is almost straight behind, use the head-on axis

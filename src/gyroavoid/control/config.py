@@ -78,6 +78,8 @@ class ControllerConfig:
     follow_band: float = 0.2                  # safe: band of h (goal beyond the plane), in detection ranges (boundary_follow.py)
     goal_release: bool = True                 # safe: let go of obstacles the goal's energy ball cannot reach (goal_release.py)
     release_margin: float = 0.1               # safe: clearance margin (and band) of the release, in detection ranges
+    motor_compensation: bool = True           # multirotor: lead the rotor commands by the motor lag τ_m (kernel.py)
+    chain_coupling: float = 1.0               # k_c, kg/s²: Algorithm 2's V₂ weight 1/k_c on ‖η‖², ‖ζ‖² (1: the paper)
 
     @property
     def safe(self) -> bool:
@@ -116,7 +118,7 @@ class ControllerConfig:
                              f"{', '.join(DESIRED_VELOCITY_RULES)}, got {self.desired_velocity!r}")
         if self.profile not in PROFILES:
             raise ValueError(f"controller.profile: must be one of {', '.join(PROFILES)}, got {self.profile!r}")
-        for name in ("boundary_follow", "goal_release"):
+        for name in ("boundary_follow", "goal_release", "motor_compensation"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"controller.{name}: must be true or false, got {getattr(self, name)!r}")
         if self.derivatives not in DERIVATIVES:

@@ -47,6 +47,7 @@ _SHAPE_KEYS: dict[str, tuple[str, ...]] = {
     "ellipsoid": ("radii",),
     "convex": ("points",),
     "hexagonal_prism": ("circumradius", "thickness"),
+    "halfspace": (),      # obstacles only: z <= 0 of the obstacle's frame (position, attitude), a ground
 }
 SHAPE_TYPES = tuple(_SHAPE_KEYS)
 
@@ -338,6 +339,8 @@ def _shape(tbl: Mapping, t: str, path: str):
                 raise ScenarioError(f"needs at least 4 points, got {len(pts)}", p("points"))
             arr = np.array([_vector(q, f"{p('points')}[{i}]") for i, q in enumerate(pts)])
             return S.ConvexHull(arr)
+        if t == "halfspace":
+            return S.HalfSpace()
         if t == "hexagonal_prism":
             return S.hexagonal_prism(_number(tbl["circumradius"], p("circumradius")),
                                      _number(tbl["thickness"], p("thickness")))
@@ -348,13 +351,24 @@ def _params(model_cls, v: Any, vpath: str):
     from ..dynamics.actuators import allocation_pseudo_inverse
 
     path = _join(vpath, "params")
-    tbl = _table(v, path)
+    tbl = dict(_table(v, path))
+    presets = getattr(model_cls, "presets", None)   # a model with named parameter sets (vehicles/multirotors.py)
+    preset_name = None
+    if presets is not None and "preset" in tbl:
+        preset_name = _string(tbl.pop("preset"), _join(path, "preset"))
+        if preset_name not in presets():
+            close = difflib.get_close_matches(preset_name, list(presets()), n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ScenarioError(f"unknown preset {preset_name!r}{hint}; known presets: {', '.join(presets())}",
+                                _join(path, "preset"))
     names = _init_fields(model_cls)
-    _check_keys(tbl, names, path, f" for model {getattr(model_cls, 'model_name', model_cls.__name__)!r}")
+    _check_keys(tbl, names + (["preset"] if presets is not None else []), path,
+                f" for model {getattr(model_cls, 'model_name', model_cls.__name__)!r}")
     hints = _hints(model_cls)
     kwargs = {k: _coerce(val, hints.get(k, Any), _join(path, k)) for k, val in tbl.items()}
     with _reraise(vpath, "params"):
-        params = model_cls(**kwargs)
+        params = model_cls(**kwargs) if preset_name is None else \
+            dataclasses.replace(presets()[preset_name](), **kwargs)
         validated = params.validated()
         if validated is not None:
             params = validated
@@ -518,6 +532,9 @@ def _model_parts(tbl: Mapping, model: str, path: str, dt: float):
         sp = _join(path, "shape")
         shape_tbl = _table(tbl["shape"], sp)
         t = _shape_type(shape_tbl, sp)
+        if t == "halfspace":
+            raise ScenarioError("a vehicle cannot be a half-space (it is unbounded); use it as an obstacle",
+                                _join(sp, "type"))
         _check_keys(shape_tbl, ("type",) + _SHAPE_KEYS[t], sp, f" for a {t}")
         shape = _shape(shape_tbl, t, sp)
     sensor = _sensor(tbl["sensor"], path) if "sensor" in tbl else None
