@@ -61,6 +61,7 @@ _VEHICLE_KEYS = ("name", "model", "position", "velocity", "attitude", "angular_v
                  "controller", "params", "shape", "reference", "sensor", "guarantee")
 _GOAL_KEYS = ("position", "attitude", "tolerance")
 _OBSTACLE_KEYS = ("type", "position", "attitude", "appears_at", "name")
+_MESH_KEYS = ("file", "scale", "threshold", "max_pieces")   # type = "mesh" (docs/meshes.md)
 _FLEET_KEYS = ("count", "model", "name", "seed", "start", "formation", "assignment", "tolerance",
                "controller", "params", "shape", "sensor", "guarantee")
 _GUARANTEE_KEYS = ("a_max", "d_safe", "speed", "solve_for", "obstacle_radius")
@@ -558,14 +559,15 @@ def _vehicle(v: Any, i: int, dt: float):
                            **kwargs)
 
 
-def _obstacle(v: Any, j: int):
+def _obstacle(v: Any, j: int, base_dir: Path | None = None) -> list:
+    """The obstacles of ``[[obstacles]]`` entry j: one for a shape, the convex pieces for a mesh."""
     from ..simulation.spec import ObstacleSpec
 
     path = f"obstacles[{j}]"
     tbl = _table(v, path)
-    t = _shape_type(tbl, path)
-    _check_keys(tbl, _OBSTACLE_KEYS + _SHAPE_KEYS[t], path, f" for a {t} obstacle")
-    shape = _shape(tbl, t, path)
+    is_mesh = tbl.get("type") == "mesh"
+    t = "mesh" if is_mesh else _choice(tbl, "type", SHAPE_TYPES + ("mesh",), path, "shape type", "types")
+    _check_keys(tbl, _OBSTACLE_KEYS + (_MESH_KEYS if is_mesh else _SHAPE_KEYS[t]), path, f" for a {t} obstacle")
     kwargs: dict[str, Any] = {}
     if "position" in tbl:
         kwargs["position"] = _vector(tbl["position"], _join(path, "position"))
@@ -575,8 +577,37 @@ def _obstacle(v: Any, j: int):
         kwargs["appears_at"] = _number(tbl["appears_at"], _join(path, "appears_at"))
     if "name" in tbl:
         kwargs["name"] = _string(tbl["name"], _join(path, "name"))
+    if is_mesh:
+        return _mesh_obstacle(tbl, path, base_dir, kwargs)
+    shape = _shape(tbl, t, path)
     with _reraise(path):
-        return ObstacleSpec(shape=shape, **kwargs)
+        return [ObstacleSpec(shape=shape, **kwargs)]
+
+
+def _mesh_obstacle(tbl: Mapping, path: str, base_dir: Path | None, kwargs: dict) -> list:
+    """``type = "mesh"``: ``file`` (relative to the scenario file's folder), ``scale`` (a number
+    or 3), ``threshold``, ``max_pieces``; the convex pieces (simulation.spec.mesh_obstacles)."""
+    from ..simulation.spec import mesh_obstacles
+
+    fp = _join(path, "file")
+    name = _string(_require(tbl, "file", path, " (a mesh needs file = \"...stl|obj|ply\")"), fp)
+    f = Path(name)
+    if not f.is_absolute():
+        f = (base_dir or Path.cwd()) / f
+    if "scale" in tbl:
+        sc = tbl["scale"]
+        scale = _vector(sc, _join(path, "scale")) if isinstance(sc, list) else _positive(sc, _join(path, "scale"))
+    else:
+        scale = 1.0
+    threshold = _positive(tbl["threshold"], _join(path, "threshold")) if "threshold" in tbl else None
+    max_pieces = _integer(tbl["max_pieces"], _join(path, "max_pieces"), minimum=1) if "max_pieces" in tbl else -1
+    from ..geometry.mesh import MeshError
+    try:
+        return mesh_obstacles(f, scale=scale, threshold=threshold, max_pieces=max_pieces, **kwargs)
+    except MeshError as err:
+        raise ScenarioError(str(err), fp) from None
+    except ValueError as err:
+        raise _prefixed(err, path, None) from None
 
 
 def _latching(v: Any, path: str = "latching"):
@@ -836,7 +867,7 @@ def check_initial_clearance(scenario) -> None:
                                     f"(signed distance {d:.3g} m)", f"vehicles[{i}].position")
 
 
-def scenario_from_dict(data: Mapping[str, Any], *, source: str | None = None):
+def scenario_from_dict(data: Mapping[str, Any], *, source: str | None = None, base_dir=None):
     """Build and validate a Scenario from the parsed TOML tables (see the module docstring).
 
     Top-level keys: ``name`` (required), ``description``, ``duration`` (s), ``dt`` (s),
@@ -861,17 +892,20 @@ def scenario_from_dict(data: Mapping[str, Any], *, source: str | None = None):
     An obstacle: ``type`` (one of :data:`SHAPE_TYPES`) with that shape's keys (sphere:
     ``radius``; box: ``size``; cylinder, capsule: ``radius``, ``length``; ellipsoid:
     ``radii``; convex: ``points``; hexagonal_prism: ``circumradius``, ``thickness``), and
-    ``position``, ``attitude``, ``appears_at``, ``name``.
+    ``position``, ``attitude``, ``appears_at``, ``name``. A mesh obstacle, ``type = "mesh"``:
+    ``file`` (STL/OBJ/PLY, relative to ``base_dir``, the scenario file's folder; the current
+    folder when None), ``scale`` (a number or 3), ``threshold`` and ``max_pieces`` of the convex
+    decomposition, and the pose keys; it becomes its convex pieces (docs/meshes.md).
     Raises :class:`ScenarioError` (``source`` attached) on the first problem found.
     """
     try:
-        return _scenario(data)
+        return _scenario(data, None if base_dir is None else Path(base_dir))
     except ScenarioError as err:
         err.source = source
         raise
 
 
-def _scenario(data: Mapping[str, Any]):
+def _scenario(data: Mapping[str, Any], base_dir: Path | None = None):
     from ..simulation.spec import Environment, Scenario
 
     tbl = _table(dict(data) if isinstance(data, Mapping) else data, None)
@@ -916,7 +950,12 @@ def _scenario(data: Mapping[str, Any]):
         seen[spec.name] = i
         vehicles.append(spec)
     raw_obstacles = _array_of_tables(tbl["obstacles"], "obstacles") if "obstacles" in tbl else []
-    obstacles = [_obstacle(ro, j) for j, ro in enumerate(raw_obstacles)]
+    obstacles = [o for j, ro in enumerate(raw_obstacles) for o in _obstacle(ro, j, base_dir)]
+    if len(obstacles) > _limit("obstacles"):
+        try:
+            _check_limit("obstacles", len(obstacles), "obstacles (with the convex pieces of meshes) =")
+        except LimitError as err:
+            raise ScenarioError(f"{err}; use fewer obstacles or a larger mesh threshold", "obstacles") from None
     for j, o in enumerate(obstacles):
         if o.appears_at > duration:
             raise ScenarioError(f"must not exceed duration ({duration!r} s): the obstacle would never appear, "
@@ -984,15 +1023,16 @@ def _toml_error(err: tomllib.TOMLDecodeError) -> str:
     return f"invalid TOML: {msg}"
 
 
-def loads_scenario(text: str, *, source: str | None = None):
-    """Parse TOML text and build the validated Scenario. Raises :class:`ScenarioError`."""
+def loads_scenario(text: str, *, source: str | None = None, base_dir=None):
+    """Parse TOML text and build the validated Scenario (mesh files relative to ``base_dir``).
+    Raises :class:`ScenarioError`."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(_toml_error(err), source=source) from None
     except RecursionError:
         raise ScenarioError("invalid TOML: nested too deeply", source=source) from None
-    return scenario_from_dict(data, source=source)
+    return scenario_from_dict(data, source=source, base_dir=base_dir)
 
 
 def load_scenario_file(path: str | os.PathLike):
@@ -1014,4 +1054,4 @@ def load_scenario_file(path: str | os.PathLike):
     except UnicodeDecodeError as err:
         line = raw[: err.start].count(b"\n") + 1
         raise ScenarioError(f"invalid TOML at line {line}: the file is not UTF-8 text", source=src) from None
-    return loads_scenario(text, source=src)
+    return loads_scenario(text, source=src, base_dir=p.resolve().parent)

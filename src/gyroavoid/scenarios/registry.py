@@ -57,7 +57,15 @@ def load_builtin(name: str):
         known = ", ".join(sorted(index)) or "none"
         raise ScenarioError(f"unknown built-in scenario {name!r}; built-in scenarios: {known}")
     f = index[name][0]
-    return loads_scenario(f.read_text(encoding="utf-8"), source=f"builtin/{f.name}")
+    return loads_scenario(f.read_text(encoding="utf-8"), source=f"builtin/{f.name}", base_dir=Path(str(f)).parent)
+
+
+def source_dir(source: str) -> Path:
+    """The folder a scenario's relative mesh files are read from, given its source label
+    (``builtin/NAME.toml`` or a file path) as returned by :func:`scenario_source`."""
+    if source.startswith("builtin/"):
+        return Path(str(resources.files("gyroavoid.scenarios").joinpath("builtin")))
+    return Path(source).resolve().parent
 
 
 def _looks_like_path(s: str) -> bool:
@@ -102,7 +110,7 @@ def load_scenario(name_or_path: str | os.PathLike, overrides=()):
             raise ScenarioError(_toml_error(err), None, source) from None
         except RecursionError:
             raise ScenarioError("invalid TOML: nested too deeply", None, source) from None
-        return scenario_from_dict(apply_overrides(data, overrides), source=source)
+        return scenario_from_dict(apply_overrides(data, overrides), source=source, base_dir=source_dir(source))
     if isinstance(name_or_path, os.PathLike):
         return load_scenario_file(name_or_path)
     if not isinstance(name_or_path, str):

@@ -15,7 +15,7 @@ lightweight :class:`Scene`; renderers call :func:`as_scene` and accept either.
     {"format": "gyroavoid-scene", "version": 1, "name": ..., "description": ...,
      "duration": ..., "dt": ...,
      "obstacles": [{"name", "shape": {"type": "sphere", "radius": ...}, "position", "attitude",
-                    "appears_at"}, ...],
+                    "appears_at", "group" (only for the convex pieces of a mesh: its name)}, ...],
      "vehicles": [{"name", "model", "shape", "position", "attitude",
                    "goal": {"position", "attitude" (or null), "tolerance"},
                    "detection_range", "fully_actuated", "n_controls",
@@ -73,6 +73,7 @@ class SceneObstacle:
     attitude: np.ndarray                 # (3, 3), local → world
     appears_at: float = 0.0              # s
     name: str = ""
+    group: str = ""                      # the mesh this is a convex piece of ("" for a lone shape)
 
 
 @dataclass(frozen=True, eq=False)
@@ -152,7 +153,7 @@ def describe_scenario(scenario) -> Scene:
             detection_range=float(v.controller.detection_range), **_control_info(v.params),
             **_rotor_info(v.params)))
     obstacles = [SceneObstacle(o.shape, np.asarray(o.position, float), np.asarray(o.attitude, float),
-                               float(o.appears_at), o.name) for o in scenario.obstacles]
+                               float(o.appears_at), o.name, getattr(o, "group", "")) for o in scenario.obstacles]
     return Scene(scenario.name, tuple(vehicles), tuple(obstacles), getattr(scenario, "description", "") or "",
                  float(scenario.duration), float(scenario.dt))
 
@@ -214,7 +215,8 @@ def scene_to_dict(scene) -> dict:
         "format": SCENE_FORMAT, "version": SCENE_VERSION, "name": sc.name, "description": sc.description,
         "duration": sc.duration, "dt": sc.dt,
         "obstacles": [{"name": o.name, "shape": _shape_to_dict(o.shape), "position": _m(o.position),
-                       "attitude": _m(o.attitude), "appears_at": o.appears_at} for o in sc.obstacles],
+                       "attitude": _m(o.attitude), "appears_at": o.appears_at,
+                       **({"group": o.group} if o.group else {})} for o in sc.obstacles],
         "vehicles": [{
             "name": v.name, "model": v.model, "shape": _shape_to_dict(v.shape), "position": _m(v.position),
             "attitude": _m(v.attitude),
@@ -263,7 +265,8 @@ def scene_from_dict(d: dict) -> Scene:
     if int(d.get("version", 0)) > SCENE_VERSION:
         raise ValueError(f"version {d.get('version')} is newer than this gyroavoid reads ({SCENE_VERSION})")
     obstacles = tuple(SceneObstacle(_shape_from_dict(o["shape"]), _vec(o["position"]), _rot(o["attitude"]),
-                                    _bounded(o.get("appears_at", 0.0), "appears_at"), str(o.get("name", "")))
+                                    _bounded(o.get("appears_at", 0.0), "appears_at"), str(o.get("name", "")),
+                                    str(o.get("group", "")))
                       for o in d.get("obstacles", []))
     vehicles = []
     for v in d["vehicles"]:

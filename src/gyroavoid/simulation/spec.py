@@ -16,7 +16,8 @@ from ..control.config import ControllerConfig
 from ..geometry.shapes import Shape
 from .sensing import SensorConfig
 
-__all__ = ["Goal", "VehicleSpec", "ObstacleSpec", "Environment", "Scenario", "Reference", "MAX_WAYPOINTS"]
+__all__ = ["Goal", "VehicleSpec", "ObstacleSpec", "Environment", "Scenario", "Reference", "MAX_WAYPOINTS",
+           "mesh_obstacles"]
 
 
 def _vec(name: str, v, n: int = 3) -> np.ndarray:
@@ -108,12 +109,48 @@ class ObstacleSpec:
     attitude: np.ndarray = field(default_factory=lambda: np.eye(3))    # (3, 3)
     appears_at: float = 0.0                                            # s
     name: str = ""
+    group: str = ""   # the mesh this is a convex piece of (mesh_obstacles); "" for a lone shape
 
     def __post_init__(self):
         object.__setattr__(self, "position", _vec("position", self.position))
         object.__setattr__(self, "attitude", _rot("attitude", self.attitude))
         if not math.isfinite(self.appears_at) or self.appears_at < 0:
             raise ValueError(f"appears_at: must be a finite number >= 0, got {self.appears_at!r}")
+
+
+def mesh_obstacles(file, position=(0.0, 0.0, 0.0), attitude=None, scale=1.0, *, threshold: float | None = None,
+                   max_pieces: int = -1, appears_at: float = 0.0, name: str = "") -> list[ObstacleSpec]:
+    """The convex pieces of a triangle mesh file (STL/OBJ/PLY) as obstacles (docs/meshes.md).
+
+    The mesh is placed by x_world = R (scale ⊙ x_file) + position (position (3,) m, attitude
+    (3, 3) local → world, scale a number or (3,) > 0). Its CoACD decomposition
+    (geometry/mesh.py, cached beside the file; ``threshold``: allowed concavity per piece as a
+    fraction of the bounding-box diagonal, default 0.05) gives one
+    :class:`~gyroavoid.geometry.shapes.ConvexHull` obstacle per piece, re-centred on the
+    piece's vertex mean so its bounding sphere is tight, named ``name[k]`` and with
+    ``group = name`` (the file's stem when ``name`` is empty). Raises ValueError
+    (geometry.mesh.MeshError: a one-line message) for a bad file or parameters.
+    """
+    from ..geometry.mesh import DEFAULT_THRESHOLD, convex_pieces
+    from ..geometry.shapes import ConvexHull
+
+    pos = _vec("position", position)
+    R = _rot("attitude", np.eye(3) if attitude is None else attitude)
+    sc = np.asarray(scale, float).reshape(-1)
+    if sc.size == 1:
+        sc = np.repeat(sc, 3)
+    if sc.shape != (3,) or not np.all(np.isfinite(sc)) or np.any(sc <= 0):
+        raise ValueError(f"scale: must be a number or 3 numbers, finite and > 0, got {np.asarray(scale).tolist()}")
+    dec = convex_pieces(file, DEFAULT_THRESHOLD if threshold is None else float(threshold), int(max_pieces))
+    from pathlib import Path
+    group = name or Path(file).stem
+    out = []
+    for k, pts in enumerate(dec.pieces):
+        q = pts * sc
+        c = q.mean(axis=0)
+        out.append(ObstacleSpec(ConvexHull(q - c), pos + R @ c, R, appears_at=appears_at, name=f"{group}[{k}]",
+                                group=group))
+    return out
 
 
 @dataclass(frozen=True, eq=False)
