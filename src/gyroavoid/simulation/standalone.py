@@ -10,6 +10,11 @@ Example::
     ctrl = AvoidanceController(vehicle_spec, dt=0.01)
     out = ctrl.update(t, x, v, R, w, obstacles=[(distance, normal)])
     send(out.commands)
+
+From a depth sensor or lidar, pass its points instead of the obstacle list
+(:meth:`AvoidanceController.update_points`, geometry/point_cloud.py)::
+
+    out = ctrl.update_points(t, x, v, R, w, points_body, frame="body", resolution=0.05)
 """
 from __future__ import annotations
 
@@ -113,6 +118,35 @@ class AvoidanceController:
         else:
             dists, normals = np.zeros(0), np.zeros((0, 3))
         return self.update_arrays(t, position, velocity, rotation, angular_velocity, dists, normals)
+
+    def update_points(self, t: float, position, velocity, rotation, angular_velocity, points, *,
+                      frame: str = "world", resolution: float, link: float | None = None,
+                      softness: float | None = None) -> ControlOutput:
+        """:meth:`update` from a point cloud (a depth camera's or lidar's returns) instead of obstacles.
+
+        points (P, 3), m, in the world frame (``frame="world"``) or the body frame (``"body"``:
+        x_world = R p + x); ``resolution`` (m): the point spacing on a surface. The points are
+        grouped into obstacles, each with its nearest distance and a smoothly weighted normal
+        (:func:`gyroavoid.geometry.point_cloud.point_obstacles`; ``link`` default 2.5 ×
+        resolution, ``softness`` default resolution / 2). Raises ValueError for a bad frame,
+        resolution or non-finite points.
+        """
+        from ..geometry.point_cloud import point_obstacles
+        if frame not in ("world", "body"):
+            raise ValueError(f"frame: must be 'world' or 'body', got {frame!r}")
+        if not (isinstance(resolution, (int, float)) and math.isfinite(resolution) and resolution > 0):
+            raise ValueError(f"resolution: must be a finite number > 0 (m), got {resolution!r}")
+        x = np.asarray(position, dtype=float).reshape(3)
+        R = np.asarray(rotation, dtype=float).reshape(3, 3)
+        p = np.asarray(points, dtype=float)
+        if p.ndim != 2 or p.shape[1] != 3:
+            raise ValueError(f"points: must be an (N, 3) array, got shape {p.shape}")
+        if frame == "body":
+            p = p @ R.T + x
+        d, n = point_obstacles(self.vehicle.shape, x, R, p, link=2.5 * resolution if link is None else link,
+                               softness=0.5 * resolution if softness is None else softness,
+                               max_range=float(self._rec[0]["detection_range"]))
+        return self.update_arrays(t, x, velocity, R, angular_velocity, d, n)
 
     def update_arrays(self, t: float, position, velocity, rotation, angular_velocity,
                       distances: np.ndarray, normals: np.ndarray) -> ControlOutput:
