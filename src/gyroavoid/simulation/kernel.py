@@ -456,66 +456,6 @@ def vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, 
     return weight, V, saturated, thrust_sum, e_w, e_f, e_t
 
 
-GROUP_BLEND = 0.1   # τ of merge_groups as a fraction of the detection range
-
-
-@hot
-def merge_groups(obs, sc_j, sc_d, sc_n, sc_vis, n_static, tau):
-    """One obstacle per mesh: merge the convex pieces of each group among entries 0 … n_static − 1.
-
-    The paper's term is per convex obstacle; summed over touching pieces it cancels at a concave
-    corner (−g₁n₁⊥ − g₂n₂⊥ = 0 flying into a symmetric corner, docs/meshes.md). The visible pieces
-    of one group (``obs[j].group`` > 0, entries with equal group; sc_j (K,) the obstacle index of
-    each entry) are replaced by one entry, the nearest piece's, with
-
-        n_b = Σ_k ω_k n_k / Σ_k ω_k,   ω_k = exp(−(d_k − d_min)/τ),
-        n = n_b / ‖n_b‖,   d = d_min / ‖n_b‖,
-
-    and the other pieces made invisible. On a flat seam (equal normals) ‖n_b‖ = 1: exactly one
-    wall. At a corner n bisects it, so the turn is not cancelled; where the pieces face each
-    other (a corridor, ‖n_b‖ → 0) d → ∞ and the term fades out — the balanced answer — and
-    every quantity is continuous in the state (the ω are, and the choice of the nearest piece
-    only picks which slot carries the merged entry). A departure from the paper (which has one
-    convex obstacle per term); τ m > 0. Ungrouped entries are untouched.
-    """
-    k = 0
-    while k < n_static:
-        g = obs[sc_j[k]].group
-        if g <= 0:
-            k += 1
-            continue
-        e = k
-        while e < n_static and obs[sc_j[e]].group == g:
-            e += 1
-        best = -1
-        dmin = math.inf
-        for q in range(k, e):
-            if sc_vis[q] and sc_d[q] < dmin:
-                dmin = sc_d[q]
-                best = q
-        if best >= 0 and e - k > 1:
-            sw = 0.0
-            nx = 0.0
-            ny = 0.0
-            nz = 0.0
-            for q in range(k, e):
-                if sc_vis[q]:
-                    wq = math.exp(-(sc_d[q] - dmin) / tau)
-                    sw += wq
-                    nx += wq * sc_n[q, 0]
-                    ny += wq * sc_n[q, 1]
-                    nz += wq * sc_n[q, 2]
-                    sc_vis[q] = False
-            m = math.sqrt(nx * nx + ny * ny + nz * nz) / sw
-            if m > 1e-9:
-                sc_vis[best] = True
-                sc_d[best] = dmin / m if dmin > 0.0 else dmin
-                sc_n[best, 0] = nx / (m * sw)
-                sc_n[best, 1] = ny / (m * sw)
-                sc_n[best, 2] = nz / (m * sw)
-        k = e
-
-
 @jit
 def advance_world(veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, margin, broad, axis,
                   ob_analytic, ob_dist, ob_normal, ob_meas,
@@ -558,14 +498,10 @@ def advance_world(veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, mar
     sc_d = np.zeros(cap)
     sc_u = np.zeros((cap, 3))
     sc_vis = np.zeros(cap, np.bool_)
-    sc_j = np.zeros(cap, np.int64)
     ready = pairs_ready
     any_latch = False
     for i in range(N):
         any_latch = any_latch or veh[i].latch == 1
-    grouped = False   # some obstacles are pieces of one mesh (merge_groups)
-    for j in range(M):
-        grouped = grouped or obs[j].group > 0
     k = k0
     while k < k0 + n_eval:
         t = k * dt
@@ -614,7 +550,6 @@ def advance_world(veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, mar
             sc_d = np.zeros(cap)
             sc_u = np.zeros((cap, 3))
             sc_vis = np.zeros(cap, np.bool_)
-            sc_j = np.zeros(cap, np.int64)
         collided = False
         record = (k % rec_every == 0) or (k == total_steps)
         ri = r_count[0]
@@ -657,11 +592,8 @@ def advance_world(veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, mar
                         sc_n[cnt, c] = ob_normal[p, c]
                         sc_u[cnt, c] = 0.0
                     sc_vis[cnt] = d < rec.detection_range
-                sc_j[cnt] = j
                 cnt += 1
             n_static = cnt
-            if grouped:
-                merge_groups(obs, sc_j, sc_d, sc_n, sc_vis, n_static, GROUP_BLEND * rec.detection_range)
             deg = vv_ptr[i + 1] - vv_ptr[i]
             if deg > acc[i, A_MAX_PAIRS]:
                 acc[i, A_MAX_PAIRS] = deg

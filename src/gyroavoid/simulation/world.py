@@ -96,9 +96,6 @@ VEHICLE_DTYPE = np.dtype([
 OBSTACLE_DTYPE = np.dtype([
     ("kind", np.int64), ("prm", np.float64, 4), ("pos", np.float64, 3), ("R", np.float64, (3, 3)),
     ("appears_at", np.float64), ("bound_r", np.float64),
-    # the mesh this obstacle is a convex piece of, numbered 1, 2, … per world (0: a lone shape);
-    # the controller sees each group as one obstacle (simulation/kernel.py, merge_groups)
-    ("group", np.int64),
 ], align=True)
 
 _DEFAULT_SENSOR = SensorConfig().packed(1.0, 1.0)   # range set per vehicle; rate: every period
@@ -275,17 +272,9 @@ def _pack_latching(rec, latching: Latching | None) -> None:
 
 
 def pack_obstacles(obs, obstacles) -> None:
-    """Fill OBSTACLE_DTYPE records ``obs`` (≥ len(obstacles),) from ObstacleSpecs. Pieces of one
-    mesh (equal non-empty ``group``, consecutive) get one group number."""
-    groups: dict[str, int] = {}
+    """Fill OBSTACLE_DTYPE records ``obs`` (≥ len(obstacles),) from ObstacleSpecs."""
     for j, o in enumerate(obstacles):
         r = obs[j]
-        name = getattr(o, "group", "")
-        if name and name not in groups:
-            groups[name] = len(groups) + 1
-        elif name and getattr(obstacles[j - 1], "group", "") != name:
-            raise ValueError(f"obstacles[{j}]: the pieces of mesh {name!r} must be consecutive")
-        r["group"] = groups[name] if name else 0
         r["kind"] = o.shape.kind
         r["prm"] = o.shape.params()
         r["pos"] = o.position
