@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 G=${GYROAVOID:-gyroavoid}
 
-for s in paper-satellite paper-quadrotor paper-fleet; do
+for s in paper-satellite paper-quadrotor paper-fleet mesh-u-trap mesh-arch; do
     if ! $G list | grep -q "^$s "; then
         echo "make_images: $s is not a built-in scenario (yet); skipped" >&2
         continue
