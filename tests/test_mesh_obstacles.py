@@ -178,7 +178,9 @@ def test_scene_json_round_trip_keeps_pieces_and_group():
     d = json.loads(json.dumps(scene_to_dict(sc)))
     back = scene_from_dict(d)
     assert len(back.obstacles) == len(sc.obstacles) >= 2
+    assert [o.group for o in back.obstacles] == ["arch"] * (len(sc.obstacles) - 1) + [""]   # pieces, ground
     for a, b in zip(describe_scenario(sc).obstacles, back.obstacles):
-        assert b.group == a.group == "arch" and b.name == a.name
-        assert np.array_equal(np.asarray(a.shape.points), np.asarray(b.shape.points))
+        assert b.group == a.group and b.name == a.name and b.shape.type_name == a.shape.type_name
+        if a.group:
+            assert np.array_equal(np.asarray(a.shape.points), np.asarray(b.shape.points))
         assert np.allclose(a.position, b.position) and np.allclose(a.attitude, b.attitude)
