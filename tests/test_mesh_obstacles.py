@@ -184,3 +184,24 @@ def test_scene_json_round_trip_keeps_pieces_and_group():
         if a.group:
             assert np.array_equal(np.asarray(a.shape.points), np.asarray(b.shape.points))
         assert np.allclose(a.position, b.position) and np.allclose(a.attitude, b.attitude)
+
+
+@pytest.mark.parametrize("name, clearance, arrive_by", [("mesh-u-trap", 0.3, 35.0), ("mesh-arch", 0.7, 14.0)])
+def test_mesh_scenes_fly_to_the_goal_without_collision(name, clearance, arrive_by, tmp_path):
+    """The README's mesh scenes (measured: U 0.321 m, at the goal at 32.8 s; arch 0.758 m, 12.8 s);
+    the arch is flown through its opening (|y| < 0.3 m and z < 2.1 m where x = 0), and the saved run
+    reads back with its pieces (scene.json)."""
+    from gyroavoid.simulation import simulate
+    from gyroavoid.simulation.scene_io import load_run
+    sc = load_scenario(name)
+    res = simulate(sc)
+    m = res.metrics["vehicles"][0]
+    assert not m["collided"] and m["min_clearance_m"] > clearance
+    assert m["time_to_goal_s"] is not None and m["time_to_goal_s"] < arrive_by
+    p = res.position[:, 0]
+    if name == "mesh-arch":
+        k = int(np.argmin(np.abs(p[:, 0])))
+        assert abs(p[k, 1]) < 0.3 and p[k, 2] < 2.1
+    res.save(tmp_path / "run")
+    back = load_run(tmp_path / "run")
+    assert [o.group for o in back.scenario.obstacles] == [o.group for o in sc.obstacles]
