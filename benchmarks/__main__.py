@@ -30,7 +30,7 @@ def _print(rows, label="target"):
 
 
 def main(argv=None) -> int:
-    from . import animation, batch, closed_loop, fleet, latency
+    from . import animation, batch, closed_loop, fleet, latency, lidar
     print(f"machine: {machine()}; load average {os.getloadavg()[0]:.2f} at start", flush=True)
     _print(latency.run())
     _print(closed_loop.run())
@@ -38,6 +38,8 @@ def main(argv=None) -> int:
     _print(animation.run())
     # fleet scaling (benchmarks/fleet.py): steps/s and cost per vehicle-step for 7 … 200 vehicles
     _print(fleet.run(), label="")
+    # simulated lidar and point grouping, per sensor period (benchmarks/lidar.py)
+    _print(lidar.run(), label="")
     try:
         import gymnasium  # noqa: F401  (the "gym" extra)
     except ImportError:
