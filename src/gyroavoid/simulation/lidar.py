@@ -24,7 +24,7 @@ import numpy as np
 
 from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, Shape, Sphere
 
-__all__ = ["Lidar", "ray_cast"]
+__all__ = ["Lidar", "ray_cast", "fly_with_lidar"]
 
 
 def _quadratic_hit(o, d, a_scale=None):
@@ -212,3 +212,152 @@ class Lidar:
         keep = np.isfinite(t) & (t > 0.0) & (t < self.range)
         pts = body[keep] * t[keep, None]
         return pts if frame == "body" else pts @ R.T + x
+
+
+def _blend(t_rel, base_old, n_old, x_old, base_new, n_new, x_new, x, out_d, out_n, out_m, match_dot=0.8):
+    """What the controller is told between scans when ``smooth``: the previous scan's groups
+    blended into the latest scan's over one scan interval, s = S(t_rel) (quintic smoothstep, C²).
+
+    Each new group is matched to the old group with the closest normal (nᵀn_old > match_dot):
+    d = (1 − s) d_old + s d_new, n ∝ (1 − s) n_old + s n_new, each d carried by the motion from
+    its own scan (d − nᵀ(x − x_scan)). A new group without a match fades in as d_new / s, an old
+    one left unmatched fades out as d_old / (1 − s) (d → ∞: no term). At a scan the inputs are
+    those the previous interval ended on, with equal first and second time derivatives (S' = S''
+    = 0 at both ends): what the controller knows is C² in time, one scan late. Returns the count.
+    """
+    from ..control.activation import smoothstep5
+    sgm = float(smoothstep5(min(max(t_rel, 0.0), 1.0)))
+    d_old = base_old - n_old @ (x - x_old)
+    d_new = base_new - n_new @ (x - x_new)
+    used = np.zeros(len(d_old), bool)
+    k = 0
+    for g in range(len(d_new)):
+        dots = n_old @ n_new[g] if len(d_old) else np.zeros(0)
+        m = int(np.argmax(dots)) if len(dots) else -1
+        if m >= 0 and dots[m] > match_dot and not used[m]:
+            used[m] = True
+            n = (1.0 - sgm) * n_old[m] + sgm * n_new[g]
+            out_d[k] = (1.0 - sgm) * d_old[m] + sgm * d_new[g]
+            out_n[k] = n / np.linalg.norm(n)
+        else:
+            out_d[k] = d_new[g] / sgm if sgm > 1e-12 else 1e300
+            out_n[k] = n_new[g]
+        k += 1
+    for m in np.flatnonzero(~used):
+        if k >= len(out_d):
+            break
+        out_d[k] = d_old[m] / (1.0 - sgm) if sgm < 1.0 - 1e-12 else 1e300
+        out_n[k] = n_old[m]
+        k += 1
+    out_m[:] = 0
+    out_m[:k] = 1
+    return k
+
+
+def fly_with_lidar(scenario, lidar: Lidar, rate_hz: float = 20.0, link: float | None = None,
+                   softness: float | None = None, smooth: bool = True) -> dict:
+    """Fly the scenario's single vehicle on lidar points only (issue 18), with the compiled period.
+
+    Every 1/rate_hz s the lidar scans the true scene; the points are grouped into obstacles
+    (geometry/point_cloud.py; ``link`` default 2.5 ×, ``softness`` 0.5 × the point spacing at
+    the detection range, resolution_rad · R); between scans each group's distance is carried
+    by the vehicle's motion, d − nᵀ(x − x_scan) (as simulation/sensing.py does). The controller
+    period is :func:`~gyroavoid.simulation.stepping.period_world` — the simulator's laws — fed
+    these groups instead of the true pairs; the true clearance is measured every period
+    (:func:`~gyroavoid.simulation.stepping.measure_world`). ``smooth``: blend each scan's
+    groups into the next over one scan interval (:func:`_blend`, C² in time, one scan late)
+    instead of replacing them at each scan. Returns a dict: collided,
+    min_clearance_m, final_position_error_m, time_to_goal_s, peak_command_rate (max |Δu|/h,
+    commands per s), max_lyapunov_increase (largest one-period rise of V / V₂), positions (T, 3),
+    commands (T, C) and lyapunov (T,) per period. Python drives the periods (≈ 20 µs each plus a scan per
+    sensor period); one vehicle, static obstacles present from t = 0.
+    """
+    from ..dynamics.actuators import MAX_ACTUATORS
+    from ..geometry.gjk import new_workspace
+    from ..geometry.point_cloud import point_obstacles
+    from .stepping import WORK_SIZE, measure_world, period_world
+    from .world import pack_world
+
+    if len(scenario.vehicles) != 1:
+        raise ValueError("fly_with_lidar: one vehicle only")
+    wt = pack_world(scenario)
+    M = max(wt.n_obs, 1)
+    spec = scenario.vehicles[0]
+    R_det = float(spec.controller.detection_range)
+    spacing = lidar.resolution_rad * R_det
+    link = 2.5 * spacing if link is None else float(link)
+    softness = 0.5 * spacing if softness is None else float(softness)
+    G = 64   # group slots
+    veh = wt.veh
+    pos, vel, rot, omg, cstate = wt.pos, wt.vel, wt.rot, wt.omg, wt.cstate
+    g_d = np.zeros(G)
+    g_n = np.zeros((G, 3))
+    g_meas = np.zeros(G, np.int64)
+    n_g = np.zeros(1, np.int64)
+    axis = np.array([wt.axis], np.int64)
+    env_kind = np.array([wt.env_kind], np.int64)
+    gravity = wt.gravity.reshape(1, 3)
+    orbit = np.array([wt.orbit_rate])
+    sc_n, sc_u = np.zeros((G, 3)), np.zeros((G, 3))
+    sc_d, sc_vis = np.zeros(G), np.zeros(G, np.bool_)
+    u = np.zeros((1, MAX_ACTUATORS))
+    fb, tb = np.zeros((1, 3)), np.zeros((1, 3))
+    work = np.zeros((1, WORK_SIZE))
+    scratch = np.zeros((1, 3, 3))
+    geo = (wt.verts, *new_workspace())
+    n_true = np.array([wt.n_obs], np.int64)
+    margin = np.array([max(wt.margin, lidar.range)])
+    obstacles = [(o.shape, o.position, o.attitude) for o in scenario.obstacles]
+    every = max(1, int(round(1.0 / (rate_hz * scenario.dt))))
+    base_d = np.zeros(G)
+    x_scan = np.zeros(3)
+    steps = scenario.n_steps
+    xs = np.zeros((steps + 1, 3))
+    cmds = np.zeros((steps + 1, int(veh[0]["n_act"])))
+    lyap = np.zeros(steps + 1)
+    clear_min = math.inf
+    collided = False
+    goal = np.asarray(spec.goal.position, float)
+    t_goal = None
+    for k in range(steps + 1):
+        t = k * scenario.dt
+        clear = measure_world(0, M, veh, wt.obs, n_true, pos, rot, wt.radii, margin, wt.ob_analytic, wt.ob_dist,
+                              wt.ob_normal, wt.ob_meas, wt.coal_ob, t, scratch, geo)
+        clear_min = min(clear_min, clear)
+        collided = collided or clear <= 0.0
+        xs[k] = pos[0]
+        err = float(np.linalg.norm(pos[0] - goal))
+        if t_goal is None and err < spec.goal.tolerance:
+            t_goal = t
+        elif t_goal is not None and err >= spec.goal.tolerance:
+            t_goal = None
+        if k == steps:
+            break
+        if k % every == 0:
+            pts = lidar.scan(pos[0], rot[0], obstacles, frame="world")
+            d, n = point_obstacles(spec.shape, pos[0], rot[0], pts, link=link, softness=softness, max_range=R_det)
+            ng = min(len(d), G // 2)
+            prev = (new if k > 0 else (np.zeros(0), np.zeros((0, 3)), pos[0].copy()))
+            new = (d[:ng].copy(), n[:ng].copy(), pos[0].copy())
+            t_scan = t
+            if not smooth:
+                base_d[:ng], g_n[:ng] = new[0], new[1]
+                g_meas[:] = 0
+                g_meas[:ng] = 1
+                n_g[0] = ng
+                x_scan = pos[0].copy()
+        if smooth:
+            n_g[0] = _blend((t - t_scan) / (every * scenario.dt), prev[0], prev[1], prev[2], new[0], new[1], new[2], pos[0],
+                            g_d, g_n, g_meas)
+        else:
+            dx = pos[0] - x_scan
+            g_d[: n_g[0]] = base_d[: n_g[0]] - g_n[: n_g[0]] @ dx
+        _, _, lyap[k] = period_world(0, G, veh, n_g, pos, vel, rot, omg, cstate, g_d, g_n, g_meas, axis, env_kind,
+                                     gravity, orbit, t, scenario.dt, scenario.substeps, sc_n, sc_d, sc_vis, sc_u, u,
+                                     fb, tb, work)
+        cmds[k] = u[0, : cmds.shape[1]]
+    return {"collided": bool(collided), "min_clearance_m": float(clear_min),
+            "final_position_error_m": float(np.linalg.norm(pos[0] - goal)), "time_to_goal_s": t_goal,
+            "peak_command_rate": float(np.abs(np.diff(cmds[:steps], axis=0)).max() / scenario.dt) if steps > 1 else 0.0,
+            "max_lyapunov_increase": float(max(np.diff(lyap[:steps]).max(), 0.0)) if steps > 1 else 0.0,
+            "positions": xs, "commands": cmds, "lyapunov": lyap}
