@@ -214,14 +214,17 @@ class Lidar:
         return pts if frame == "body" else pts @ R.T + x
 
 
-def _blend(t_rel, base_old, n_old, x_old, base_new, n_new, x_new, x, out_d, out_n, out_m, match_dot=0.8):
+def _blend(t_rel, base_old, n_old, x_old, base_new, n_new, x_new, x, out_d, out_n, out_m, far, match_dot=0.8):
     """What the controller is told between scans when ``smooth``: the previous scan's groups
     blended into the latest scan's over one scan interval, s = S(t_rel) (quintic smoothstep, C²).
 
     Each new group is matched to the old group with the closest normal (nᵀn_old > match_dot):
     d = (1 − s) d_old + s d_new, n ∝ (1 − s) n_old + s n_new, each d carried by the motion from
-    its own scan (d − nᵀ(x − x_scan)). A new group without a match fades in as d_new / s, an old
-    one left unmatched fades out as d_old / (1 − s) (d → ∞: no term). At a scan the inputs are
+    its own scan (d − nᵀ(x − x_scan)). A new group without a match comes in from ``far`` (the
+    detection range, where its weight is zero): d = (1 − s) max(far, d_new) + s d_new; an old one
+    left unmatched goes out to it: d = (1 − s) d_old + s max(far, d_old). (Fading in as d_new / s
+    instead swept d through the detection range at 15 m/s on Fig. 4 and saturated the rotors.)
+    At a scan the inputs are
     those the previous interval ended on, with equal first and second time derivatives (S' = S''
     = 0 at both ends): what the controller knows is C² in time, one scan late. Returns the count.
     """
@@ -240,13 +243,13 @@ def _blend(t_rel, base_old, n_old, x_old, base_new, n_new, x_new, x, out_d, out_
             out_d[k] = (1.0 - sgm) * d_old[m] + sgm * d_new[g]
             out_n[k] = n / np.linalg.norm(n)
         else:
-            out_d[k] = d_new[g] / sgm if sgm > 1e-12 else 1e300
+            out_d[k] = (1.0 - sgm) * max(far, d_new[g]) + sgm * d_new[g]
             out_n[k] = n_new[g]
         k += 1
     for m in np.flatnonzero(~used):
         if k >= len(out_d):
             break
-        out_d[k] = d_old[m] / (1.0 - sgm) if sgm < 1.0 - 1e-12 else 1e300
+        out_d[k] = (1.0 - sgm) * d_old[m] + sgm * max(far, d_old[m])
         out_n[k] = n_old[m]
         k += 1
     out_m[:] = 0
@@ -347,8 +350,8 @@ def fly_with_lidar(scenario, lidar: Lidar, rate_hz: float = 20.0, link: float | 
                 n_g[0] = ng
                 x_scan = pos[0].copy()
         if smooth:
-            n_g[0] = _blend((t - t_scan) / (every * scenario.dt), prev[0], prev[1], prev[2], new[0], new[1], new[2], pos[0],
-                            g_d, g_n, g_meas)
+            n_g[0] = _blend((t - t_scan) / (every * scenario.dt), prev[0], prev[1], prev[2], new[0], new[1], new[2],
+                            pos[0], g_d, g_n, g_meas, R_det)
         else:
             dx = pos[0] - x_scan
             g_d[: n_g[0]] = base_d[: n_g[0]] - g_n[: n_g[0]] @ dx
