@@ -29,12 +29,12 @@ def exact_u(h=3.0):
             ObstacleSpec(Box((1.2, 0.2, h)), [-0.6, -0.9, 0.5 * h], name="u side -y")]
 
 
-def tall_u():
-    """mesh-u-trap with the mesh scaled by 3 along z (walls 9 m): too tall to climb over at once."""
+def u_scene(height_scale):
+    """mesh-u-trap with the mesh scaled by ``height_scale`` along z (the file's walls: 3 m)."""
     from gyroavoid.scenarios.loader import loads_scenario
     from gyroavoid.scenarios.registry import scenario_source, source_dir
     text, src = scenario_source("mesh-u-trap")
-    text = text.replace('name = "u-trap"', 'name = "u-trap"\nscale = [1.0, 1.0, 3.0]').replace(
+    text = text.replace("scale = [1.0, 1.0, 0.5]", f"scale = [1.0, 1.0, {height_scale}]").replace(
         "duration = 60.0", "duration = 90.0")
     return loads_scenario(text, base_dir=source_dir(src))
 
@@ -66,8 +66,9 @@ def row(tag, results):
 def main(argv=()):
     lines = ["| scene | obstacles | runs | reached the goal | collisions | min clearance [m] |",
              "|---|---|---|---|---|---|"]
-    for name, exact, scene in (("mesh-u-trap", exact_u, lambda: load_scenario("mesh-u-trap")),
-                               ("mesh-u-trap, walls 9 m", lambda: exact_u(9.0), tall_u),
+    for name, exact, scene in (("mesh-u-trap (walls 1.5 m)", lambda: exact_u(1.5), lambda: load_scenario("mesh-u-trap")),
+                               ("mesh-u-trap, walls 3 m", lambda: exact_u(3.0), lambda: u_scene(1.0)),
+                               ("mesh-u-trap, walls 9 m", lambda: exact_u(9.0), lambda: u_scene(3.0)),
                                ("mesh-arch", exact_arch, lambda: load_scenario("mesh-arch"))):
         base = scene()
         ground = [o for o in base.obstacles if not o.group]
