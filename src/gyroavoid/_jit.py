@@ -69,7 +69,7 @@ def _install_cache_key() -> None:
         Keyed.__name__ = Keyed.__qualname__ = f"Gyroavoid{base.__name__.lstrip('_')}"
         return Keyed
 
-    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl")
+    impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl
     if getattr(impl, "_gyroavoid_keyed", None) == digest:
         return
     bases = [c for c in impl._locator_classes if not c.__name__.startswith("Gyroavoid")]

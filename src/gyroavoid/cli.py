@@ -107,7 +107,7 @@ def _summary_lines(result, out: Path) -> list[str]:
     m = result.metrics
     lines = [f"{m['scenario']}: simulated {m['duration_s']:.6g} s in {m['steps']} steps "
              f"({m['wall_time_s']:.2f} s wall time){', stopped at the first collision' if m.get('stopped_at_collision') else ''}"]
-    from .simulation.metrics import summary_lines   # one line per vehicle, or a fleet summary
+    from .simulation.metrics import summary_lines  # one line per vehicle, or a fleet summary
     lines += summary_lines(m)
     lines.append(f"results: {out}")
     return lines
@@ -221,11 +221,11 @@ def _saved_views(result, out: Path):
 def _cmd_run(args) -> int:
     _check_animation_args(args)
     scenario, out = _setup_run(args)
+    import warnings
+
     from .outputs import staged_folder
     from .simulation import simulate
     from .simulation.scene_io import RunLoadError
-
-    import warnings
     with warnings.catch_warnings():   # overflow on the way to a non-finite state: reported below, in one line
         warnings.simplefilter("ignore", RuntimeWarning)
         result = simulate(scenario)
@@ -429,8 +429,9 @@ def _cmd_campaign(args) -> int:
     from .errors import ScenarioError
 
     if args.list:
-        from .campaign.spec import builtin_campaigns
         import tomllib
+
+        from .campaign.spec import builtin_campaigns
         items = []
         for name, f in builtin_campaigns().items():
             try:

@@ -30,7 +30,7 @@ class ScenarioError(ValueError):
         self.source = source
         super().__init__(f"{self.path}: {self.problem}" if self.path else self.problem)
 
-    def with_source(self, source: str | None) -> "ScenarioError":
+    def with_source(self, source: str | None) -> ScenarioError:
         """The same error, attributed to ``source`` (a file name)."""
         err = ScenarioError(self.problem, self.path, source)
         err.__cause__ = self.__cause__

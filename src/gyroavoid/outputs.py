@@ -22,9 +22,9 @@ import os
 import shutil
 import tempfile
 import time
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
 
 __all__ = ["OutputError", "MANIFEST", "RUN_FILES", "check_target", "staged_folder", "staged_files", "read_manifest",
            "write_text_atomic"]

@@ -20,8 +20,8 @@ import os
 import sys
 import time
 from collections import Counter
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
-from typing import Callable, Iterable, Iterator
 
 from .runner import STATUSES, execute_run
 from .spec import CampaignSpec, RunSpec, gyroavoid_version

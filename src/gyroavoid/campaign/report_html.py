@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .report import _f, _pct, summarize, wilson_interval
+from .report import _f, summarize, wilson_interval
 from .runner import STATUSES
 
 __all__ = ["write_html", "report_html", "MAX_RUN_ROWS", "PLOTS"]
@@ -239,11 +239,12 @@ def report_html(rows: list[dict], db_path, out_dir) -> str:
                  "Dots: medians.</figcaption></figure>")
 
     # every run, with its drill-down command
+    rerun_cmd = f"gyroavoid report {shlex.quote(db)} --rerun HASH --out " + shlex.quote(str(out / "runs")) + "/HASH"
     parts.append("<h2 id=\"runs\">Runs</h2><p class=\"note\">Each run can be simulated again from the database and "
                  "drawn (figure.png, replay.html): run the command in its row; the link then opens its replay page. "
                  "Type to filter the rows (status, kind, method, seed, hash).</p>"
                  f"<p class=\"note\">The command of a run (also in its row's tooltip): "
-                 f"<code>{_e(f'gyroavoid report {shlex.quote(db)} --rerun HASH --out ' + shlex.quote(str(out / 'runs')) + '/HASH')}</code></p>"
+                 f"<code>{_e(rerun_cmd)}</code></p>"
                  "<input id=\"filter\" placeholder=\"filter, e.g. collision\" oninput=\"filterRuns(this.value)\">")
     parts.append("<div class=\"wide\"><table id=\"runs-table\"><tr>" + "".join(f"<th>{h}</th>" for h in (
         "run", "model", "method", "scene kind", "seed", "label", "status", "min clearance [m]", "time to goal [s]",

@@ -84,10 +84,11 @@ import math
 import os
 import re
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -469,7 +470,6 @@ def _positive(v, path):
 def _table_fields(group: str, model: str) -> tuple[str, ...]:
     from ..scenarios.generators import MODEL_SETTINGS
     from ..scenarios.loader import _GUARANTEE_KEYS
-    from ..control.config import DEFAULT_PROFILE
     from ..simulation.sensing import SensorConfig
     if group == "params":
         cls = MODEL_SETTINGS[model].params
@@ -527,8 +527,8 @@ def _controller_tables(ctrl, methods, path: str):
 
 def _defaults(model: str) -> tuple[dict, dict, dict]:
     """The model's parameter set, default controller and the default sensor as JSON-like dicts."""
-    from ..scenarios.generators import MODEL_SETTINGS
     from ..control.config import DEFAULT_PROFILE
+    from ..scenarios.generators import MODEL_SETTINGS
     from ..simulation.sensing import SensorConfig
 
     def plain(obj):

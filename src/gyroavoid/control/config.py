@@ -104,10 +104,10 @@ class ControllerConfig:
             F_x = self.k_v * vc / math.sqrt(1.0 + (self.k_v * vc / F_v) ** 2)
         return F_x, F_v
 
-    def with_overrides(self, **kwargs) -> "ControllerConfig":
+    def with_overrides(self, **kwargs) -> ControllerConfig:
         return replace(self, **kwargs).validated()
 
-    def validated(self) -> "ControllerConfig":
+    def validated(self) -> ControllerConfig:
         """Check every field; raise ValueError('controller.FIELD: ...') on the first bad one."""
         if self.type not in CONTROLLER_TYPES:
             raise ValueError(f"controller.type: must be one of {', '.join(CONTROLLER_TYPES)}, got {self.type!r}")

@@ -234,11 +234,13 @@ def guaranteed_config(config, *, mass: float, a_max: float, speed: float, d_safe
 
     ``solve_for="detection_range"``: raises ``k_g`` to :func:`gain_for` if it is lower (the
     term must be able to deliver a_max where the turn starts) and sets ``detection_range`` to
-    :func:`detection_range_for` with that gain (the activation ramp credited). ``solve_for="gain"``: keeps the detection range and sets ``k_g``
-    to the smallest gain whose weighted term delivers m a_max at d* = D_turn + v δ, inside the
-    activation ramp (k_g = gain_for / S((1 − d*/R)/f); gain_for itself for on/off); ValueError
-    naming ``speed`` when R < d* (no gain is enough; the message gives the largest safe speed). The ramp fraction is ``distance_band`` for the smooth activation and 0
-    for on/off; the delay is ``dt`` (fully actuated) or :func:`backstepping_delay`; the force
+    :func:`detection_range_for` with that gain (the activation ramp credited).
+    ``solve_for="gain"``: keeps the detection range and sets ``k_g`` to the smallest gain whose
+    weighted term delivers m a_max at d* = D_turn + v δ, inside the activation ramp
+    (k_g = gain_for / S((1 − d*/R)/f); gain_for itself for on/off); ValueError naming ``speed``
+    when R < d* (no gain is enough; the message gives the largest safe speed). The ramp fraction
+    is ``distance_band`` for the smooth activation and 0 for on/off; the delay is ``dt`` (fully
+    actuated) or :func:`backstepping_delay`; the force
     bound is ``gyro_force_limit`` (0: none). mass kg, a_max m/s², speed m/s, d_safe m, dt s.
     """
     if solve_for not in ("detection_range", "gain"):

@@ -34,11 +34,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from .._jit import jit
-from .activation import activation_weight
 from ..geometry.vec3 import as_array
+from .activation import activation_weight
 from .gyroscopic import D_MIN, _gyro
 
 __all__ = ["AXIS_OWN", "AXIS_RELATIVE", "moving_gyroscopic_term", "moving_gyroscopic_sum"]

@@ -39,9 +39,9 @@ from __future__ import annotations
 
 import math
 
-from .._jit import hot, jit
-from .saturation import bounded_goal_force, clamp_thrust_state, limited_spring_potential
+from .._jit import hot
 from ..geometry.vec3 import ZERO3, add, axpy, cross, dot, lin2, matTvec, matvec, mul, scale, sub
+from .saturation import bounded_goal_force, clamp_thrust_state, limited_spring_potential
 
 __all__ = ["CS_FD", "CS_C", "CS_U", "CS_UDOT", "CS_INIT", "CS_G", "CS_GDOT", "CS_FLAG", "CS_CLAMPED", "algorithm2",
            "DERIV_FINITE_DIFFERENCE", "DERIV_EXACT"]

@@ -9,8 +9,6 @@ External torques are zero in every model (τ_ext = 0 in eq. 2).
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .._jit import jit

@@ -35,8 +35,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from .._jit import hot, jit
 from .bounded_allocation import ALLOC_WORK_SIZE, allocate_bounded_ws
 

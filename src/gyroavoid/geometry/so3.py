@@ -164,7 +164,7 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
         raise ValueError("quaternion must be finite and non-zero")
     q = q / n
     xyzw = np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
-    from scipy.spatial.transform import Rotation   # imported when used: 0.2 s at start-up otherwise
+    from scipy.spatial.transform import Rotation  # imported when used: 0.2 s at start-up otherwise
     return Rotation.from_quat(xyzw.reshape(-1, 4)).as_matrix().reshape(q.shape[:-1] + (3, 3))
 
 

@@ -43,12 +43,13 @@ takes ``solve_for = "speed"`` (the approach speed is capped at
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from ..control.config import DEFAULT_PROFILE, ControllerConfig
+from ..control.config import DEFAULT_PROFILE
 from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, Pose, Shape, Sphere
 from ..geometry.so3 import quat_to_matrix
 from ..simulation.spec import Environment, Goal, ObstacleSpec, Reference, Scenario, VehicleSpec
@@ -331,7 +332,7 @@ def sphere_field(rng, model="quadrotor", controller=None, seed=None, vehicle=Non
     b.jitter_ends()
     for i in range(count):
         near = b.rng.random() < on_path
-        b.place(lambda: (Sphere(b.rng.uniform(r_lo, r_hi)), b.centre(near), np.eye(3)))
+        b.place(lambda near=near: (Sphere(b.rng.uniform(r_lo, r_hi)), b.centre(near), np.eye(3)))
     return b.build(seed, count)
 
 
@@ -356,7 +357,7 @@ def cylinder_forest(rng, model="quadrotor", controller=None, seed=None, vehicle=
 
     for i in range(count):
         near = b.rng.random() < on_path
-        b.place(lambda: make(near))
+        b.place(lambda near=near: make(near))
     return b.build(seed, count)
 
 
@@ -369,7 +370,7 @@ def boxes(rng, model="quadrotor", controller=None, seed=None, vehicle=None, **pa
     b.jitter_ends()
     for i in range(count):
         near = b.rng.random() < on_path
-        b.place(lambda: (Box(2.0 * b.rng.uniform(r_lo, r_hi, size=3)), b.centre(near), _random_rotation(b.rng)))
+        b.place(lambda near=near: (Box(2.0 * b.rng.uniform(r_lo, r_hi, size=3)), b.centre(near), _random_rotation(b.rng)))
     return b.build(seed, count)
 
 
@@ -410,7 +411,7 @@ def mixed(rng, model="quadrotor", controller=None, seed=None, vehicle=None, **pa
 
     for i in range(count):
         near = b.rng.random() < on_path
-        b.place(lambda: make(near))
+        b.place(lambda near=near: make(near))
     return b.build(seed, count)
 
 
@@ -567,8 +568,8 @@ def approach(rng, model="satellite", controller=None, seed=None, vehicle=None, *
     met at an incidence uniform in [0, ``incidence_deg``] (default 60°; head-on with probability
     ``head_on``). ``obstacle = "either"``: a wall with probability ``wall_probability`` (default
     0.5), else a sphere, drawn from the scene seed (so every campaign entry with the same seed
-    meets the same obstacle; ``params["obstacle"]`` of the scene says which). Satellite: the approach direction is uniform in 3-D; quadrotor: horizontal
-    (random heading) at the corridor height, the wall vertical.
+    meets the same obstacle; ``params["obstacle"]`` of the scene says which). Satellite: the
+    approach direction is uniform in 3-D; quadrotor: horizontal (random heading) at the corridor height, the wall vertical.
 
     Start: on the approach line, with a clearance of at least the sensing range (the larger of
     the detection range and the sensor's range, after the guarantee table) + ``free_margin``

@@ -23,15 +23,18 @@ import re
 import tomllib
 import types
 import typing
+from collections.abc import Iterable, Mapping
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 import numpy as np
 
 from ..control.config import DEFAULT_PROFILE, PROFILES
 from ..errors import ScenarioError
-from ..limits import MAX_INTEGER, MAX_MAGNITUDE, LimitError, check as _check_limit, limit as _limit, read_input
+from ..limits import MAX_INTEGER, MAX_MAGNITUDE, LimitError, read_input
+from ..limits import check as _check_limit
+from ..limits import limit as _limit
 
 __all__ = [
     "SHAPE_TYPES", "QUATERNION_TOLERANCE", "MAX_RECORD_BYTES",

@@ -15,7 +15,8 @@ from __future__ import annotations
 import copy
 import re
 import tomllib
-from typing import Any, Iterable, Mapping
+from collections.abc import Iterable, Mapping
+from typing import Any
 
 from ..errors import ScenarioError
 

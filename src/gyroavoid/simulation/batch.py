@@ -9,7 +9,8 @@ vehicle-step.
 
 Limits, by design: one vehicle per scenario (fleets interact and use :func:`simulate`), every
 proximity pair measured in the kernel (any pair of the built-in convex shapes: closed form or
-GJK/EPA; coal is not called from parallel code), and one ``dt``, ``duration`` and ``substeps`` for the whole batch. Recordings are decimated
+GJK/EPA; coal is not called from parallel code), and one ``dt``, ``duration`` and ``substeps``
+for the whole batch. Recordings are decimated
 (``record_every``) and stored as float32 for the fields asked for, so 10,000 vehicles at
 100 Hz fit in memory.
 """
@@ -21,15 +22,25 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._jit import compile_notice, jit_parallel, prange, records
+from ..control.moving import AXIS_RELATIVE
 from ..dynamics.actuators import MAX_ACTUATORS
+from .broadphase import BROAD_GRID
 from .kernel import ST_DONE, advance_world, new_accumulators
 from .metrics import vehicle_metrics
-from ..control.moving import AXIS_RELATIVE
-from .broadphase import BROAD_GRID
 from .sensing import MEM_SIZE
 from .spec import Scenario
-from .world import (CSTATE_SIZE, OBSTACLE_DTYPE, VEHICLE_DTYPE, _pack_latching, _pack_vehicle, analytic_flags,
-                    broad_phase_margin, environment_arrays, pack_obstacles, vertex_table)
+from .world import (
+    CSTATE_SIZE,
+    OBSTACLE_DTYPE,
+    VEHICLE_DTYPE,
+    _pack_latching,
+    _pack_vehicle,
+    analytic_flags,
+    broad_phase_margin,
+    environment_arrays,
+    pack_obstacles,
+    vertex_table,
+)
 
 __all__ = ["BatchResult", "simulate_batch", "RECORD_FIELDS"]
 

@@ -9,7 +9,7 @@ only, the way IPython finds a formatter). Without matplotlib/plotly, results dis
 from __future__ import annotations
 
 import importlib
-from typing import Callable
+from collections.abc import Callable
 
 __all__ = ["RichDisplay", "register_renderers"]
 

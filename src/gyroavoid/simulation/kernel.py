@@ -26,31 +26,32 @@ import numpy as np
 from .._jit import hot, jit
 from ..control.activation import ACTIVATION_ON_OFF
 from ..control.apf import apf_force
-from ..control.cbf import cbf_filter
 from ..control.boundary_follow import follow_subgoal
-from ..control.goal_release import release_radius
+from ..control.cbf import cbf_filter
 from ..control.fully_actuated import algorithm1
+from ..control.goal_release import release_radius
 from ..control.gyroscopic import VD_BRAKE, _admissible, _total_gyroscopic, engagement
 from ..control.moving import _moving_sum
 from ..control.saturation import limited_spring_potential
 from ..control.underactuated import CS_CLAMPED, CS_FLAG, CS_U, algorithm2
 from ..dynamics.actuators import MAX_ACTUATORS
+from ..dynamics.aero import aero_wrench
 from ..dynamics.bounded_allocation import ALLOC_WORK_SIZE
 from ..dynamics.external import ENV_GRAVITY, external_force, external_force_rate
-from ..dynamics.rotor_mixer import MIX_EXACT, mix_prioritised, mix_rotors, rotors_wrench
-from ..geometry.vec3 import ZERO3, matTvec, matvec, scale
-from .reference import _reference_state, desired_state
-from .sensing import sense_obstacles
 from ..dynamics.integrator import rkmk4_step
-from ..dynamics.aero import aero_wrench
+from ..dynamics.rotor_mixer import MIX_EXACT, mix_prioritised, mix_rotors, rotors_wrench
 from ..geometry.gjk import IWORK_ROWS, WORK_ROWS, compiled_pair_distance, is_compiled_pair
+from ..geometry.vec3 import ZERO3, matTvec, matvec, scale
 from .broadphase import candidate_pairs
 from .latching import PHASE_FREE, PHASE_LATCHED, PHASE_LATCHING, latching_target, update_phase, waiting
-from .world import CTRL_APF, CTRL_CBF, CTRL_GYROSCOPIC, CTRL_NONE, MODEL_FULLY_ACTUATED, VV_ADJACENT, VV_ANALYTIC
+from .reference import _reference_state, desired_state
+from .sensing import sense_obstacles
+from .world import CTRL_APF, CTRL_CBF, CTRL_NONE, MODEL_FULLY_ACTUATED, VV_ADJACENT, VV_ANALYTIC
 
 __all__ = ["N_ACC", "A_MIN_CLEAR", "A_FIRST_COLL", "A_PATH", "A_EFFORT", "A_ACTIVE", "A_LAST_OUT",
            "A_SAT", "A_STEPS", "A_MIN_CLEAR_T", "A_TRACK_SQ", "A_TRACK_MAX", "A_PEAK_TORQUE", "A_PEAK_DU",
-           "A_V_PREV", "A_MAX_DV", "A_CBF_INF", "CS_CBF_INFEASIBLE", "A_MIN_FREE", "A_MIN_FREE_T", "A_CONTACT", "A_CAPTURE_T", "A_LATCH_T",
+           "A_V_PREV", "A_MAX_DV", "A_CBF_INF", "CS_CBF_INFEASIBLE", "A_MIN_FREE", "A_MIN_FREE_T", "A_CONTACT",
+           "A_CAPTURE_T", "A_LATCH_T",
            "A_LATCH_SPEED", "A_MAX_PAIRS", "A_WRENCH_ERR", "A_FORCE_ERR", "A_TORQUE_ERR", "A_U_MAX", "A_U_MIN",
            "A_UNSEEN", "A_RANGE_ERR", "A_NET_IMPULSE", "A_ROTOR_ENERGY", "ST_DONE", "ST_COAL", "ST_GROW", "ST_STOPPED",
            "new_accumulators", "prepare_pairs", "vehicle_control", "vehicle_control_fleet", "advance_world"]

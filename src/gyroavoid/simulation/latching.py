@@ -66,7 +66,7 @@ class Latching:
     cruise_speed: float = 0.0         # m/s, speed limit while free (same saturation; 0: none)
     staging_distance: float = 0.5     # m, inside-out order: wait this far outside the slot (0: no order)
 
-    def validated(self) -> "Latching":
+    def validated(self) -> Latching:
         for name in ("capture_distance", "capture_angle_deg", "tolerance", "tolerance_deg",
                      "approach_speed", "adjacency_gap", "cruise_speed", "staging_distance"):
             v = getattr(self, name)

@@ -322,6 +322,7 @@ def fly_with_lidar(scenario, lidar: Lidar, rate_hz: float = 20.0, link: float | 
     collided = False
     goal = np.asarray(spec.goal.position, float)
     t_goal = None
+    new = None   # the last scan's groups (distances, normals, position)
     for k in range(steps + 1):
         t = k * scenario.dt
         clear = measure_world(0, M, veh, wt.obs, n_true, pos, rot, wt.radii, margin, wt.ob_analytic, wt.ob_dist,
@@ -340,7 +341,7 @@ def fly_with_lidar(scenario, lidar: Lidar, rate_hz: float = 20.0, link: float | 
             pts = lidar.scan(pos[0], rot[0], obstacles, frame="world")
             d, n = point_obstacles(spec.shape, pos[0], rot[0], pts, link=link, softness=softness, max_range=R_det)
             ng = min(len(d), G // 2)
-            prev = (new if k > 0 else (np.zeros(0), np.zeros((0, 3)), pos[0].copy()))
+            prev = new if new is not None else (np.zeros(0), np.zeros((0, 3)), pos[0].copy())
             new = (d[:ng].copy(), n[:ng].copy(), pos[0].copy())
             t_scan = t
             if not smooth:

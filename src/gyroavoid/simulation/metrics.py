@@ -10,11 +10,37 @@ from __future__ import annotations
 import numpy as np
 
 from ..geometry.so3 import rotation_angle_deg
-from .kernel import (A_ACTIVE, A_CAPTURE_T, A_CONTACT, A_EFFORT, A_FIRST_COLL, A_LAST_OUT, A_LATCH_SPEED,
-                     A_LATCH_T, A_MAX_DV, A_MAX_PAIRS, A_MIN_CLEAR, A_MIN_FREE, A_PATH, A_PEAK_DU,
-                     A_PEAK_TORQUE, A_SAT, A_STEPS, A_TRACK_MAX, A_TRACK_SQ, A_CBF_INF, A_FORCE_ERR,
-                     A_RANGE_ERR, A_TORQUE_ERR, A_U_MAX, A_U_MIN, A_UNSEEN, A_WRENCH_ERR,
-                     A_NET_IMPULSE, A_ROTOR_ENERGY)
+from .kernel import (
+    A_ACTIVE,
+    A_CAPTURE_T,
+    A_CBF_INF,
+    A_CONTACT,
+    A_EFFORT,
+    A_FIRST_COLL,
+    A_FORCE_ERR,
+    A_LAST_OUT,
+    A_LATCH_SPEED,
+    A_LATCH_T,
+    A_MAX_DV,
+    A_MAX_PAIRS,
+    A_MIN_CLEAR,
+    A_MIN_FREE,
+    A_NET_IMPULSE,
+    A_PATH,
+    A_PEAK_DU,
+    A_PEAK_TORQUE,
+    A_RANGE_ERR,
+    A_ROTOR_ENERGY,
+    A_SAT,
+    A_STEPS,
+    A_TORQUE_ERR,
+    A_TRACK_MAX,
+    A_TRACK_SQ,
+    A_U_MAX,
+    A_U_MIN,
+    A_UNSEEN,
+    A_WRENCH_ERR,
+)
 
 __all__ = ["vehicle_metrics", "fleet_metrics", "summary_lines", "FLEET_LISTING_LIMIT"]
 

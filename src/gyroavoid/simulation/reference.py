@@ -52,7 +52,7 @@ def pack_reference(rec, ref) -> None:
         rec["ref_n"] = n
         rec["ref_t"][: n + 1] = ref.times
         for axis in range(3):
-            from scipy.interpolate import PPoly, make_interp_spline   # only waypoint references need it
+            from scipy.interpolate import PPoly, make_interp_spline  # only waypoint references need it
             spl = make_interp_spline(ref.times, ref.points[:, axis], k=5, bc_type=(zero, zero))
             pp = PPoly.from_spline(spl)
             keep = np.flatnonzero(np.diff(pp.x) > 0.0)

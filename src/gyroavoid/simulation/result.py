@@ -10,9 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from ..outputs import private_file
-
 from ..geometry.so3 import matrix_to_quat
+from ..outputs import private_file
 from .display import RichDisplay
 
 __all__ = ["SimulationResult"]

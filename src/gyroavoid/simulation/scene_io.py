@@ -38,9 +38,8 @@ from typing import Any
 
 import numpy as np
 
-from ..outputs import private_file
-
 from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, HalfSpace, Shape, Sphere
+from ..outputs import private_file
 from .display import RichDisplay
 
 __all__ = ["Scene", "SceneVehicle", "SceneObstacle", "SceneGoal", "SavedRun", "RunLoadError",

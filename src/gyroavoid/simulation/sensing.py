@@ -290,7 +290,7 @@ class SensorConfig:
     axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
     seed: int = 0
 
-    def validated(self) -> "SensorConfig":
+    def validated(self) -> SensorConfig:
         """Check every field; raise ValueError('sensor.FIELD: ...') on the first bad one."""
         try:
             _finite_number("sensor.range", self.range, positive=True, allow_none=True)

@@ -18,15 +18,15 @@ import time
 
 import numpy as np
 
+from .._jit import compile_notice
+from ..control.moving import AXIS_RELATIVE
 from ..dynamics.actuators import MAX_ACTUATORS
 from .broadphase import BROAD_GRID
-from ..control.moving import AXIS_RELATIVE
 from .kernel import ST_COAL, ST_DONE, ST_GROW, ST_STOPPED, advance_world, new_accumulators
 from .metrics import fleet_metrics, vehicle_metrics
 from .result import SimulationResult
 from .spec import Scenario
 from .world import World, pack_world
-from .._jit import compile_notice
 
 __all__ = ["simulate"]
 

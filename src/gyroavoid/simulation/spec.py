@@ -70,7 +70,7 @@ class VehicleSpec:
     angular_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))  # rad/s, body
     controller: ControllerConfig | None = None   # None: the model's default
     shape: Shape | None = None                   # None: the model's default
-    reference: "Reference | None" = None         # track x_r(t) instead of resting at the goal
+    reference: Reference | None = None         # track x_r(t) instead of resting at the goal
     sensor: SensorConfig | None = None           # None: perfect sensing within the detection range
 
     def __post_init__(self):

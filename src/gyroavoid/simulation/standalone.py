@@ -19,16 +19,16 @@ From a depth sensor or lidar, pass its points instead of the obstacle list
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Iterable, Sequence
 
 import numpy as np
 
+from .._jit import compile_notice, jit, records
+from ..control.underactuated import CS_INIT, CS_U, CS_UDOT
 from ..dynamics.actuators import MAX_ACTUATORS
 from ..dynamics.external import ENV_GRAVITY, ENV_NONE, ENV_ORBIT
 from ..geometry.proximity import ProximityResult
-from ..control.underactuated import CS_INIT, CS_U, CS_UDOT
-from .._jit import compile_notice, jit, records
 from .kernel import vehicle_control
 from .spec import Environment, VehicleSpec
 from .world import CSTATE_SIZE, VEHICLE_DTYPE, _pack_vehicle

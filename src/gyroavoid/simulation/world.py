@@ -88,7 +88,8 @@ VEHICLE_DTYPE = np.dtype([
     # aerodynamics of the plant (dynamics/aero.py; aero = 0: none): rotor hubs (body, m), parasitic drag
     # c_D (3,), rotor drag k_d, induced inflow k_z, translational lift k_h, flapping k_flap
     ("aero", np.int64), ("rotor_pos", np.float64, (_U, 3)), ("c_drag", np.float64, 3),
-    ("k_d", np.float64), ("k_z", np.float64), ("k_h", np.float64), ("k_flap", np.float64),   # k_c of Algorithm 2's V₂ weighting (control/underactuated.py; 0 read as 1)
+    # (the next field: k_c of Algorithm 2's V₂ weighting, control/underactuated.py; 0 read as 1)
+    ("k_d", np.float64), ("k_z", np.float64), ("k_h", np.float64), ("k_flap", np.float64),
     # reference trajectory (see simulation/reference.py)
     ("ref_kind", np.int64), ("ref_prm", np.float64, 16), ("lookahead", np.float64),
     ("ref_n", np.int64), ("ref_t", np.float64, MAX_WAYPOINTS), ("ref_c", np.float64, (MAX_WAYPOINTS - 1, 6, 3)),
@@ -404,7 +405,8 @@ def pack_world(scenario: Scenario, broad: int = BROAD_GRID, axis: int = AXIS_REL
         vv_dist=np.zeros(cap), vv_normal=np.zeros((cap, 3)), vv_ptr=np.zeros(N + 1, np.int64),
         vv_idx=np.zeros(2 * cap, np.int64), vv_sign=np.zeros(2 * cap),
         coal_ob=np.zeros(max(N * M, 1), np.int64), coal_vv=np.zeros(cap, np.int64),
-        counts=np.zeros(4, np.int64), adj_ptr=adj_ptr, adj_idx=adj_idx, adj_n=adj_n, adj_inner=adj_inner, phase=np.zeros(N, np.int64),
+        counts=np.zeros(4, np.int64), adj_ptr=adj_ptr, adj_idx=adj_idx, adj_n=adj_n, adj_inner=adj_inner,
+        phase=np.zeros(N, np.int64),
         sense_mem=np.zeros((N * M, MEM_SIZE)),
         env_kind=env_kind, gravity=gravity, orbit_rate=rate,
         vehicle_shapes=[v.shape for v in vs], obstacle_shapes=[o.shape for o in scenario.obstacles],

@@ -1,7 +1,7 @@
 """Vehicle parameter sets: the §VI-A satellite and the §VI-B quadrotor."""
-from .satellite import SatelliteParams, satellite_allocation_matrix
-from .quadrotor import QuadrotorParams
 from .multirotors import PRESETS, from_rotorpy, preset, ring_layout, x_layout
+from .quadrotor import QuadrotorParams
+from .satellite import SatelliteParams, satellite_allocation_matrix
 
 MODELS = {"satellite": SatelliteParams, "quadrotor": QuadrotorParams}
 

@@ -16,7 +16,8 @@ constant. Any layout whose mixing matrix has rank 4 (thrust and three torques) f
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 

@@ -43,8 +43,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..dynamics.actuators import MAX_ACTUATORS
 from ..control.config import DEFAULT_PROFILE, PROFILES, ControllerConfig
+from ..dynamics.actuators import MAX_ACTUATORS
 from ..geometry.shapes import Shape, Sphere
 
 __all__ = ["QuadrotorParams", "SAFE_BANDWIDTH"]
@@ -111,7 +111,7 @@ class QuadrotorParams:
         from .multirotors import PRESETS
         return PRESETS
 
-    def validated(self) -> "QuadrotorParams":
+    def validated(self) -> QuadrotorParams:
         for name in ("mass", "arm", "rotor_radius", "k_t", "k_m", "rotor_speed_max", "yaw_damping",
                      "thrust_floor"):
             _pos(f"params.{name}", getattr(self, name))

@@ -36,11 +36,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..control.config import DEFAULT_PROFILE, PROFILES, ControllerConfig
-
-SAFE_BANDWIDTH = 0.6   # rad/s: the safe profile's position-loop bandwidth ω (ζ = 1)
 from ..dynamics.actuators import MAX_ACTUATORS
 from ..dynamics.bounded_allocation import bounded_allocation, force_priority_weights
 from ..geometry.shapes import Box, Shape
+
+SAFE_BANDWIDTH = 0.6   # rad/s: the safe profile's position-loop bandwidth ω (ζ = 1)
 
 __all__ = ["SatelliteParams", "satellite_allocation_matrix", "SAFE_BANDWIDTH"]
 
@@ -81,7 +81,7 @@ class SatelliteParams:
             if isinstance(v, (list, np.ndarray)):
                 object.__setattr__(self, name, tuple(np.asarray(v).reshape(-1).tolist()))
 
-    def validated(self) -> "SatelliteParams":
+    def validated(self) -> SatelliteParams:
         _pos("params.mass", self.mass)
         if len(self.inertia) != 3:
             raise ValueError(f"params.inertia: must have 3 numbers, got {len(self.inertia)}")

@@ -31,8 +31,23 @@ from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
-from .figure import (ACTIVE, AZIM, ELEV, INACTIVE, LATE_OBSTACLE, OBSTACLE, _RC, _add_surfaces, _equal_axes, _outline,
-                     _eye, _sample_index, _scene, _shade, vehicle_colors)
+from .figure import (
+    _RC,
+    ACTIVE,
+    AZIM,
+    ELEV,
+    INACTIVE,
+    LATE_OBSTACLE,
+    OBSTACLE,
+    _add_surfaces,
+    _equal_axes,
+    _eye,
+    _outline,
+    _sample_index,
+    _scene,
+    _shade,
+    vehicle_colors,
+)
 from .glyphs import AXIS_COLORS, part_rgba, vehicle_glyph
 from .meshes import shape_mesh, sphere_wireframe
 
@@ -166,7 +181,7 @@ class _AnimatedScene:
         fig = self.fig = Figure(figsize=(W / _DPI, H / _DPI), dpi=_DPI)
         self.canvas = FigureCanvasAgg(fig)
         fig.patch.set_facecolor("white")
-        ax = self.ax = fig.add_axes((0.0, 0.2, 1.0, 0.74), projection="3d")
+        self.ax = fig.add_axes((0.0, 0.2, 1.0, 0.74), projection="3d")
         self.ax2 = fig.add_axes((0.075, 0.065, 0.9, 0.12))
         self._static_scene()
         self._static_clearance()
@@ -342,7 +357,6 @@ class _AnimatedScene:
         if k > 0 and abs(t[k - 1] - tk) <= abs(t[k] - tk):
             k -= 1
         self.canvas.restore_region(self.background)
-        ax = self.ax
         renderer = self.canvas.get_renderer()
 
         for appears, pc in self.late:

@@ -18,8 +18,19 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
-from .figure import (_RC, _add_surfaces, _equal_axes, _outline, _sample_index, _scene, AZIM, ELEV, MAX_POINTS,
-                     OBSTACLE, envelope)
+from .figure import (
+    _RC,
+    AZIM,
+    ELEV,
+    MAX_POINTS,
+    OBSTACLE,
+    _add_surfaces,
+    _equal_axes,
+    _outline,
+    _sample_index,
+    _scene,
+    envelope,
+)
 from .glyphs import AXIS_COLORS
 from .meshes import shape_mesh
 

@@ -217,8 +217,6 @@ def _build(result, show_collision: bool = False) -> Figure:
     sc = _scene(result)
     vehicles = list(sc.vehicles)
     N = len(vehicles)
-    t = np.asarray(result.t, dtype=float)
-    T = len(t)
     colors = vehicle_colors(N)
 
     fig = Figure(figsize=FIGSIZE)
@@ -278,7 +276,7 @@ def _summary(result) -> str:
             parts.append(f"goal reached at {v['time_to_goal_s']:.3g} s")
         if v.get("avoidance_active_fraction") is not None:
             parts.append(f"avoidance active {100 * v['avoidance_active_fraction']:.0f} % of the time")
-        parts.append("COLLISION at t = %.3g s" % v["first_collision_time_s"] if v.get("collided")
+        parts.append(f"COLLISION at t = {v['first_collision_time_s']:.3g} s" if v.get("collided")
                      else "no collision")
     else:
         parts.append(f"{len(vs)} vehicles")

@@ -60,7 +60,7 @@ class Mesh:
         v, f = self.vertices, self.triangles
         return {"x": v[:, 0], "y": v[:, 1], "z": v[:, 2], "i": f[:, 0], "j": f[:, 1], "k": f[:, 2]}
 
-    def transformed(self, position, rotation) -> "Mesh":
+    def transformed(self, position, rotation) -> Mesh:
         """The same mesh moved by ``x ↦ R x + p``."""
         R = np.asarray(rotation, dtype=float).reshape(3, 3)
         p = np.asarray(position, dtype=float).reshape(3)

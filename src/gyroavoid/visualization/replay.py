@@ -37,8 +37,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.colors import to_hex
 
-from .figure import (ACTIVE, AZIM, ELEV, INACTIVE, LATE_OBSTACLE, OBSTACLE, _sample_index, _scene, vehicle_colors,
-                     _summary as _fig_summary)
+from .figure import ACTIVE, AZIM, ELEV, INACTIVE, LATE_OBSTACLE, OBSTACLE, _sample_index, _scene, vehicle_colors
+from .figure import _summary as _fig_summary
 from .glyphs import AXIS_COLORS, part_rgba, vehicle_glyph
 from .meshes import shape_mesh
 
@@ -428,7 +428,6 @@ def _replay_spec(run, *, max_frames: int, speed: float) -> dict:
     # axis edge nearest the viewer), not WebGL labels (whose orientation follows the view)
     ann3 = []
     near = np.where(direction < 0, lo, hi)          # the box faces towards the viewer
-    far = np.where(direction < 0, hi, lo)
     spots = {"x": ((c[0], near[1], lo[2]), 0, -34), "y": ((near[0], c[1], lo[2]), 26, -30),
              "z": ((lo[0] if -direction[1] > 0 else hi[0], lo[1] if direction[0] > 0 else hi[1], c[2]), -34, 0)}
     for a in names:
@@ -461,7 +460,8 @@ def _replay_spec(run, *, max_frames: int, speed: float) -> dict:
         "annotations": [
             {"xref": "paper", "yref": "paper", "x": 0.72, "y": 0.955, "xanchor": "left", "yanchor": "bottom",
              "text": "distance to the nearest " + ("obstacle or vehicle" if N > 1 else "obstacle")
-                     + " (dashed: detection range" + ("; no line: nothing within range)" if gaps else ")"), "showarrow": False, "font": {"size": 11, "color": "#555"},
+                     + " (dashed: detection range" + ("; no line: nothing within range)" if gaps else ")"),
+             "showarrow": False, "font": {"size": 11, "color": "#555"},
              "name": "clearance-caption"},
             {"xref": "paper", "yref": "paper", "x": 0.72, "y": 0.585, "xanchor": "left", "yanchor": "bottom",
              "text": "weight of the gyroscopic term (0 off, 1 fully on)", "showarrow": False,

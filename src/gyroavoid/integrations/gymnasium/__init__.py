@@ -19,8 +19,14 @@ except ImportError as err:   # pragma: no cover - depends on the install
     raise ImportError('gyroavoid.integrations.gymnasium needs Gymnasium: pip install "gyroavoid[gym]"') from err
 
 from .core import QUADROTOR_TASK, SATELLITE_TASK, TaskSettings
-from .envs import (AvoidEnv, AvoidVectorEnv, QuadrotorAvoidEnv, QuadrotorAvoidVectorEnv, SatelliteAvoidEnv,
-                   SatelliteAvoidVectorEnv)
+from .envs import (
+    AvoidEnv,
+    AvoidVectorEnv,
+    QuadrotorAvoidEnv,
+    QuadrotorAvoidVectorEnv,
+    SatelliteAvoidEnv,
+    SatelliteAvoidVectorEnv,
+)
 from .safety import GyroscopicSafetyLayer, GyroscopicSafetyLayerVector
 
 __all__ = ["ENV_IDS", "register_envs", "TaskSettings", "QUADROTOR_TASK", "SATELLITE_TASK", "AvoidEnv",

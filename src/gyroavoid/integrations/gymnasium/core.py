@@ -13,20 +13,29 @@ drawn from the environment's random generator).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
 from ..._jit import records
-from ...dynamics.actuators import MAX_ACTUATORS
-from ...scenarios.generators import MODEL_SETTINGS, generate
 from ...control.moving import AXIS_RELATIVE
+from ...dynamics.actuators import MAX_ACTUATORS
 from ...geometry.distance_kernels import is_analytic_pair
 from ...geometry.gjk import new_workspace
+from ...scenarios.generators import MODEL_SETTINGS, generate
 from ...simulation.stepping import WORK_SIZE
-from ...simulation.world import (CSTATE_SIZE, OBSTACLE_DTYPE, VEHICLE_DTYPE, _pack_vehicle, analytic_flags,
-                                 broad_phase_margin, environment_arrays, pack_obstacles)
+from ...simulation.world import (
+    CSTATE_SIZE,
+    OBSTACLE_DTYPE,
+    VEHICLE_DTYPE,
+    _pack_vehicle,
+    analytic_flags,
+    broad_phase_margin,
+    environment_arrays,
+    pack_obstacles,
+)
 from . import _kernel as K
 
 __all__ = ["TaskSettings", "QUADROTOR_TASK", "SATELLITE_TASK", "observation_size", "Worlds"]
@@ -58,7 +67,7 @@ class TaskSettings:
     reward_collision: float = 10.0              # penalty on contact with an obstacle
     reward_bounds: float = 10.0                 # penalty on leaving the arena
 
-    def validated(self) -> "TaskSettings":
+    def validated(self) -> TaskSettings:
         if self.model not in MODEL_SETTINGS:
             raise ValueError(f"model: must be one of {', '.join(MODEL_SETTINGS)}, got {self.model!r}")
         for name in ("dt", "speed_limit", "goal_radius", "sensing_range"):
@@ -86,7 +95,7 @@ class TaskSettings:
                                                             "step" if key == "sensor" else "set the task's dt instead"))
         return self
 
-    def with_overrides(self, **kwargs) -> "TaskSettings":
+    def with_overrides(self, **kwargs) -> TaskSettings:
         """A copy with ``kwargs`` set; ``scene_params`` and ``controller`` are merged into the
         current mappings (so ``scene_params={"count": 5}`` keeps the other generator settings)."""
         known = {f.name for f in fields(self)} - {"model"}
