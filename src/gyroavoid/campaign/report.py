@@ -5,7 +5,9 @@
 - ``DIR/summary.md``: per (model, method): runs, success / collision / stuck / timeout /
   error rates, median and 95th-percentile time to goal (successful runs), minimum clearance
   (min, 5th percentile, median over runs that did not fail), median control effort
-  (thrust impulse, N s), mean CBF infeasible fraction (when recorded); then the same rates
+  (thrust impulse, N s: for a multirotor nearly its weight × time, the same for every method),
+  median net force impulse ∫ m‖ẍ‖ dt (N s: what tells methods apart; absent for runs stored
+  before it existed), mean CBF infeasible fraction (when recorded); then the same rates
   per scene kind;
 - when the runs have grid axes (spec.RunSpec.axes: vehicle tables, controller overrides,
   generator parameters given as ``{ grid = [...] }``): one more table per (label, axis values,
@@ -157,6 +159,7 @@ def summarize(rows: list[dict], keys=("model", "method")) -> list[dict]:
                   "min_clearance_min_m": min((c for c in clear if c is not None), default=None),
                   "min_clearance_p5_m": _pct(clear, 5), "min_clearance_median_m": _pct(clear, 50),
                   "control_effort_median": _pct([r["control_effort"] for r in ok], 50),
+                  "net_force_impulse_median": _pct([r.get("net_force_impulse_N_s") for r in ok], 50),
                   "cbf_infeasible_mean": float(np.mean(cbf)) if cbf else None,
                   "saturated_fraction_mean": _mean([r.get("saturated_fraction") for r in ok]),
                   "peak_wrench_error_max": max((r["peak_wrench_error"] for r in ok
@@ -231,8 +234,9 @@ def _f(x, spec=".3g", pct=False):
 
 def summary_markdown(rows: list[dict]) -> str:
     lines = ["| model | method | runs | success | collision | stuck | timeout | error | time to goal median [s] | "
-             "p95 [s] | clearance min [m] | p5 [m] | median [m] | effort median [N s] | CBF infeasible |",
-             "|" + "---|" * 15]
+             "p95 [s] | clearance min [m] | p5 [m] | median [m] | effort median [N s] | "
+             "net force impulse median [N s] | CBF infeasible |",
+             "|" + "---|" * 16]
     for s in summarize(rows):
         lines.append(f"| {md_escape(s['model'])} | {md_escape(s['method'])} | {s['runs']} | "
                      f"{_f(s['success_rate'], pct=True)} | "
@@ -241,6 +245,7 @@ def summary_markdown(rows: list[dict]) -> str:
                      f"{_f(s['time_to_goal_median_s'], '.1f')} | {_f(s['time_to_goal_p95_s'], '.1f')} | "
                      f"{_f(s['min_clearance_min_m'], '.3f')} | {_f(s['min_clearance_p5_m'], '.3f')} | "
                      f"{_f(s['min_clearance_median_m'], '.3f')} | {_f(s['control_effort_median'], '.3g')} | "
+                     f"{_f(s['net_force_impulse_median'], '.3g')} | "
                      f"{_f(s['cbf_infeasible_mean'], pct=True)} |")
     lines += ["", "| model | scene | method | runs | success | collision | stuck | timeout | error |",
               "|" + "---|" * 9]

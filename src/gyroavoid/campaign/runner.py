@@ -34,7 +34,10 @@ METRIC_COLUMNS = ("collided", "first_collision_time_s", "min_clearance_m", "fina
                   "final_attitude_error_deg", "final_speed_m_s", "time_to_goal_s", "path_length_m",
                   "control_effort", "avoidance_active_fraction", "saturated_fraction", "peak_torque_N_m",
                   "peak_command_rate", "max_lyapunov_increase", "tracking_error_rms_m", "cbf_infeasible_fraction",
-                  "peak_wrench_error", "unseen_fraction", "peak_range_error_m")
+                  "peak_wrench_error", "unseen_fraction", "peak_range_error_m",
+                  # effort that tells methods apart for every model (issue 13): ∫ m‖ẍ‖ dt, N s, and the
+                  # rotors' mechanical energy ∫ Σ k_m ω³ dt, J (multirotors; None otherwise)
+                  "net_force_impulse_N_s", "rotor_energy_J")
 
 _RECORD_HZ = 20.0   # the runner only needs the recorded velocity for the stuck test
 
