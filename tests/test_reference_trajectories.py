@@ -4,8 +4,12 @@ The references in tests/data/reference/ were written by tests/data/reference/mak
 from commit 4489af6 (version 0.2.0), before the ``safe`` profile existed. The built-in
 scenarios pin ``controller.profile = "paper"``; this test reruns them on the current code and
 compares every 25th sample of position, velocity, rotation and commands, and every metric.
-Expected: bitwise equality (same operations in the same order; the new record fields are
-not read under the paper profile), except for the two fleets of mirror segments, whose pairs
+Expected: the same operations in the same order (the new record fields are not read under
+the paper profile), which was bitwise equality on the machine the references were written on;
+numba compiles for the host CPU, and on another machine of the same kind (2026-12-19) the
+same commit differed by round-off (largest: 9.0e-15 m in paper-satellite's position, 1.2e-15
+in quadrotor-popup's; commit 9164d4b, before any later change, differs the same way), so
+states and commands are compared to rtol = atol = 1e-9 and float metrics to rel 1e-9, except for the two fleets of mirror segments, whose pairs
 version 0.2 measured with coal (tolerance 1e-6) and the loop now measures with GJK/EPA
 (docs/distances.md): there the trajectories agree to 1e-6 (measured 3.4e-7 m;
 tests/test_builtin_trajectories.py compares them with converged coal to 1e-9).
@@ -44,7 +48,7 @@ def test_every_reference_is_a_builtin():
 
 
 @pytest.mark.parametrize("name", sorted(p.stem for p in REF.glob("*.npz")))
-def test_builtin_reproduces_v020_bitwise(name):
+def test_builtin_reproduces_v020(name):
     ref = np.load(REF / f"{name}.npz")
     r = simulate(load_builtin(name))
     np.testing.assert_array_equal(np.asarray(r.t)[::EVERY], ref["t"])
@@ -52,7 +56,7 @@ def test_builtin_reproduces_v020_bitwise(name):
     for f in ("position", "velocity", "rotation", "controls"):
         got = np.asarray(getattr(r, f))[::EVERY]
         if exact:
-            np.testing.assert_array_equal(got, ref[f], err_msg=f"{name}: {f}")
+            np.testing.assert_allclose(got, ref[f], rtol=1e-9, atol=1e-9, err_msg=f"{name}: {f}")
         else:
             np.testing.assert_allclose(got, ref[f], rtol=0, atol=1e-5 if f == "controls" else 1e-6, err_msg=f)
     want = _flatten(json.loads((REF / f"{name}.json").read_text()))
@@ -63,7 +67,9 @@ def test_builtin_reproduces_v020_bitwise(name):
         assert k in got, f"{name}: metric {k} missing"
         if k.endswith("proximity") or k.endswith("kernel_calls") or "coal" in k:
             continue   # bookkeeping of the distance method: coal then, compiled now (docs/distances.md)
-        if exact or not isinstance(v, float):
+        if not isinstance(v, float):
             assert got[k] == v, f"{name}: metric {k}: {got[k]!r} != {v!r}"
+        elif exact:
+            assert got[k] == pytest.approx(v, rel=1e-9, abs=1e-12), f"{name}: metric {k}: {got[k]!r} != {v!r}"
         else:
             assert got[k] == pytest.approx(v, rel=1e-4, abs=1e-6), f"{name}: metric {k}"
