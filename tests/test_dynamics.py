@@ -328,7 +328,7 @@ def test_allocation_rejects_wrong_shapes_and_nonfinite():
 
 
 def test_satellite_B_columns_positively_span_R6():
-    """NOTES.md: every wrench can be made with non-negative thrusts.
+    """docs/paper-notes.md, "The satellite's B positively spans R⁶": every wrench can be made with non-negative thrusts.
 
     Certificate 1: rank 6 and a strictly positive null vector (u = 1: the columns cancel in
     pairs), which is equivalent to positive spanning. Certificate 2: for random w, nnls and

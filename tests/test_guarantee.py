@@ -101,8 +101,8 @@ def test_guaranteed_config_sets_the_missing_parameter():
 # ---------------------------------------------------------------------------------------------
 # numerical check in the simulator
 #
-# The satellite's thrust bound is not in the loop yet, so the turning acceleration is bounded by the
-# smooth gyroscopic force limit (F_lim = 2.5 N, 5 kg: a_max = 0.4 m/s² is delivered once the term is
+# The thrusters are left unbounded here (no thrust_max: B⁺ allocation), so the turning acceleration is
+# bounded by the smooth gyroscopic force limit (F_lim = 2.5 N, 5 kg: a_max = 0.4 m/s² is delivered once the term is
 # ≥ 1.67 m a_max) and the goal and damping gains are made negligible (k_x = k_v = 1e-6): the
 # vehicle coasts at its initial speed, as the derivation assumes, and only the avoidance term acts.
 

@@ -1,6 +1,6 @@
 """The gyroscopic term (eqs. 7–8), its activation, condition (12) and the attitude law (14).
 
-References: the closed form of NOTES.md item 8 (Γẋ = −(k_g v_max ‖ẋ‖/d) n⊥/‖n⊥‖), the
+References: the closed form of docs/paper-notes.md ("Γẋ in closed form") (Γẋ = −(k_g v_max ‖ẋ‖/d) n⊥/‖n⊥‖), the
 no-work identity ẋᵀΓẋ = 0, the behaviour documented in control/gyroscopic.py for the
 head-on case, Taylor bounds for the smoothness of the activation weight, and the closed
 form of (skew(K_R ΔR))ˇ for ΔR = exp(θ â).
@@ -139,7 +139,7 @@ def test_gyroscopic_force_magnitude_and_closed_form_direction(c):
     assert abs(np.linalg.norm(f) - expected) <= 1e-12 * expected
     np_ = _nperp(v, nu)
     if np.linalg.norm(np_) > 1e-6:
-        # NOTES.md item 8: Γẋ = −(k_g v_max ‖ẋ‖/d) n⊥/‖n⊥‖. The direction of n⊥ is computed
+        # docs/paper-notes.md, "Γẋ in closed form": Γẋ = −(k_g v_max ‖ẋ‖/d) n⊥/‖n⊥‖. The direction of n⊥ is computed
         # from a difference of O(1) terms: error ≈ ε/‖n⊥‖ ≤ 2e-10, tolerance 1e-9
         assert np.allclose(f / expected, -np_ / np.linalg.norm(np_), rtol=0, atol=1e-9)
 

@@ -124,16 +124,12 @@ def gyroavoid_version() -> str:
 
 
 def method_available(method: str) -> bool:
-    """Whether the simulation kernel runs ``method`` (ControllerConfig.type).
-
-    "none" and "gyroscopic" always; a baseline once the kernel has its controller code
-    (``gyroavoid.simulation.world.CTRL_APF`` / ``CTRL_CBF``) — until then the packing would
-    silently run it as "none".
-    """
-    if method in ("none", "gyroscopic"):
-        return True
-    from ..simulation import world
-    return hasattr(world, f"CTRL_{method.upper()}")
+    """Whether the simulation kernel runs ``method`` (a ControllerConfig.type): whether the
+    packing has a controller code for it (``gyroavoid.simulation.world.CONTROLLER_CODES``).
+    Every built-in type has one ("none", "gyroscopic", "apf", "cbf"); a type added to
+    ControllerConfig without kernel code is refused here rather than failing in the packing."""
+    from ..simulation.world import CONTROLLER_CODES
+    return method in CONTROLLER_CODES
 
 
 @dataclass(frozen=True)
@@ -576,8 +572,8 @@ def _campaign(data, source):
         if m not in CONTROLLER_TYPES:
             raise _err(f"must be one of {', '.join(CONTROLLER_TYPES)}, got {m!r}", f"methods[{i}]")
         if not method_available(m):
-            raise _err(f"{m!r} is not wired into the simulation kernel yet (gyroavoid.simulation.world has no "
-                       f"CTRL_{m.upper()}), so it would run as 'none'", f"methods[{i}]")
+            raise _err(f"{m!r} has no controller code in the simulation kernel "
+                       "(gyroavoid.simulation.world.CONTROLLER_CODES)", f"methods[{i}]")
     if len(set(methods)) != len(methods):
         raise _err("has a repeated method", "methods")
     seeds = _seeds(data.get("seeds", 1))

@@ -2,9 +2,10 @@
 
 The paper (eq. 8 and §VI-B) switches Γ on when an obstacle is detected and the vehicle
 moves towards it (|β| < π/2). Algorithm 2 differentiates f_d twice, so a switch turns into
-a spike (NOTES.md, "A pitfall"). The smooth weight w ∈ [0, 1] multiplies Γ; being a scalar
-factor of a skew map, it keeps ẋᵀ(wΓ)ẋ = 0. It is a product of two quintic smoothsteps
-(C² in their arguments, hence along C² trajectories):
+a spike (docs/paper-notes.md, "Why Algorithm 2 needs a smooth activation"). The smooth
+weight w ∈ [0, 1] multiplies Γ; being a scalar factor of a skew map, it keeps ẋᵀ(wΓ)ẋ = 0.
+It is a product of two quintic smoothsteps (C² in their arguments, hence along C²
+trajectories):
 
     w = S((R − d) / (R − d_full)) · S(cos β / cos_full),
 

@@ -15,8 +15,8 @@ the local minima of potential fields (docs/baselines.md).
 
 The smooth variant (band b ∈ (0, 1]) multiplies (A1) by a quintic smoothstep of the
 distance, S((d₀ − d)/(b d₀)): equal to (A1) for d ≤ (1 − b) d₀, and C² at d = d₀ (A1 itself is
-only C⁰ there), which Algorithm 2 needs because it differentiates f_d twice (NOTES.md,
-"A pitfall"). The product is still a function of d times ∇d, hence still a gradient field.
+only C⁰ there), which Algorithm 2 needs because it differentiates f_d twice (docs/paper-notes.md,
+"Why Algorithm 2 needs a smooth activation"). The product is still a function of d times ∇d, hence still a gradient field.
 
 At d ≤ D_MIN (contact or penetration) the distance is clamped to D_MIN = 1 mm, as the
 gyroscopic term does: the force is then at its largest and finite, never NaN.

@@ -11,7 +11,7 @@ least-squares allocation of dynamics/bounded_allocation.py, exact whenever the w
 reachable, otherwise the weighted-error minimiser (weights favour the force, which carries Γẋ).
 
 Departures from the printed algorithm, each for a reason:
-- line 1 uses −k_v Δẋ (eq. 6); Algorithm 1 prints +k_v, which destabilises (NOTES.md 1).
+- line 1 uses −k_v Δẋ (eq. 6); Algorithm 1 prints +k_v, which destabilises (docs/paper-notes.md, erratum 1).
 - ẋ_d (and ẍ_d) obey condition (12) through :func:`admissible_desired_velocity`; the
   default rule brakes (ẋ_d = 0) while avoidance is active, as §III suggests.
 - line 3 rotates f_d into the body frame with the *current* attitude R, not R_d as

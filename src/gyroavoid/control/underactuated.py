@@ -1,6 +1,6 @@
 """Algorithm 2: backstepping position control of an under-actuated rigid body (§V, Appendix).
 
-One thrust u along the body axis e and three torques. With the errata of NOTES.md:
+One thrust u along the body axis e and three torques. With the errata of docs/paper-notes.md:
 
     1  f_d  = m ẍ_d − k_x Δx − k_v Δẋ − f_ext + Γ(s)ẋ        (eq. 19, −k_v: erratum 1)
     2  ḟ_d ≈ (f_d − f_d,prev)/h ;  store f_d                     (line 3 means "store": erratum 2)

@@ -39,7 +39,7 @@ from .spec import MAX_WAYPOINTS, Scenario
 
 __all__ = [
     "MODEL_FULLY_ACTUATED", "MODEL_UNDERACTUATED", "CTRL_NONE", "CTRL_GYROSCOPIC", "CTRL_APF", "CTRL_CBF",
-    "VEHICLE_DTYPE", "OBSTACLE_DTYPE", "World", "pack_world", "vertex_table", "CSTATE_SIZE",
+    "CONTROLLER_CODES", "VEHICLE_DTYPE", "OBSTACLE_DTYPE", "World", "pack_world", "vertex_table", "CSTATE_SIZE",
 ]
 
 MODEL_FULLY_ACTUATED = 0
@@ -52,7 +52,9 @@ CSTATE_SIZE = 49   # per-vehicle controller memory (Algorithm 2: f_d, c, u, u̇,
                    # 17: thrust clamped to the envelope; 18–21 and 48: boundary following, control/boundary_follow.py;
                    # 22–33 the lag compensation's previous desired rotor speeds, 34 its flag;
                    # 35–46 the simulated motors' rotor speeds, 47 their flag (kernel.CS_*))
-_CTRL_CODES = {"none": CTRL_NONE, "gyroscopic": CTRL_GYROSCOPIC, "apf": CTRL_APF, "cbf": CTRL_CBF}
+#: ControllerConfig.type → the record's ``controller`` code, one per method the kernel dispatches on
+CONTROLLER_CODES = {"none": CTRL_NONE, "gyroscopic": CTRL_GYROSCOPIC, "apf": CTRL_APF, "cbf": CTRL_CBF}
+_CTRL_CODES = CONTROLLER_CODES
 VV_ANALYTIC = 1    # vv_flag bit: the kernel measures the pair (closed form or GJK/EPA), not coal
 VV_ADJACENT = 2    # vv_flag bit: the two vehicles' slots are adjacent (they may latch together)
 

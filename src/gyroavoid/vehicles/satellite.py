@@ -10,7 +10,7 @@ nowhere else:
 - gains: k_x = 1.0 N/m, k_v = 3.0 N s/m (about 0.45 rad/s, damping 0.67 for 5 kg), attitude
   K_R = 0.2 N m, K_ω = 0.3 N m s (about 2.3 rad/s, damping 0.87 for 0.075 kg m²);
   k_g = 10 with v_max = 0.5 m/s, i.e. k_g v_max = 5 kg/s, about m‖ẋ‖ at the ≈ 1 m/s reached
-  in Fig. 2 (NOTES.md, "The scale of k_g": the turn radius m‖ẋ‖d/(k_g v_max) must stay below
+  in Fig. 2 (docs/paper-notes.md, "The scale of k_g": the turn radius m‖ẋ‖d/(k_g v_max) must stay below
   d). In the Fig. 2 scene k_g = 2.5 grazes the sphere (9 cm), 5 passes at 23 cm, 10 at 63 cm
   and 25 at 1.27 m but takes twice as long to settle; detection range 2 m.
 - baselines (docs/baselines.md): APF k_rep = 0.5 N m³ within d₀ = 1.5 m: the repulsion

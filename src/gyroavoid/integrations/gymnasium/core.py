@@ -112,7 +112,7 @@ class TaskSettings:
 
 #: The quadrotor task: Fig. 4's vehicle (vehicles/quadrotor.py) at a 100 Hz controller period, one
 #: period per step, ≤ 1 m/s commands, "exact" derivatives in Algorithm 2 (a step in the command
-#: is a step in f_d; finite differences would turn it into a spike of ḟ_d and ċ, NOTES.md), and condition
+#: is a step in f_d; finite differences would turn it into a spike of ḟ_d and ċ, docs/paper-notes.md), and condition
 #: (12) by projection (``desired_velocity = "project"``: only the part of the command against Γẋ is
 #: removed; braking, the paper's rule, stops a goal-seeking command in front of the obstacle).
 #: Both tasks use the paper profile's gains and rules (controller.profile = "paper"): the action is a
