@@ -36,12 +36,7 @@ def _example():
     return mod
 
 
-# Known regression (issue 13 note, docs/multirotors.md §6): since the safe profile's stall latch
-# and boundary following (issue 15) met the multirotor work, the flight without aerodynamics
-# loses 12.9 cm of altitude at the block (rotors saturate once following engages); with them
-# it keeps 1e-8 m. strict: the day it passes again this marker must go.
-@pytest.mark.parametrize("aero", [pytest.param(False, marks=pytest.mark.xfail(
-    strict=True, reason="12.9 cm altitude loss once boundary following engages (known regression, issue 13)")), True])
+@pytest.mark.parametrize("aero", [False, True])
 def test_crazyflie_flies_past_the_block_in_rotorpys_loop(aero):
     out = _example().fly(t_final=30.0, aero=aero)
     assert out["exit"].startswith("Timeout")                # RotorPy's own collision check never fired

@@ -15,7 +15,7 @@ from hypothesis import given, settings, strategies as st
 
 from conftest import quad_scenario, satellite_scenario
 from gyroavoid.control.activation import ACTIVATION_ON_OFF, ACTIVATION_TANGENT, activation_weight
-from gyroavoid.control.boundary_follow import CS_AXIS, CS_ENGAGED, CS_FOLLOW, follow_subgoal
+from gyroavoid.control.boundary_follow import CS_AXIS, CS_ENGAGED, CS_FOLLOW, CS_PEAK, follow_subgoal
 from gyroavoid.control.config import ControllerConfig
 from gyroavoid.control.gyroscopic import total_gyroscopic_force
 from gyroavoid.geometry import Box, Cylinder, Sphere
@@ -127,18 +127,36 @@ def test_boundary_following_keeps_its_axis_and_releases_when_the_goal_is_in_fron
 
 
 def test_boundary_following_engages_only_once_the_vehicle_slows_and_then_stays():
-    """The stall latch: at cruise speed nothing is followed; slowing below v_c/2 engages it
-    continuously; speeding up again does not let go until the goal is in front."""
+    """The stall latch: at cruise speed nothing is followed; slowing below half the encounter's
+    highest speed engages it continuously; speeding up again does not let go until the goal is
+    in front."""
     cst = np.zeros(CSTATE_SIZE)
     args = ((0, 0, 1), (3, 0, 1), (1, 0, 0), 1.0, True)
     fb, fg, lam, a, _ = _follow(*args, cst=cst, v=(0.0, 0.9, 0.0))
     assert lam == 0.0 and np.allclose(fb, fg, rtol=1e-12) and not a.any()
-    lams = [_follow(*args, cst=cst, v=(0.0, s, 0.0))[2] for s in np.linspace(0.5, 0.25, 51)]
+    assert cst[CS_PEAK] == 0.9
+    lams = [_follow(*args, cst=cst, v=(0.0, s, 0.0))[2] for s in np.linspace(0.45, 0.225, 51)]
     assert lams[0] == 0.0 and lams[-1] == 1.0 and np.all(np.diff(lams) >= 0) and np.abs(np.diff(lams)).max() < 0.1
     _, _, lam, _, _ = _follow(*args, cst=cst, v=(0.0, 1.0, 0.0))
     assert lam == 1.0 and cst[CS_ENGAGED] == 1.0
     _follow((0, 0, 1), (-3, 0, 1), (1, 0, 0), 1.0, True, cst=cst, v=(0.0, 1.0, 0.0))
-    assert cst[CS_ENGAGED] == 0.0 and cst[CS_FOLLOW] == 0.0
+    assert cst[CS_ENGAGED] == 0.0 and cst[CS_FOLLOW] == 0.0 and cst[CS_PEAK] == 0.0
+
+
+def test_stall_latch_does_not_take_acceleration_for_a_stall():
+    """A vehicle still speeding up towards its cruise speed (a slow position loop: the Crazyflie
+    reaches 0.66 m/s at the block, v_c = 1 m/s) is not stalled: the latch compares the speed with
+    the encounter's highest speed (clamped to [v_c/4, v_c]), not with v_c alone. From rest it
+    still engages below v_c/8, so a vehicle that starts pressed against an obstacle follows it."""
+    cst = np.zeros(CSTATE_SIZE)
+    args = ((0, 0, 1), (3, 0, 1), (1, 0, 0), 1.0, True)
+    lams = [_follow(*args, cst=cst, v=(0.0, s, 0.0))[2] for s in np.linspace(0.3, 0.66, 37)]
+    assert max(lams) == 0.0 and cst[CS_ENGAGED] == 0.0
+    assert _follow(*args, cst=cst, v=(0.0, 0.4, 0.0))[2] == 0.0       # above 0.66 / 2
+    assert _follow(*args, cst=cst, v=(0.0, 0.16, 0.0))[2] == 1.0      # below 0.66 / 4
+    cst = np.zeros(CSTATE_SIZE)
+    assert _follow(*args, cst=cst, v=(0.0, 0.2, 0.0))[2] == 0.0       # from rest: v_c/4 is the reference
+    assert _follow(*args, cst=cst, v=(0.0, 0.01, 0.0))[2] > 0.0
 
 
 def test_boundary_following_keeps_the_altitude_hold_of_a_multirotor():

@@ -15,7 +15,8 @@ n_j (vehicle → obstacle) and goal offset g = x_g − x:
     h_j = n_jᵀg − max(d_j, 0)                  how far the goal lies beyond the obstacle's
                                                supporting plane, m (> 0: behind it)
     λ_j = S((R − d_j) / (R/10)) · S(h_j / (b R))  R the detection range, b = follow_band
-    λ = ε · λ_j*,  j* = argmax_j λ_j (R − d_j),  ε = max over the encounter of S((v_c/2 − ‖ẋ‖) / (v_c/4))
+    λ = ε · λ_j*,  j* = argmax_j λ_j (R − d_j),  ε = max over the encounter of S((v_r/2 − ‖ẋ‖) / (v_r/4)),
+    v_r = min(max(v_peak, v_c/4), v_c),  v_peak the highest speed of the encounter
 
 The weight is whole from 0.9 R inwards and for goals more than bR behind the plane: a partial
 weight leaves part of the pull pressing in, and the vehicle settles where Γẋ balances it,
@@ -25,12 +26,17 @@ tangent-activated Γẋ push it out to 0.87 R, into the ramp, where it crawled a
 
 (S the quintic smoothstep, C²). The obstacle followed is the one with the largest λ_j (R − d_j):
 the nearest of those with whole weight. The stall latch ε (memory slot CS_ENGAGED) engages following only
-once the vehicle has slowed below half its cruise speed v_c while some obstacle has λ_j > 0 — the
+once the vehicle has slowed below half its reference speed v_r while some obstacle has λ_j > 0 — the
 sign of a constrained minimum ahead — and, being a running maximum, never lets go before no
 obstacle is followed (then ε = 0): ε is continuous in time, so the sub-goal is too. Without it
 every thin cylinder between the vehicle and its goal was followed at R/2, a detour into the
 next one: in the quadrotor's cylinder forests 121 of 200 scenes arrived with following from the
-first sight, 184 without following (gyroavoid campaign, 200 seeds each). The goal
+first sight, 184 without following (gyroavoid campaign, 200 seeds each). v_r is the encounter's
+highest speed (memory slot CS_PEAK), not the cruise speed v_c: a vehicle whose position loop is
+slow (the Crazyflie reaches 0.66 m/s at RotorPy's block, v_c = 1 m/s) was taken for stalled as
+it slowed a little, following engaged at once beside the block, its rotors saturated and it
+lost 12.9 cm of altitude (1.7 cm with v_r; docs/multirotors.md §6); the clamp to v_c/4 lets a
+vehicle that starts at rest against an obstacle engage below v_c/8. The goal
 force f_g = φ_F(k_x g) of the bounded goal term (control/saturation.py) is replaced by
 
     f_b = (1 − λ) f_g + λ [(uᵀf_g) u + ‖f_g − (uᵀf_g) u‖ (t + σ n) / √(1 + σ²)],
@@ -82,11 +88,12 @@ __all__ = ["CS_FOLLOW", "CS_AXIS", "CS_ENGAGED", "FOLLOW_DISTANCE_BAND", "follow
 CS_FOLLOW = 18   # 1 + index of the static obstacle being followed; 0: none
 CS_AXIS = 19     # its circulation axis a (3), world frame
 CS_ENGAGED = 48  # the stall latch ε in [0, 1] (module docstring)
+CS_PEAK = 49     # the highest speed of the encounter, m/s (the latch's reference)
 
 FOLLOW_DISTANCE_BAND = 0.1    # λ's distance factor rises over the outer tenth of the range
 _P_MIN = 0.05    # ‖p‖ below this: the goal is almost straight behind, use the head-on axis
 _T_MIN = 0.3     # ‖a × n‖ below this (a within 17° of n): choose the axis again
-_STALL_HI = 0.5  # the stall latch starts rising below this fraction of the cruise speed ...
+_STALL_HI = 0.5  # the stall latch starts rising below this fraction of the reference speed v_r ...
 _STALL_LO = 0.25  # ... and is whole below this one
 
 
@@ -158,11 +165,15 @@ def follow_subgoal(x, v, goal, normals, dists, visible, count, detection_range, 
     if jb < 0:
         cst[CS_FOLLOW] = 0.0
         cst[CS_ENGAGED] = 0.0
+        cst[CS_PEAK] = 0.0
         return (goal[0], goal[1], goal[2]), 0.0, (0.0, 0.0, 0.0)
     # the stall latch: following engages only once the vehicle slows down (a constrained minimum
     # ahead), and stays engaged until no obstacle is followed
     speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-    eps = max(cst[CS_ENGAGED], smoothstep5((_STALL_HI * cruise_speed - speed) / ((_STALL_HI - _STALL_LO) * cruise_speed)))
+    peak = max(cst[CS_PEAK], speed)
+    cst[CS_PEAK] = peak
+    vr = min(max(peak, _STALL_LO * cruise_speed), cruise_speed)
+    eps = max(cst[CS_ENGAGED], smoothstep5((_STALL_HI * vr - speed) / ((_STALL_HI - _STALL_LO) * vr)))
     cst[CS_ENGAGED] = eps
     best *= eps
     if best <= 0.0:

@@ -48,8 +48,8 @@ CTRL_NONE = 0
 CTRL_GYROSCOPIC = 1
 CTRL_APF = 2       # baseline: artificial potential field (control/apf.py)
 CTRL_CBF = 3       # baseline: control barrier function safety filter (control/cbf.py)
-CSTATE_SIZE = 49   # per-vehicle controller memory (Algorithm 2: f_d, c, u, u̇, ...; 16: CBF infeasible flag;
-                   # 17: thrust clamped to the envelope; 18–21 and 48: boundary following, control/boundary_follow.py;
+CSTATE_SIZE = 50   # per-vehicle controller memory (Algorithm 2: f_d, c, u, u̇, ...; 16: CBF infeasible flag;
+                   # 17: thrust clamped to the envelope; 18–21 and 48–49: boundary following, control/boundary_follow.py;
                    # 22–33 the lag compensation's previous desired rotor speeds, 34 its flag;
                    # 35–46 the simulated motors' rotor speeds, 47 their flag (kernel.CS_*))
 #: ControllerConfig.type → the record's ``controller`` code, one per method the kernel dispatches on
