@@ -16,11 +16,11 @@ import numba
 __all__ = ["jit", "hot", "jit_parallel", "prange", "JIT_DISABLED", "records", "compile_notice", "COMPILE_NOTICE"]
 
 
-#: the parts of the package compiled code cannot depend on: the layers below the simulation (CLI,
-#: scenarios, campaign, visualisation, integrations) and the pure-Python file and limit helpers.
-#: Everything else (geometry, dynamics, control, vehicles, simulation, _jit, errors) is hashed.
+#: the parts of the package compiled code cannot depend on: the layers above the simulation (CLI,
+#: scenarios, campaign, visualisation, integrations) and the pure-Python file, limit and field-check
+#: helpers. Everything else (geometry, dynamics, control, vehicles, simulation, _jit, errors) is hashed.
 _KERNEL_SOURCES_EXCLUDED = ("scenarios", "campaign", "visualization", "integrations", "cli.py", "outputs.py",
-                            "limits.py")
+                            "limits.py", "checks.py")
 
 
 def source_digest(root: Path | None = None) -> str:

@@ -79,7 +79,10 @@ def _setup_run(args):
     if getattr(args, "writes", True):
         out = _output_target(args.out if args.out is not None else Path("runs") / scenario.name, "run")
     try:
-        # The packing the simulator does first: any remaining set-up problem shows here.
+        # The packing the simulator does first, so that a set-up problem of the packing would be
+        # reported as bad input before anything is written. It checks no value again: the loader
+        # checked the file's values and the objects their fields, once (gyroavoid.checks); the
+        # packing reads them (e.g. thrust_bounds() uses the parameter set's cached validation).
         from .simulation.world import pack_world
         pack_world(scenario)
     except (AllocationError, ValueError) as err:

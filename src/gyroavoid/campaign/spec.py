@@ -92,6 +92,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import checks
 from ..errors import ScenarioError
 
 __all__ = ["CampaignSpec", "RunSpec", "load_campaign", "loads_campaign", "builtin_campaigns", "method_available",
@@ -427,8 +428,7 @@ def _seeds(v, path="seeds") -> list[int]:
         raise _err("must be a count, an array of integers or { start, count }", path)
     from ..limits import LimitError, check
     if isinstance(v, int):
-        if v < 1:
-            raise _err(f"must be >= 1, got {v}", path)
+        checks.at_least(v, path, 1)
         try:
             check("campaign_runs", v)
         except LimitError as err:
@@ -442,23 +442,14 @@ def _seeds(v, path="seeds") -> list[int]:
         return list(v)
     if isinstance(v, dict):
         _check_keys(v, ("start", "count"), path)
-        start, count = v.get("start", 0), v.get("count")
-        if not (isinstance(start, int) and not isinstance(start, bool) and start >= 0):
-            raise _err("must be an integer >= 0", f"{path}.start")
-        if not (isinstance(count, int) and not isinstance(count, bool) and count >= 1):
-            raise _err("must be an integer >= 1", f"{path}.count")
+        start = checks.integer(v.get("start", 0), f"{path}.start", minimum=0)
+        count = checks.integer(v.get("count"), f"{path}.count", minimum=1)
         try:
             check("campaign_runs", count)
         except LimitError as err:
             raise _err(f"{err} (one run per seed at least)", f"{path}.count") from None
         return list(range(start, start + count))
     raise _err("must be a count, an array of integers or { start = ..., count = ... }", path)
-
-
-def _positive(v, path):
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-        raise _err(f"must be a finite number > 0, got {v!r}", path)
-    return float(v)
 
 
 # --------------------------------------------------------------------------- vehicle and controller tables
@@ -581,13 +572,13 @@ def _campaign(data, source):
     if not isinstance(run, dict):
         raise _err("must be a table", "run")
     _check_keys(run, _RUN_KEYS, "run")
-    run_params = {k: _positive(v, f"run.{k}") for k, v in run.items()}
+    run_params = {k: checks.positive(v, f"run.{k}") for k, v in run.items()}
     status = data.get("status", {})
     if not isinstance(status, dict):
         raise _err("must be a table", "status")
     _check_keys(status, _STATUS_KEYS, "status")
-    stuck_speed = _positive(status.get("stuck_speed", DEFAULT_STUCK_SPEED), "status.stuck_speed")
-    stuck_window = _positive(status.get("stuck_window", DEFAULT_STUCK_WINDOW), "status.stuck_window")
+    stuck_speed = checks.positive(status.get("stuck_speed", DEFAULT_STUCK_SPEED), "status.stuck_speed")
+    stuck_window = checks.positive(status.get("stuck_window", DEFAULT_STUCK_WINDOW), "status.stuck_window")
     if stuck_window > 1.0:
         raise _err(f"must be a fraction in (0, 1], got {stuck_window}", "status.stuck_window")
 

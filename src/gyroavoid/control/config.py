@@ -26,6 +26,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields, replace
 
+from ..checks import ValidatedOnce, boolean, in_interval, is_number, non_negative, one_of, positive, sized
+
 __all__ = ["CONTROLLER_TYPES", "ACTIVATIONS", "DESIRED_VELOCITY_RULES", "DERIVATIVES", "PROFILES", "DEFAULT_PROFILE",
            "CRUISE_DAMPING_RATIO", "ControllerConfig"]
 
@@ -38,8 +40,15 @@ DEFAULT_PROFILE = "safe"
 CRUISE_DAMPING_RATIO = 3.0   # safe profile: F_v = 3 k_v v_c when force_limit_velocity is not given
 
 
+#: fields that may be 0 (0: off or unbounded); every other number must be > 0
+_ZERO_ALLOWED = ("k_g", "gyro_force_limit", "cbf_margin", "cbf_force_limit", "force_limit_position",
+                 "force_limit_velocity", "torque_reserve", "cruise_speed", "head_on_band")
+#: fractions in (0, 1] (head_on_band also 0)
+_BANDS = ("distance_band", "heading_band", "follow_band", "head_on_band", "release_margin")
+
+
 @dataclass(frozen=True)
-class ControllerConfig:
+class ControllerConfig(ValidatedOnce):
     """Gains and options of the avoidance controller (Algorithms 1 and 2)."""
 
     type: str = "gyroscopic"                  # "gyroscopic", "apf", "cbf" (baselines, docs/baselines.md) or "none"
@@ -107,48 +116,28 @@ class ControllerConfig:
     def with_overrides(self, **kwargs) -> ControllerConfig:
         return replace(self, **kwargs).validated()
 
-    def validated(self) -> ControllerConfig:
-        """Check every field; raise ValueError('controller.FIELD: ...') on the first bad one."""
-        if self.type not in CONTROLLER_TYPES:
-            raise ValueError(f"controller.type: must be one of {', '.join(CONTROLLER_TYPES)}, got {self.type!r}")
-        if self.activation not in ACTIVATIONS:
-            raise ValueError(f"controller.activation: must be one of {', '.join(ACTIVATIONS)}, got {self.activation!r}")
-        if self.desired_velocity not in DESIRED_VELOCITY_RULES:
-            raise ValueError("controller.desired_velocity: must be one of "
-                             f"{', '.join(DESIRED_VELOCITY_RULES)}, got {self.desired_velocity!r}")
-        if self.profile not in PROFILES:
-            raise ValueError(f"controller.profile: must be one of {', '.join(PROFILES)}, got {self.profile!r}")
+    def _check(self) -> None:
+        """Every field (paths ``controller.FIELD``); :meth:`validated` runs this once per object
+        and raises ScenarioError (a ValueError) on the first bad field."""
+        one_of(self.type, "controller.type", CONTROLLER_TYPES)
+        one_of(self.activation, "controller.activation", ACTIVATIONS)
+        one_of(self.desired_velocity, "controller.desired_velocity", DESIRED_VELOCITY_RULES)
+        one_of(self.profile, "controller.profile", PROFILES)
         for name in ("boundary_follow", "goal_release", "motor_compensation"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"controller.{name}: must be true or false, got {getattr(self, name)!r}")
-        if self.derivatives not in DERIVATIVES:
-            raise ValueError(f"controller.derivatives: must be one of {', '.join(DERIVATIVES)}, got {self.derivatives!r}")
+            boolean(getattr(self, name), f"controller.{name}")
+        one_of(self.derivatives, "controller.derivatives", DERIVATIVES)
         for f in fields(self):
             v = getattr(self, f.name)
             if f.name in ("K_R", "K_omega"):
-                if len(v) != 3:
-                    raise ValueError(f"controller.{f.name}: must have 3 numbers, got {len(v)}")
-                for x in v:
-                    _check_positive(f"controller.{f.name}", x)
-            elif isinstance(v, float) or isinstance(v, int) and not isinstance(v, bool):
-                if f.name in ("k_g", "gyro_force_limit", "cbf_margin", "cbf_force_limit", "force_limit_position",
-                              "force_limit_velocity", "torque_reserve", "cruise_speed", "head_on_band"):
-                    if not math.isfinite(v) or v < 0.0:
-                        raise ValueError(f"controller.{f.name}: must be a finite number >= 0, got {v!r}")
-                else:
-                    _check_positive(f"controller.{f.name}", v)
-        for name in ("distance_band", "heading_band", "follow_band", "head_on_band", "release_margin"):
-            if getattr(self, name) > 1.0:
-                raise ValueError(f"controller.{name}: must be in (0, 1], got {getattr(self, name)!r}")
+                for x in sized(v, f"controller.{f.name}", 3):
+                    positive(x, f"controller.{f.name}")
+            elif is_number(v):
+                (non_negative if f.name in _ZERO_ALLOWED else positive)(v, f"controller.{f.name}")
+        for name in _BANDS:
+            in_interval(getattr(self, name), f"controller.{name}", 0.0, 1.0, closed="(]" if name != "head_on_band" else "[]")
         if self.type == "apf" and self.apf_range > self.detection_range:
             raise ValueError(f"controller.apf_range: must not exceed detection_range ({self.detection_range!r} m): "
                              f"an obstacle is seen only within it, got {self.apf_range!r}")
         if self.type == "cbf" and self.cbf_margin >= self.detection_range:
             raise ValueError(f"controller.cbf_margin: must be below detection_range ({self.detection_range!r} m), "
                              f"got {self.cbf_margin!r}")
-        return self
-
-
-def _check_positive(name, x):
-    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x <= 0.0:
-        raise ValueError(f"{name}: must be a finite number > 0, got {x!r}")

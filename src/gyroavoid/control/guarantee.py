@@ -32,28 +32,20 @@ from __future__ import annotations
 
 import math
 
+from ..checks import above, at_least, in_interval, number
+
 __all__ = ["turn_radius", "turn_distance", "detection_range_for", "max_speed_for", "gain_for",
            "backstepping_delay", "guaranteed_config"]
 
 
-def _num(name, x, *, low=0.0, strict=False, allow_inf=False):
-    if isinstance(x, bool) or not isinstance(x, (int, float)):
-        raise ValueError(f"{name}: must be a number, got {x!r}")
-    x = float(x)
-    if math.isnan(x) or (math.isinf(x) and not (allow_inf and x > 0)):
-        raise ValueError(f"{name}: must be a finite number, got {x!r}")
-    if strict and not x > low:
-        raise ValueError(f"{name}: must be > {low:g}, got {x!r}")
-    if not strict and x < low:
-        raise ValueError(f"{name}: must be >= {low:g}, got {x!r}")
-    return x
+def _num(name: str, x, *, low: float = 0.0, strict: bool = False, allow_inf: bool = False) -> float:
+    """An argument: a number (+inf only with ``allow_inf``) > low (``strict``) or >= low."""
+    v = number(x, name, allow_inf=allow_inf)
+    return above(v, name, low) if strict else at_least(v, name, low)
 
 
-def _fraction(name, f):
-    f = _num(name, f)
-    if f >= 1.0:
-        raise ValueError(f"{name}: must be in [0, 1), got {f!r}")
-    return f
+def _fraction(name: str, f) -> float:
+    return in_interval(_num(name, f), name, 0.0, 1.0, closed="[)")
 
 
 def turn_radius(a_max: float, speed: float) -> float:

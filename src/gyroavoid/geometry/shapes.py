@@ -14,6 +14,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..checks import positive, sized
+
 __all__ = [
     "SHAPE_SPHERE", "SHAPE_BOX", "SHAPE_CYLINDER", "SHAPE_CAPSULE", "SHAPE_ELLIPSOID", "SHAPE_CONVEX",
     "Shape", "Sphere", "Box", "Cylinder", "Capsule", "Ellipsoid", "ConvexHull", "Pose", "hexagonal_prism",
@@ -28,13 +30,6 @@ SHAPE_ELLIPSOID = 4  # params: semi-axes a, b, c
 SHAPE_CONVEX = 5     # params: first row and number of rows of its points in the world's vertex table
 SHAPE_HALFSPACE = 6  # params: none; the half-space z <= 0 of its own frame (a ground plane)
                      # (set when a world is packed; ConvexHull.params() gives zeros), geometry/gjk.py
-
-
-def _positive(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value <= 0.0:
-        raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
-    return value
 
 
 @dataclass(frozen=True)
@@ -77,7 +72,7 @@ class Sphere(Shape):
     type_name: ClassVar[str] = "sphere"
 
     def __post_init__(self):
-        object.__setattr__(self, "radius", _positive("radius", self.radius))
+        object.__setattr__(self, "radius", positive(self.radius, "radius"))
 
     def params(self):
         return np.array([self.radius, 0.0, 0.0, 0.0])
@@ -109,7 +104,7 @@ class HalfSpace(Shape):
     type_name: ClassVar[str] = "halfspace"
 
     def __post_init__(self):
-        object.__setattr__(self, "extent", _positive("extent", self.extent))
+        object.__setattr__(self, "extent", positive(self.extent, "extent"))
 
     def params(self):
         return np.zeros(4)
@@ -134,7 +129,7 @@ class Box(Shape):
     type_name: ClassVar[str] = "box"
 
     def __post_init__(self):
-        s = tuple(_positive(f"size[{i}]", v) for i, v in enumerate(_vec3("size", self.size)))
+        s = tuple(positive(v, f"size[{i}]") for i, v in enumerate(sized(self.size, "size", 3)))
         object.__setattr__(self, "size", s)
 
     def params(self):
@@ -166,8 +161,8 @@ class Cylinder(Shape):
     type_name: ClassVar[str] = "cylinder"
 
     def __post_init__(self):
-        object.__setattr__(self, "radius", _positive("radius", self.radius))
-        object.__setattr__(self, "length", _positive("length", self.length))
+        object.__setattr__(self, "radius", positive(self.radius, "radius"))
+        object.__setattr__(self, "length", positive(self.length, "length"))
 
     def params(self):
         return np.array([self.radius, 0.5 * self.length, 0.0, 0.0])
@@ -193,8 +188,8 @@ class Capsule(Shape):
     type_name: ClassVar[str] = "capsule"
 
     def __post_init__(self):
-        object.__setattr__(self, "radius", _positive("radius", self.radius))
-        object.__setattr__(self, "length", _positive("length", self.length))
+        object.__setattr__(self, "radius", positive(self.radius, "radius"))
+        object.__setattr__(self, "length", positive(self.length, "length"))
 
     def params(self):
         return np.array([self.radius, 0.5 * self.length, 0.0, 0.0])
@@ -219,7 +214,7 @@ class Ellipsoid(Shape):
     type_name: ClassVar[str] = "ellipsoid"
 
     def __post_init__(self):
-        r = tuple(_positive(f"radii[{i}]", v) for i, v in enumerate(_vec3("radii", self.radii)))
+        r = tuple(positive(v, f"radii[{i}]") for i, v in enumerate(sized(self.radii, "radii", 3)))
         object.__setattr__(self, "radii", r)
 
     def params(self):
@@ -285,20 +280,13 @@ class ConvexHull(Shape):
 
 def hexagonal_prism(circumradius: float, thickness: float) -> ConvexHull:
     """A regular hexagonal prism (a mirror segment): flat faces ⟂ local z, corners on ±x. m."""
-    _positive("circumradius", circumradius)
-    _positive("thickness", thickness)
+    positive(circumradius, "circumradius")
+    positive(thickness, "thickness")
     ang = np.arange(6) * (math.pi / 3.0)
     ring = np.stack([circumradius * np.cos(ang), circumradius * np.sin(ang), np.zeros(6)], axis=1)
     top = ring + [0.0, 0.0, 0.5 * thickness]
     bottom = ring - [0.0, 0.0, 0.5 * thickness]
     return ConvexHull(np.vstack([top, bottom]))
-
-
-def _vec3(name, v):
-    arr = np.asarray(v, dtype=float).reshape(-1)
-    if arr.shape != (3,):
-        raise ValueError(f"{name}: must have 3 numbers, got {len(arr)}")
-    return tuple(float(x) for x in arr)
 
 
 @dataclass(frozen=True, eq=False)

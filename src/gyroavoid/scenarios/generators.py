@@ -49,6 +49,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import checks
 from ..control.config import DEFAULT_PROFILE
 from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, Pose, Shape, Sphere
 from ..geometry.so3 import quat_to_matrix
@@ -235,12 +236,10 @@ class _Builder:
 
     def _num(self, p, key, default, minimum=None):
         v = p.pop(key, default)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ValueError(f"{key}: must be a finite number, got {v!r}")
-        if (minimum is None and v <= 0) or (minimum is not None and v < minimum):
-            raise ValueError(f"{key}: must be a number {'> 0' if minimum is None else f'>= {minimum}'}, got {v!r}")
+        x = checks.number(v, key)
+        checks.above(x, key, 0.0) if minimum is None else checks.at_least(x, key, minimum)
         self.used[key] = v
-        return float(v)
+        return x
 
     def param(self, key, default, minimum=None):
         return self._num(self.extra, key, default, minimum)
@@ -525,10 +524,7 @@ def _cap_speed(b: _Builder, speed: float) -> float:
             if required:
                 raise ValueError(f"guarantee.{key}: missing")
             return default
-        v = g[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (strict and v == 0):
-            raise ValueError(f"guarantee.{key}: must be a finite number {'> 0' if strict else '>= 0'}, got {v!r}")
-        return float(v)
+        return (checks.positive if strict else checks.non_negative)(g[key], f"guarantee.{key}")
 
     a_max = num("a_max", True, True)
     d_safe = num("d_safe", True, False)
@@ -706,9 +702,8 @@ def generate(kind: str, seed: int | np.random.Generator, model: str = "quadrotor
     if isinstance(seed, np.random.Generator):
         rng, s = seed, None
     else:
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seed: must be an integer >= 0, got {seed!r}")
-        rng, s = np.random.default_rng(int(seed)), int(seed)
+        s = checks.integer(seed, "seed", minimum=0)
+        rng = np.random.default_rng(s)
     vehicle = {"params": vehicle_params, "sensor": sensor, "guarantee": guarantee, "seed": s}
     return GENERATORS[kind](rng, model=model, controller=controller, seed=s, vehicle=vehicle, **params)
 

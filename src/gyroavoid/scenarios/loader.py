@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import checks
 from ..control.config import DEFAULT_PROFILE, PROFILES
 from ..errors import ScenarioError
 from ..limits import MAX_INTEGER, MAX_MAGNITUDE, LimitError, read_input
@@ -90,20 +91,7 @@ def _join(path: str | None, key: str) -> str:
     return f"{path}.{key}" if path else key
 
 
-def _describe(v: Any) -> str:
-    """How a TOML value looks to the user, for 'got …' messages."""
-    if isinstance(v, bool):
-        return f"a boolean ({str(v).lower()})"
-    if isinstance(v, (int, float)):
-        return f"the number {v!r}"
-    if isinstance(v, str):
-        s = v if len(v) <= 40 else v[:37] + "..."
-        return f"a string ({s!r})"
-    if isinstance(v, list):
-        return f"an array of {len(v)} item{'s' if len(v) != 1 else ''}"
-    if isinstance(v, dict):
-        return "a table"
-    return f"a {type(v).__name__} ({v})"   # TOML dates and times
+_describe = checks.describe   # how a TOML value looks in 'got …' messages
 
 
 def _table(v: Any, path: str | None) -> dict:
@@ -128,48 +116,26 @@ def _require(tbl: Mapping, key: str, path: str | None, hint: str = "") -> Any:
     return tbl[key]
 
 
+# The checks of gyroavoid.checks with the range a scenario file may give (limits.py)
+
 def _number(v: Any, path: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ScenarioError(f"must be a number, got {_describe(v)}", path)
-    try:
-        x = float(v)
-    except OverflowError:
-        raise ScenarioError("must be a finite number, got an integer too large for a float", path) from None
-    if not math.isfinite(x):
-        raise ScenarioError(f"must be a finite number, got {x!r}", path)
-    if abs(x) > MAX_MAGNITUDE:
-        raise ScenarioError(f"must be a number within ±{MAX_MAGNITUDE:g} (the range gyroavoid simulates), "
-                            f"got {x!r}", path)
-    return x
+    return checks.number(v, path, bound=MAX_MAGNITUDE)
 
 
 def _positive(v: Any, path: str) -> float:
-    x = _number(v, path)
-    if x <= 0.0:
-        raise ScenarioError(f"must be a finite number > 0, got {x!r}", path)
-    return x
+    return checks.positive(_number(v, path), path)
+
+
+def _non_negative(v: Any, path: str) -> float:
+    return checks.non_negative(_number(v, path), path)
 
 
 def _integer(v: Any, path: str, minimum: int | None = None) -> int:
-    if isinstance(v, bool) or not isinstance(v, int):
-        raise ScenarioError(f"must be an integer, got {_describe(v)}", path)
-    if minimum is not None and v < minimum:
-        raise ScenarioError(f"must be an integer >= {minimum}, got {v!r}", path)
-    if abs(v) > MAX_INTEGER:
-        raise ScenarioError(f"must be an integer within ±{MAX_INTEGER:.0e}, got {v!r}", path)
-    return v
+    return checks.integer(v, path, minimum, bound=MAX_INTEGER)
 
 
-def _boolean(v: Any, path: str) -> bool:
-    if not isinstance(v, bool):
-        raise ScenarioError(f"must be true or false, got {_describe(v)}", path)
-    return v
-
-
-def _string(v: Any, path: str) -> str:
-    if not isinstance(v, str):
-        raise ScenarioError(f"must be a string, got {_describe(v)}", path)
-    return v
+_boolean = checks.boolean
+_string = checks.string
 
 
 def _name(v: Any, path: str) -> str:
@@ -181,48 +147,41 @@ def _name(v: Any, path: str) -> str:
 
 
 def _vector(v: Any, path: str, n: int = 3) -> np.ndarray:
-    if not isinstance(v, list):
-        raise ScenarioError(f"must be an array of {n} numbers, got {_describe(v)}", path)
-    if len(v) != n:
-        raise ScenarioError(f"must be an array of {n} numbers, got {len(v)}", path)
-    return np.array([_number(x, f"{path}[{i}]") for i, x in enumerate(v)], dtype=float)
+    return checks.list_of_numbers(v, path, n, bound=MAX_MAGNITUDE)
 
 
 def _rotation(v: Any, path: str) -> np.ndarray:
     """A unit quaternion (w, x, y, z) → rotation matrix."""
     from ..geometry.so3 import quat_to_matrix
 
-    q = _vector(v, path, 4)
-    n = float(np.linalg.norm(q))
-    if n == 0.0:
-        raise ScenarioError("must be a unit quaternion (w, x, y, z), got the zero quaternion", path)
-    if abs(n - 1.0) > QUATERNION_TOLERANCE:
-        raise ScenarioError(f"must be a unit quaternion (w, x, y, z) with norm 1 within {QUATERNION_TOLERANCE:g}, "
-                            f"got norm {n:.6g} (divide each number by {n:.6g})", path)
-    return quat_to_matrix(q / n)
+    return quat_to_matrix(checks.unit_quaternion(v, path, QUATERNION_TOLERANCE, bound=MAX_MAGNITUDE))
 
 
 def _prefixed(err: ValueError, base: str | None, section: str | None) -> ScenarioError:
-    """A dataclass' ``ValueError('field: problem')`` as a ScenarioError with the full path."""
-    msg = " ".join(str(err).split())
-    m = re.match(r"^([A-Za-z_][\w.\[\]]*): (.*)$", msg)
-    if m:
-        rel, problem = m.groups()
+    """A library error (``ScenarioError`` with a path relative to the object checked, or a
+    ``ValueError('field: problem')``) as a ScenarioError with the full path."""
+    if isinstance(err, ScenarioError):
+        rel, problem = err.path, err.problem
+    else:
+        msg = " ".join(str(err).split())
+        m = re.match(r"^([A-Za-z_][\w.\[\]]*): (.*)$", msg)
+        rel, problem = (m.group(1), m.group(2)) if m else (None, msg)
+    if rel is not None:
         if section and not (rel == section or rel.startswith(section + ".") or rel.startswith(section + "[")):
             rel = f"{section}.{rel}"
         return ScenarioError(problem, _join(base, rel))
     where = _join(base, section) if section else base
-    return ScenarioError(msg, where or "scenario")
+    return ScenarioError(problem, where or "scenario")
 
 
 @contextmanager
 def _reraise(base: str | None, section: str | None = None):
-    """Turn a library ValueError raised inside into a ScenarioError under ``base[.section]``."""
+    """Turn an error of a library constructor or check called inside (its path relative to the
+    object: ``params.mass``, ``radius``) into a ScenarioError under ``base[.section]``. The
+    loader's own checks, whose paths are already full, are made outside these blocks."""
     try:
         yield
-    except ScenarioError:
-        raise
-    except ValueError as err:   # includes AllocationError
+    except ValueError as err:   # ScenarioError of gyroavoid.checks, AllocationError, other ValueErrors
         raise _prefixed(err, base, section) from err
 
 
@@ -295,7 +254,7 @@ def _environment(v: Any, path: str = "environment"):
     if "gravity" in tbl and "orbit_rate" in tbl:
         raise ScenarioError("give gravity or orbit_rate, not both", path)
     gravity = _vector(tbl["gravity"], _join(path, "gravity")) if "gravity" in tbl else None
-    rate = _positive(tbl["orbit_rate"], _join(path, "orbit_rate")) if "orbit_rate" in tbl else None
+    rate = _number(tbl["orbit_rate"], _join(path, "orbit_rate")) if "orbit_rate" in tbl else None
     with _reraise(None):
         return Environment(gravity=gravity, orbit_rate=rate)
 
@@ -304,11 +263,15 @@ def _choice(tbl: Mapping, key: str, choices: Iterable[str], path: str, what: str
     """The string ``tbl[key]``, which must be one of ``choices`` (with a did-you-mean hint)."""
     choices = tuple(choices)
     kp = _join(path, key)
-    value = _string(_require(tbl, key, path, f"; one of {', '.join(choices)}"), kp)
+    return _known(_string(_require(tbl, key, path, f"; one of {', '.join(choices)}"), kp), choices, kp, what, plural)
+
+
+def _known(value: str, choices: tuple[str, ...], path: str, what: str, plural: str) -> str:
+    """``value`` if it is one of ``choices``, else ``unknown <what> 'x' (did you mean 'y'?); known <plural>: …``."""
     if value not in choices:
         close = difflib.get_close_matches(value, choices, n=1, cutoff=0.6)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise ScenarioError(f"unknown {what} {value!r}{hint}; known {plural}: {', '.join(choices)}", kp)
+        raise ScenarioError(f"unknown {what} {value!r}{hint}; known {plural}: {', '.join(choices)}", path)
     return value
 
 
@@ -324,36 +287,33 @@ def _shape(tbl: Mapping, t: str, path: str):
     for key in need:
         _require(tbl, key, path, f" (a {t} needs {' and '.join(need)})")
     p = lambda key: _join(path, key)  # noqa: E731
+    # the file's values first (their paths are full), then the shape's own checks (relative paths)
+    if t == "sphere":
+        args: tuple = (_number(tbl["radius"], p("radius")),)
+    elif t in ("box", "ellipsoid"):
+        args = (tuple(_vector(tbl[need[0]], p(need[0]))),)
+    elif t in ("cylinder", "capsule"):
+        args = (_number(tbl["radius"], p("radius")), _number(tbl["length"], p("length")))
+    elif t == "convex":
+        pts = tbl["points"]
+        if not isinstance(pts, list):
+            raise ScenarioError(f"must be an array of [x, y, z] points, got {_describe(pts)}", p("points"))
+        if len(pts) < 4:
+            raise ScenarioError(f"needs at least 4 points, got {len(pts)}", p("points"))
+        args = (np.array([_vector(q, f"{p('points')}[{i}]") for i, q in enumerate(pts)]),)
+    elif t == "halfspace":
+        args = ()
+    elif t == "hexagonal_prism":
+        args = (_number(tbl["circumradius"], p("circumradius")), _number(tbl["thickness"], p("thickness")))
+    else:  # pragma: no cover
+        raise AssertionError(t)
+    build = {"sphere": S.Sphere, "box": S.Box, "cylinder": S.Cylinder, "capsule": S.Capsule, "ellipsoid": S.Ellipsoid,
+             "convex": S.ConvexHull, "halfspace": S.HalfSpace, "hexagonal_prism": S.hexagonal_prism}[t]
     with _reraise(path):
-        if t == "sphere":
-            return S.Sphere(_number(tbl["radius"], p("radius")))
-        if t == "box":
-            return S.Box(tuple(_vector(tbl["size"], p("size"))))
-        if t == "cylinder":
-            return S.Cylinder(_number(tbl["radius"], p("radius")), _number(tbl["length"], p("length")))
-        if t == "capsule":
-            return S.Capsule(_number(tbl["radius"], p("radius")), _number(tbl["length"], p("length")))
-        if t == "ellipsoid":
-            return S.Ellipsoid(tuple(_vector(tbl["radii"], p("radii"))))
-        if t == "convex":
-            pts = tbl["points"]
-            if not isinstance(pts, list):
-                raise ScenarioError(f"must be an array of [x, y, z] points, got {_describe(pts)}", p("points"))
-            if len(pts) < 4:
-                raise ScenarioError(f"needs at least 4 points, got {len(pts)}", p("points"))
-            arr = np.array([_vector(q, f"{p('points')}[{i}]") for i, q in enumerate(pts)])
-            return S.ConvexHull(arr)
-        if t == "halfspace":
-            return S.HalfSpace()
-        if t == "hexagonal_prism":
-            return S.hexagonal_prism(_number(tbl["circumradius"], p("circumradius")),
-                                     _number(tbl["thickness"], p("thickness")))
-    raise AssertionError(t)  # pragma: no cover
+        return build(*args)
 
 
 def _params(model_cls, v: Any, vpath: str):
-    from ..dynamics.actuators import allocation_pseudo_inverse
-
     path = _join(vpath, "params")
     tbl = dict(_table(v, path))
     presets = getattr(model_cls, "presets", None)   # a model with named parameter sets (vehicles/multirotors.py)
@@ -370,16 +330,10 @@ def _params(model_cls, v: Any, vpath: str):
                 f" for model {getattr(model_cls, 'model_name', model_cls.__name__)!r}")
     hints = _hints(model_cls)
     kwargs = {k: _coerce(val, hints.get(k, Any), _join(path, k)) for k, val in tbl.items()}
-    with _reraise(vpath, "params"):
+    with _reraise(vpath, "params"):   # the parameter set checks its own fields (rank of B included)
         params = model_cls(**kwargs) if preset_name is None else \
             dataclasses.replace(presets()[preset_name](), **kwargs)
-        validated = params.validated()
-        if validated is not None:
-            params = validated
-    if getattr(params, "fully_actuated", False) and hasattr(params, "allocation_matrix"):
-        with _reraise(vpath, "params"):
-            allocation_pseudo_inverse(params.allocation_matrix(), name="allocation")
-    return params
+        return params.validated()
 
 
 def _controller(default, v: Any, vpath: str):
@@ -491,9 +445,7 @@ def _guarantee(v: Any, vpath: str, controller, params, shape, dt: float):
     a_max = _positive(_require(tbl, "a_max", path, " (the lateral acceleration the avoidance can deliver, m/s²)"),
                       _join(path, "a_max"))
     speed = _positive(_require(tbl, "speed", path, " (the largest approach speed, m/s)"), _join(path, "speed"))
-    d_safe = _number(_require(tbl, "d_safe", path, " (the clearance to keep, m)"), _join(path, "d_safe"))
-    if d_safe < 0.0:
-        raise ScenarioError(f"must be a finite number >= 0, got {d_safe!r}", _join(path, "d_safe"))
+    d_safe = _non_negative(_require(tbl, "d_safe", path, " (the clearance to keep, m)"), _join(path, "d_safe"))
     radius = _positive(tbl["obstacle_radius"], _join(path, "obstacle_radius")) if "obstacle_radius" in tbl \
         else math.inf
     solve_for = _choice(tbl, "solve_for", _GUARANTEE_SOLVE_FOR, path, "solve_for", "values") \
@@ -502,9 +454,7 @@ def _guarantee(v: Any, vpath: str, controller, params, shape, dt: float):
         return guaranteed_config(controller, mass=params.mass, a_max=a_max, speed=speed, d_safe=d_safe, dt=dt,
                                  solve_for=solve_for, fully_actuated=bool(params.fully_actuated), radius=radius,
                                  vehicle_radius=shape.bounding_radius)
-    except ScenarioError:
-        raise
-    except ValueError as err:
+    except ValueError as err:   # guaranteed_config's and ControllerConfig's checks: paths of their own
         msg = " ".join(str(err).split())
         m = re.match(r"^([A-Za-z_][\w.\[\]]*): (.*)$", msg)
         if m and (m.group(1) in _GUARANTEE_SOURCES or m.group(1).startswith("controller.")):
@@ -523,12 +473,12 @@ def _model_parts(tbl: Mapping, model: str, path: str, dt: float):
     """
     from ..vehicles import MODELS
     params = _params(MODELS[model], tbl.get("params", {}), path)
+    ctbl = tbl.get("controller", {})
+    profile = ctbl.get("profile", DEFAULT_PROFILE) if isinstance(ctbl, dict) else DEFAULT_PROFILE
+    if profile not in PROFILES:
+        raise ScenarioError(f"must be one of {', '.join(PROFILES)}, got {_describe(profile)}",
+                            _join(path, "controller.profile"))
     with _reraise(path, "controller"):
-        ctbl = tbl.get("controller", {})
-        profile = ctbl.get("profile", DEFAULT_PROFILE) if isinstance(ctbl, dict) else DEFAULT_PROFILE
-        if profile not in PROFILES:
-            raise ScenarioError(f"must be one of {', '.join(PROFILES)}, got {_describe(profile)}",
-                                _join(path, "controller.profile"))
         default_ctrl = params.default_controller(profile)
     controller = _controller(default_ctrl, tbl.get("controller", {}), path)
     shape = shape_tbl = None
@@ -661,10 +611,7 @@ def _fleet_start(v: Any, count: int, path: str):
     kw: dict[str, Any] = {"kind": kind, "center": _vector(tbl.get("center", [0.0, 0.0, 0.0]), _join(path, "center"))}
     if kind == "random_box":
         size = _vector(_require(tbl, "size", path, " (a random_box needs size = [lx, ly, lz])"), _join(path, "size"))
-        for i, x in enumerate(size):
-            if x <= 0.0:
-                raise ScenarioError(f"must be a finite number > 0, got {x!r}", f"{path}.size[{i}]")
-        kw["size"] = size
+        kw["size"] = np.array([checks.positive(x, f"{path}.size[{i}]") for i, x in enumerate(size)])
     elif kind == "sphere_shell":
         kw["radius"] = _positive(_require(tbl, "radius", path, " (a sphere_shell needs radius)"), _join(path, "radius"))
     else:
@@ -676,10 +623,7 @@ def _fleet_start(v: Any, count: int, path: str):
                                     _join(path, "dims"))
             kw["dims"] = dims
     if "min_gap" in tbl:
-        gap = _number(tbl["min_gap"], _join(path, "min_gap"))
-        if gap < 0.0:
-            raise ScenarioError(f"must be a finite number >= 0, got {gap!r}", _join(path, "min_gap"))
-        kw["min_gap"] = gap
+        kw["min_gap"] = _non_negative(tbl["min_gap"], _join(path, "min_gap"))
     if "attitude" in tbl:
         att = _string(tbl["attitude"], _join(path, "attitude"))
         if att not in ("random", "identity"):

@@ -43,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._jit import hot, jit
+from ..checks import ValidatedOnce, non_negative, positive
 
 __all__ = ["Latching", "PHASE_FREE", "PHASE_LATCHING", "PHASE_LATCHED", "slot_adjacency",
            "update_phase", "latching_target", "huber", "outside_adjacent_slots", "latching_rate", "staging", "waiting"]
@@ -54,7 +55,7 @@ RELEASE_FACTOR = 1.5   # LATCHING → FREE when the error exceeds this × captur
 
 
 @dataclass(frozen=True)
-class Latching:
+class Latching(ValidatedOnce):
     """Latching settings shared by every vehicle of a scenario (SI units, angles in degrees)."""
 
     capture_distance: float = 0.3     # m, position error at which the latching phase starts
@@ -66,15 +67,12 @@ class Latching:
     cruise_speed: float = 0.0         # m/s, speed limit while free (same saturation; 0: none)
     staging_distance: float = 0.5     # m, inside-out order: wait this far outside the slot (0: no order)
 
-    def validated(self) -> Latching:
+    def _check(self) -> None:
+        """Every field (paths ``latching.FIELD``); :meth:`validated` runs this once per object."""
         for name in ("capture_distance", "capture_angle_deg", "tolerance", "tolerance_deg",
                      "approach_speed", "adjacency_gap", "cruise_speed", "staging_distance"):
-            v = getattr(self, name)
             zero_ok = name in ("cruise_speed", "staging_distance")
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 \
-                    or (v == 0 and not zero_ok):
-                what = ">= 0" if zero_ok else "> 0"
-                raise ValueError(f"latching.{name}: must be a finite number {what}, got {v!r}")
+            (non_negative if zero_ok else positive)(getattr(self, name), f"latching.{name}")
         if self.tolerance >= self.capture_distance:
             raise ValueError(f"latching.tolerance: must be below capture_distance ({self.capture_distance!r} m), "
                              f"got {self.tolerance!r}")
@@ -83,7 +81,6 @@ class Latching:
                              f"({self.capture_angle_deg!r} deg), got {self.tolerance_deg!r}")
         if self.capture_angle_deg >= 180.0:
             raise ValueError(f"latching.capture_angle_deg: must be below 180, got {self.capture_angle_deg!r}")
-        return self
 
 
 def slot_adjacency(vehicles, gap: float) -> tuple[list[list[int]], list[list[np.ndarray]]]:

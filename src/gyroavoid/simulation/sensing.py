@@ -43,6 +43,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._jit import hot, jit
+from ..checks import ValidatedOnce, above, at_least, in_interval, is_number, number, sized
+from ..errors import ScenarioError
 
 __all__ = ["SP_RANGE", "SP_COS_HALF", "SP_AXIS", "SP_SIGMA_R", "SP_SIGMA_B", "SP_EVERY", "SP_MEMORY", "SP_SEED",
            "SP_SIZE", "MEM_D", "MEM_N", "MEM_X", "MEM_T", "MEM_VALID", "MEM_SIZE", "SensorConfig", "new_memory",
@@ -258,20 +260,23 @@ def new_memory(n_vehicles: int, n_slots: int) -> np.ndarray:
     return np.zeros((int(n_vehicles), max(int(n_slots), 1), MEM_SIZE))
 
 
-def _finite_number(name, x, *, positive=False, allow_none=False):
+def _finite_number(name: str, x, *, positive: bool = False, allow_none: bool = False) -> float | None:
+    """A sensor field: a finite number, > 0 or >= 0 (``must be > 0, got 0.0``); None when allowed."""
     if x is None and allow_none:
         return None
-    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
-        raise ValueError(f"{name}: must be a finite number, got {x!r}")
-    if positive and x <= 0:
-        raise ValueError(f"{name}: must be > 0, got {x!r}")
-    if not positive and x < 0:
-        raise ValueError(f"{name}: must be >= 0, got {x!r}")
-    return float(x)
+    v = _finite(name, x)
+    return above(v, name, 0.0) if positive else at_least(v, name, 0.0)
+
+
+def _finite(name: str, x) -> float:
+    """A finite number (``must be a finite number, got 'x'`` for anything else)."""
+    if not is_number(x):
+        raise ScenarioError(f"must be a finite number, got {x!r}", name)
+    return number(x, name)
 
 
 @dataclass(frozen=True)
-class SensorConfig:
+class SensorConfig(ValidatedOnce):
     """What a vehicle's obstacle sensor can see (SI units; the defaults see everything, exactly).
 
     range: detection range, m (None: the controller's ``detection_range``); fov_deg: full
@@ -290,33 +295,25 @@ class SensorConfig:
     axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
     seed: int = 0
 
-    def validated(self) -> SensorConfig:
-        """Check every field; raise ValueError('sensor.FIELD: ...') on the first bad one."""
-        try:
-            _finite_number("sensor.range", self.range, positive=True, allow_none=True)
-            fov = _finite_number("sensor.fov_deg", self.fov_deg, positive=True)
-            if fov > 360.0:
-                raise ValueError(f"sensor.fov_deg: must be in (0, 360], got {self.fov_deg!r}")
-            ns = tuple(self.noise_std)
-            if len(ns) != 2:
-                raise ValueError(f"sensor.noise_std: must be (range m, bearing rad), got {self.noise_std!r}")
-            _finite_number("sensor.noise_std[0]", ns[0])
-            _finite_number("sensor.noise_std[1]", ns[1])
-            _finite_number("sensor.rate_hz", self.rate_hz, positive=True, allow_none=True)
-            _finite_number("sensor.memory_s", self.memory_s)
-            ax = tuple(self.axis)
-            if len(ax) != 3:
-                raise ValueError(f"sensor.axis: must have 3 numbers, got {len(ax)}")
-            for i, a in enumerate(ax):
-                if isinstance(a, bool) or not isinstance(a, (int, float)) or not math.isfinite(a):
-                    raise ValueError(f"sensor.axis[{i}]: must be a finite number, got {a!r}")
-            if math.sqrt(sum(a * a for a in ax)) < 1e-9:
-                raise ValueError("sensor.axis: must be non-zero")
-        except TypeError as exc:
-            raise ValueError(f"sensor: {exc}") from None
+    def _check(self) -> None:
+        """Every field (paths ``sensor.FIELD``); :meth:`validated` runs this once per object."""
+        _finite_number("sensor.range", self.range, positive=True, allow_none=True)
+        fov = _finite_number("sensor.fov_deg", self.fov_deg, positive=True)
+        in_interval(fov, "sensor.fov_deg", 0.0, 360.0, closed="(]")
+        ns = self.noise_std
+        if not isinstance(ns, (tuple, list, np.ndarray)) or len(ns) != 2:
+            raise ScenarioError(f"must be (range m, bearing rad), got {self.noise_std!r}", "sensor.noise_std")
+        _finite_number("sensor.noise_std[0]", ns[0])
+        _finite_number("sensor.noise_std[1]", ns[1])
+        _finite_number("sensor.rate_hz", self.rate_hz, positive=True, allow_none=True)
+        _finite_number("sensor.memory_s", self.memory_s)
+        if not isinstance(self.axis, (tuple, list, np.ndarray)):
+            raise ScenarioError(f"must have 3 numbers, got {self.axis!r}", "sensor.axis")
+        ax = [_finite(f"sensor.axis[{i}]", a) for i, a in enumerate(sized(self.axis, "sensor.axis", 3))]
+        if math.sqrt(sum(a * a for a in ax)) < 1e-9:
+            raise ScenarioError("must be non-zero", "sensor.axis")
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or not 0 <= self.seed < 2 ** 53:
-            raise ValueError(f"sensor.seed: must be an integer in [0, 2**53), got {self.seed!r}")
-        return self
+            raise ScenarioError(f"must be an integer in [0, 2**53), got {self.seed!r}", "sensor.seed")
 
     def updates_every(self, dt: float) -> int:
         """k: the sensor updates every k control periods of length dt (s)."""
@@ -329,7 +326,7 @@ class SensorConfig:
 
     def packed(self, dt: float, detection_range: float) -> np.ndarray:
         """The (SP_SIZE,) float array :func:`sense_obstacles` reads, for a controller period dt (s)."""
-        self.validated()
+        self.validated()   # checked once per object (a no-op after the loader or VehicleSpec)
         p = np.zeros(SP_SIZE)
         p[SP_RANGE] = float(detection_range) if self.range is None else float(self.range)
         p[SP_COS_HALF] = -2.0 if self.fov_deg >= 360.0 else math.cos(math.radians(0.5 * self.fov_deg))

@@ -6,12 +6,12 @@ Rotations are stored as 3 × 3 matrices; quaternions (w, x, y, z) are accepted b
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from ..checks import finite_array, integer, non_negative, number, one_of, positive, rotation_matrix
 from ..control.config import ControllerConfig
 from ..geometry.shapes import Shape
 from .sensing import SensorConfig
@@ -21,24 +21,11 @@ __all__ = ["Goal", "VehicleSpec", "ObstacleSpec", "Environment", "Scenario", "Re
 
 
 def _vec(name: str, v, n: int = 3) -> np.ndarray:
-    arr = np.asarray(v, dtype=float).reshape(-1)
-    if arr.shape != (n,):
-        raise ValueError(f"{name}: must have {n} numbers, got {arr.size}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: must be finite numbers, got {list(arr)}")
-    arr.setflags(write=False)
-    return arr
+    return finite_array(v, name, n)
 
 
 def _rot(name: str, R) -> np.ndarray:
-    R = np.asarray(R, dtype=float)
-    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
-        raise ValueError(f"{name}: must be a finite 3 x 3 rotation matrix")
-    if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
-        raise ValueError(f"{name}: is not a rotation matrix (RᵀR ≠ I or det < 0)")
-    R = R.copy()
-    R.setflags(write=False)
-    return R
+    return rotation_matrix(R, name)
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,8 +40,7 @@ class Goal:
         object.__setattr__(self, "position", _vec("goal.position", self.position))
         if self.attitude is not None:
             object.__setattr__(self, "attitude", _rot("goal.attitude", self.attitude))
-        if not math.isfinite(self.tolerance) or self.tolerance <= 0:
-            raise ValueError(f"goal.tolerance: must be a finite number > 0, got {self.tolerance!r}")
+        positive(self.tolerance, "goal.tolerance")
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,8 +100,7 @@ class ObstacleSpec:
     def __post_init__(self):
         object.__setattr__(self, "position", _vec("position", self.position))
         object.__setattr__(self, "attitude", _rot("attitude", self.attitude))
-        if not math.isfinite(self.appears_at) or self.appears_at < 0:
-            raise ValueError(f"appears_at: must be a finite number >= 0, got {self.appears_at!r}")
+        non_negative(self.appears_at, "appears_at")
 
 
 def mesh_obstacles(file, position=(0.0, 0.0, 0.0), attitude=None, scale=1.0, *, threshold: float | None = None,
@@ -165,8 +150,8 @@ class Environment:
             raise ValueError("environment: give gravity or orbit_rate, not both")
         if self.gravity is not None:
             object.__setattr__(self, "gravity", _vec("environment.gravity", self.gravity))
-        if self.orbit_rate is not None and (not math.isfinite(self.orbit_rate) or self.orbit_rate <= 0):
-            raise ValueError(f"environment.orbit_rate: must be a finite number > 0, got {self.orbit_rate!r}")
+        if self.orbit_rate is not None:
+            positive(self.orbit_rate, "environment.orbit_rate")
 
 
 @dataclass(frozen=True, eq=False)
@@ -194,15 +179,11 @@ class Scenario:
         if len(set(names)) != len(names):
             raise ValueError("vehicles: names must be unique")
         for key in ("duration", "dt"):
-            val = getattr(self, key)
-            if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val) or val <= 0:
-                raise ValueError(f"{key}: must be a finite number > 0, got {val!r}")
+            positive(getattr(self, key), key)
         if self.dt > self.duration:
             raise ValueError(f"dt: must not exceed duration ({self.duration}), got {self.dt}")
-        if int(self.substeps) != self.substeps or self.substeps < 1:
-            raise ValueError(f"substeps: must be an integer >= 1, got {self.substeps!r}")
-        if int(self.record_every) != self.record_every or self.record_every < 1:
-            raise ValueError(f"record_every: must be an integer >= 1, got {self.record_every!r}")
+        for key in ("substeps", "record_every"):
+            integer(getattr(self, key), key, minimum=1)
         if self.latching is not None:
             self.latching.validated()
 
@@ -245,10 +226,8 @@ class Reference:
     points: np.ndarray | None = None       # waypoints (K, 3)
 
     def __post_init__(self):
-        if self.kind not in REFERENCE_KINDS:
-            raise ValueError(f"reference.kind: must be one of {', '.join(REFERENCE_KINDS)}, got {self.kind!r}")
-        if not math.isfinite(self.lookahead) or self.lookahead < 0:
-            raise ValueError(f"reference.lookahead: must be a finite number >= 0, got {self.lookahead!r}")
+        one_of(self.kind, "reference.kind", REFERENCE_KINDS)
+        non_negative(self.lookahead, "reference.lookahead")
         if self.kind == "line":
             object.__setattr__(self, "start", _vec("reference.start", self.start if self.start is not None else [0, 0, 0]))
             if self.velocity is None:
@@ -263,11 +242,8 @@ class Reference:
                 raise ValueError("reference.axis: must be non-zero")
             object.__setattr__(self, "axis", ax / np.linalg.norm(ax))
             for key in ("radius", "speed"):
-                val = getattr(self, key)
-                if not math.isfinite(val) or val <= 0:
-                    raise ValueError(f"reference.{key}: must be a finite number > 0, got {val!r}")
-            if not math.isfinite(self.phase):
-                raise ValueError("reference.phase: must be finite")
+                positive(getattr(self, key), f"reference.{key}")
+            number(self.phase, "reference.phase")
         else:
             if self.times is None or self.points is None:
                 raise ValueError("reference.times: waypoints need times and points")

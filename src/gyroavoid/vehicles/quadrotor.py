@@ -43,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..checks import ValidatedOnce, non_negative, positive, sized
 from ..control.config import DEFAULT_PROFILE, PROFILES, ControllerConfig
 from ..dynamics.actuators import MAX_ACTUATORS
 from ..geometry.shapes import Shape, Sphere
@@ -53,7 +54,7 @@ SAFE_BANDWIDTH = 1.5   # rad/s: the safe profile's position-loop bandwidth ω (�
 
 
 @dataclass(frozen=True)
-class QuadrotorParams:
+class QuadrotorParams(ValidatedOnce):
     """Physical parameters of the quadrotor (SI units)."""
 
     mass: float = 0.5                                       # kg
@@ -88,11 +89,7 @@ class QuadrotorParams:
             return
         if isinstance(lim, (str, bytes)) or not hasattr(lim, "__len__") or len(lim) != 2:
             raise ValueError(f"params.rotor_speed_limits: must be [min, max] (rad/s), got {lim!r}")
-        lo, hi = lim
-        for i, x in enumerate((lo, hi)):
-            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0.0:
-                raise ValueError(f"params.rotor_speed_limits[{i}]: must be a finite number >= 0, got {x!r}")
-        lo, hi = float(lo), float(hi)
+        lo, hi = (non_negative(x, f"params.rotor_speed_limits[{i}]") for i, x in enumerate(lim))
         if not lo < hi:
             raise ValueError(f"params.rotor_speed_limits: min must be below max, got [{lo!r}, {hi!r}]")
         # an explicit rotor_speed_min/max that disagrees (a value other than the class default)
@@ -111,29 +108,22 @@ class QuadrotorParams:
         from .multirotors import PRESETS
         return PRESETS
 
-    def validated(self) -> QuadrotorParams:
+    def _check(self) -> None:
+        """Every field, then the rotor layout (4 to MAX_ACTUATORS rotors, ±1 spins, a mixing
+        matrix of rank 4); :meth:`validated` runs this once (checks.ValidatedOnce)."""
         for name in ("mass", "arm", "rotor_radius", "k_t", "k_m", "rotor_speed_max", "yaw_damping",
                      "thrust_floor"):
-            _pos(f"params.{name}", getattr(self, name))
-        if len(self.inertia) != 3:
-            raise ValueError(f"params.inertia: must have 3 numbers, got {len(self.inertia)}")
-        for i, j in enumerate(self.inertia):
-            _pos(f"params.inertia[{i}]", j)
-        if not math.isfinite(self.rotor_speed_min) or self.rotor_speed_min < 0:
-            raise ValueError(f"params.rotor_speed_min: must be a finite number >= 0, got {self.rotor_speed_min!r}")
+            positive(getattr(self, name), f"params.{name}")
+        for i, j in enumerate(sized(self.inertia, "params.inertia", 3)):
+            positive(j, f"params.inertia[{i}]")
+        non_negative(self.rotor_speed_min, "params.rotor_speed_min")
         if self.rotor_speed_min >= self.rotor_speed_max:
             raise ValueError("params.rotor_speed_min: must be below rotor_speed_max")
-        if isinstance(self.motor_time_constant, bool) or not isinstance(self.motor_time_constant, (int, float)) \
-                or not math.isfinite(self.motor_time_constant) or self.motor_time_constant < 0.0:
-            raise ValueError(f"params.motor_time_constant: must be a finite number >= 0 (s), "
-                             f"got {self.motor_time_constant!r}")
-        if len(self.drag_coefficients) != 3:
-            raise ValueError(f"params.drag_coefficients: must have 3 numbers, got {len(self.drag_coefficients)}")
-        for name, x in (("drag_coefficients", min(self.drag_coefficients)), ("rotor_drag", self.rotor_drag),
-                        ("induced_inflow", self.induced_inflow), ("translational_lift", self.translational_lift),
-                        ("flapping", self.flapping)):
-            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0.0:
-                raise ValueError(f"params.{name}: must be finite numbers >= 0, got {x!r}")
+        non_negative(self.motor_time_constant, "params.motor_time_constant")
+        for i, x in enumerate(sized(self.drag_coefficients, "params.drag_coefficients", 3)):
+            non_negative(x, f"params.drag_coefficients[{i}]")
+        for name in ("rotor_drag", "induced_inflow", "translational_lift", "flapping"):
+            non_negative(getattr(self, name), f"params.{name}")
         pos, dirs = self.layout()
         n = pos.shape[0]
         if not 4 <= n <= MAX_ACTUATORS:
@@ -150,7 +140,6 @@ class QuadrotorParams:
         if rank < 4:
             raise ValueError(f"params.rotor_positions: this layout cannot produce thrust and three independent "
                              f"torques (mixing matrix rank {rank} < 4; e.g. all rotors on one line)")
-        return self
 
     # ------------------------------------------------------------------ the rotors as data
     def layout(self) -> tuple[np.ndarray, np.ndarray]:
@@ -315,7 +304,3 @@ class QuadrotorParams:
         rec["k_yaw"] = self.yaw_damping
         rec["u_floor"] = self.thrust_floor
 
-
-def _pos(name, x):
-    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x <= 0.0:
-        raise ValueError(f"{name}: must be a finite number > 0, got {x!r}")

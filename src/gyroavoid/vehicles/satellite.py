@@ -30,13 +30,13 @@ error costs as much as 0.01 N m of torque error).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..checks import ValidatedOnce, is_number, numbers, positive, sized
 from ..control.config import DEFAULT_PROFILE, PROFILES, ControllerConfig
-from ..dynamics.actuators import MAX_ACTUATORS
+from ..dynamics.actuators import allocation_pseudo_inverse
 from ..dynamics.bounded_allocation import bounded_allocation, force_priority_weights
 from ..geometry.shapes import Box, Shape
 
@@ -58,7 +58,7 @@ def satellite_allocation_matrix(a: float, h: float) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class SatelliteParams:
+class SatelliteParams(ValidatedOnce):
     """Physical parameters of the satellite (SI units)."""
 
     mass: float = 5.0                                  # kg
@@ -81,49 +81,43 @@ class SatelliteParams:
             if isinstance(v, (list, np.ndarray)):
                 object.__setattr__(self, name, tuple(np.asarray(v).reshape(-1).tolist()))
 
-    def validated(self) -> SatelliteParams:
-        _pos("params.mass", self.mass)
-        if len(self.inertia) != 3:
-            raise ValueError(f"params.inertia: must have 3 numbers, got {len(self.inertia)}")
-        for i, j in enumerate(self.inertia):
-            _pos(f"params.inertia[{i}]", j)
-        _pos("params.a", self.a)
-        _pos("params.h", self.h)
-        for i, s in enumerate(self.size):
-            _pos(f"params.size[{i}]", s)
-        self._validate_thrust()
-        return self
-
-    def _validate_thrust(self) -> None:
-        if self.allocation_weights is not None:
-            w = _numbers("params.allocation_weights", self.allocation_weights)
-            if len(w) != 6:
-                raise ValueError(f"params.allocation_weights: must have 6 numbers (torque x, y, z; force x, y, z), "
-                                 f"got {len(w)}")
-            for i, x in enumerate(w):
-                _pos(f"params.allocation_weights[{i}]", x)
-        if self.thrust_max is None:
-            lo = _numbers("params.thrust_min", self.thrust_min)
-            if any(x != 0.0 for x in lo):
-                raise ValueError("params.thrust_min: needs thrust_max (without it the thrusts are unbounded, "
-                                 "allocated with the pseudo-inverse of eq. 13)")
-            return
+    def _check(self) -> None:
+        """Every field, then the allocation (B of rank 6: every wrench can be asked for) and the
+        thrust box; :meth:`validated` runs this once (checks.ValidatedOnce)."""
+        positive(self.mass, "params.mass")
+        for i, j in enumerate(sized(self.inertia, "params.inertia", 3)):
+            positive(j, f"params.inertia[{i}]")
+        positive(self.a, "params.a")
+        positive(self.h, "params.h")
+        for i, x in enumerate(self.size):
+            positive(x, f"params.size[{i}]")
         try:
             B = self.allocation_matrix()
         except (TypeError, ValueError):
             raise ValueError("params.allocation: must be a 6 x c matrix of numbers") from None
-        if B.ndim != 2 or B.shape[0] != 6 or B.shape[1] < 1:
-            raise ValueError(f"params.allocation: must be a 6 x c matrix, got shape {B.shape}")
-        if B.shape[1] > MAX_ACTUATORS:
-            raise ValueError(f"params.allocation: at most {MAX_ACTUATORS} actuators are supported, got {B.shape[1]}")
-        if not np.all(np.isfinite(B)):
-            raise ValueError("params.allocation: must contain finite numbers")
+        allocation_pseudo_inverse(B, name="params.allocation")   # 6 x c, c <= MAX_ACTUATORS, finite, rank 6
+        self._validate_thrust(B)
+
+    def _validate_thrust(self, B: np.ndarray) -> None:
+        if self.allocation_weights is not None:
+            w = numbers(self.allocation_weights, "params.allocation_weights")
+            if len(w) != 6:
+                raise ValueError(f"params.allocation_weights: must have 6 numbers (torque x, y, z; force x, y, z), "
+                                 f"got {len(w)}")
+            for i, x in enumerate(w):
+                positive(x, f"params.allocation_weights[{i}]")
+        if self.thrust_max is None:
+            lo = numbers(self.thrust_min, "params.thrust_min")
+            if any(x != 0.0 for x in lo):
+                raise ValueError("params.thrust_min: needs thrust_max (without it the thrusts are unbounded, "
+                                 "allocated with the pseudo-inverse of eq. 13)")
+            return
         c = B.shape[1]
         hi = _bound("params.thrust_max", self.thrust_max, c)
         lo = _bound("params.thrust_min", self.thrust_min, c)
         for i in range(c):
             if not hi[i] > lo[i]:
-                which = "" if c == 1 or (_is_scalar(self.thrust_max) and _is_scalar(self.thrust_min)) else f"[{i}]"
+                which = "" if c == 1 or (is_number(self.thrust_max) and is_number(self.thrust_min)) else f"[{i}]"
                 raise ValueError(f"params.thrust_max{which}: must exceed thrust_min{which} ({float(lo[i])!r} N), "
                                  f"got {float(hi[i])!r}")
         if np.all(lo <= 0.0) and np.all(hi >= 0.0):
@@ -136,12 +130,13 @@ class SatelliteParams:
                              "never hold still")
 
     def thrust_bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """(lo (c,), hi (c,)) N of the bounded allocation, or None when the thrusts are unbounded."""
+        """(lo (c,), hi (c,)) N of the bounded allocation, or None when the thrusts are unbounded.
+        The values were checked by :meth:`validated` (asked again here: a no-op once done)."""
         if self.thrust_max is None:
             return None
+        self.validated()
         c = self.allocation_matrix().shape[1]
-        return (_bound("params.thrust_min", self.thrust_min, c),
-                _bound("params.thrust_max", self.thrust_max, c))
+        return _spread(self.thrust_min, c), _spread(self.thrust_max, c)
 
     def allocation_weight_vector(self) -> np.ndarray:
         """The (6,) wrench weights of the bounded allocation (the default when none are given)."""
@@ -186,37 +181,14 @@ class SatelliteParams:
             profile="safe")
 
 
-def _is_scalar(x) -> bool:
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))
-
-
-def _numbers(name, x) -> tuple[float, ...]:
-    """A number or a sequence of numbers as a tuple of finite floats (ValueError naming ``name``)."""
-    if _is_scalar(x):
-        items = [x]
-    elif isinstance(x, (tuple, list, np.ndarray)):
-        items = list(np.asarray(x, dtype=object).reshape(-1)) if isinstance(x, np.ndarray) else list(x)
-    else:
-        raise ValueError(f"{name}: must be a number or an array of numbers, got {x!r}")
-    out = []
-    for i, v in enumerate(items):
-        where = name if _is_scalar(x) else f"{name}[{i}]"
-        if not _is_scalar(v) or not math.isfinite(float(v)):
-            raise ValueError(f"{where}: must be a finite number, got {v!r}")
-        out.append(float(v))
-    return tuple(out)
-
-
-def _bound(name, x, c: int) -> np.ndarray:
-    """A thrust bound: one number for all c thrusters, or c numbers → (c,) floats."""
-    v = _numbers(name, x)
-    if _is_scalar(x):
-        return np.full(c, v[0])
-    if len(v) != c:
+def _bound(name: str, x, c: int) -> np.ndarray:
+    """A thrust bound: one number for all c thrusters, or c numbers → (c,) floats (checked)."""
+    v = numbers(x, name)
+    if not is_number(x) and len(v) != c:
         raise ValueError(f"{name}: must be one number or one per thruster ({c}), got {len(v)}")
-    return np.array(v)
+    return _spread(x, c)
 
 
-def _pos(name, x):
-    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x <= 0.0:
-        raise ValueError(f"{name}: must be a finite number > 0, got {x!r}")
+def _spread(x, c: int) -> np.ndarray:
+    """A checked thrust bound as (c,) floats: one number repeated, or the c numbers."""
+    return np.full(c, float(x)) if is_number(x) else np.asarray(x, dtype=float).reshape(c)

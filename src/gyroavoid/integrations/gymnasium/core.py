@@ -12,13 +12,13 @@ drawn from the environment's random generator).
 """
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
 
+from ... import checks
 from ..._jit import records
 from ...control.moving import AXIS_RELATIVE
 from ...dynamics.actuators import MAX_ACTUATORS
@@ -68,20 +68,13 @@ class TaskSettings:
     reward_bounds: float = 10.0                 # penalty on leaving the arena
 
     def validated(self) -> TaskSettings:
-        if self.model not in MODEL_SETTINGS:
-            raise ValueError(f"model: must be one of {', '.join(MODEL_SETTINGS)}, got {self.model!r}")
+        checks.one_of(self.model, "model", MODEL_SETTINGS)
         for name in ("dt", "speed_limit", "goal_radius", "sensing_range"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise ValueError(f"{name}: must be a finite number > 0, got {v!r}")
+            checks.positive(getattr(self, name), name)
         for name in ("arena_margin", "reward_progress", "reward_success", "reward_collision", "reward_bounds"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise ValueError(f"{name}: must be a finite number >= 0, got {v!r}")
-        for name, lo in (("periods_per_step", 1), ("substeps", 1), ("max_episode_steps", 1), ("nearest", 1)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-                raise ValueError(f"{name}: must be an integer >= {lo}, got {v!r}")
+            checks.non_negative(getattr(self, name), name)
+        for name in ("periods_per_step", "substeps", "max_episode_steps", "nearest"):
+            checks.integer(getattr(self, name), name, minimum=1)
         if not isinstance(self.scene_params, Mapping):
             raise ValueError(f"scene_params: must be a mapping of generator parameters, got {self.scene_params!r}")
         if not isinstance(self.controller, Mapping):
@@ -150,8 +143,7 @@ class ScenePool:
     def __init__(self, task: TaskSettings, size: int | None, pool_seed: int, capacity: int):
         if size is not None and (isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 1):
             raise ValueError(f"scene_pool: must be None or an integer >= 1, got {size!r}")
-        if isinstance(pool_seed, bool) or not isinstance(pool_seed, (int, np.integer)) or pool_seed < 0:
-            raise ValueError(f"pool_seed: must be an integer >= 0, got {pool_seed!r}")
+        checks.integer(pool_seed, "pool_seed", minimum=0)
         self.task = task
         self.size = None if size is None else int(size)
         self.pool_seed = int(pool_seed)
@@ -217,8 +209,7 @@ class Worlds:
 
     def __init__(self, task: TaskSettings, num_worlds: int, scene_pool: int | None, pool_seed: int,
                  parallel: bool, safety: bool = False):
-        if isinstance(num_worlds, bool) or not isinstance(num_worlds, (int, np.integer)) or num_worlds < 1:
-            raise ValueError(f"num_envs: must be an integer >= 1, got {num_worlds!r}")
+        checks.integer(num_worlds, "num_envs", minimum=1)
         self.task = task.validated()
         W = self.W = int(num_worlds)
         cap = int(task.scene_params.get("count", 8))
