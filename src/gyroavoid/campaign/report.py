@@ -39,6 +39,8 @@ from pathlib import Path
 import numpy as np
 
 from .runner import STATUSES
+from .statistics import GROUP_ORDER as _GROUP_ORDER
+from .statistics import _f, flat_config, summarize, wilson_interval
 from .storage import COLUMNS, read_rows
 
 __all__ = ["summarize", "summary_markdown", "axes_summary", "axes_markdown", "flat_config", "write_report",
@@ -66,109 +68,6 @@ def csv_safe(value):
         except ValueError:
             return "'" + value
     return value
-
-
-def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """95 % Wilson score interval (lo, hi) of a proportion; (0, 1) when n = 0."""
-    if n <= 0:
-        return 0.0, 1.0
-    p = successes / n
-    d = 1.0 + z * z / n
-    c = (p + z * z / (2 * n)) / d
-    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return max(0.0, c - h), min(1.0, c + h)
-
-
-def _pct(x, q):
-    x = [v for v in x if v is not None and math.isfinite(v)]
-    return float(np.percentile(x, q)) if x else None
-
-
-_GROUP_ORDER = ("label", "scene", "params", "controller", "sensor", "guarantee")
-
-
-def flat_config(row: dict) -> dict:
-    """A row's configuration as flat keys: ``label``, ``scene.X`` (generator parameters),
-    ``controller.X`` (overrides), ``params.X``, ``sensor.X``, ``guarantee.X``,
-    ``sensor.enabled`` / ``guarantee.enabled`` (whether the table was applied) and
-    ``generated.X`` (the scene as generated, e.g. ``generated.obstacle`` of an approach)."""
-    out: dict = {"label": row.get("label")}
-    for k, v in json.loads(row.get("generated") or "{}").items():
-        out[f"generated.{k}"] = v
-    for col, grp in (("scene_params", "scene"), ("params", "controller")):
-        for k, v in json.loads(row.get(col) or "{}").items():
-            out[f"{grp}.{k}"] = v
-    veh = json.loads(row.get("vehicle") or "{}")
-    for g in ("params", "sensor", "guarantee"):
-        tbl = veh.get(g)
-        if g != "params":
-            out[f"{g}.enabled"] = tbl is not None
-        for k, v in (tbl or {}).items():
-            out[f"{g}.{k}"] = v
-    return out
-
-
-def _value(row, k, flat=None):
-    if k in row:
-        return row[k]
-    return (flat if flat is not None else flat_config(row)).get(k)
-
-
-def _hashable(v):
-    return tuple(_hashable(x) for x in v) if isinstance(v, (list, tuple)) else v
-
-
-def _sort_key(v):
-    if v is None:
-        return (3, "")
-    if isinstance(v, (bool, int, float)):
-        return (0, float(v), "")
-    if isinstance(v, tuple):
-        return (2, tuple(_sort_key(x) for x in v), "")
-    return (1, 0.0, str(v))
-
-
-def _group(rows, keys):
-    out: dict[tuple, list[dict]] = {}
-    for r in rows:
-        flat = flat_config(r) if any(k not in r for k in keys) else None
-        out.setdefault(tuple(_hashable(_value(r, k, flat)) for k in keys), []).append(r)
-    return dict(sorted(out.items(), key=lambda kv: tuple(_sort_key(k) for k in kv[0])))
-
-
-def _mean(x):
-    x = [v for v in x if v is not None and math.isfinite(v)]
-    return float(np.mean(x)) if x else None
-
-
-def summarize(rows: list[dict], keys=("model", "method")) -> list[dict]:
-    """One dictionary of statistics per group of ``keys``: row columns (``model``, ``method``,
-    ``scene_kind``, ``label``, ...) or :func:`flat_config` keys (``params.thrust_max``,
-    ``guarantee.enabled``, ``sensor.noise_std``, ``controller.detection_range``, ...)."""
-    out = []
-    for key, rs in _group(rows, keys).items():
-        n = len(rs)
-        st = {s: sum(r["status"] == s for r in rs) for s in STATUSES}
-        ok = [r for r in rs if r["status"] != "error"]
-        ttg = [r["time_to_goal_s"] for r in rs if r["status"] == "success"]
-        clear = [r["min_clearance_m"] for r in ok]
-        cbf = [r["cbf_infeasible_fraction"] for r in ok if r.get("cbf_infeasible_fraction") is not None]
-        d = dict(zip(keys, key))
-        d.update({"runs": n, **{f"{s}_rate": st[s] / n for s in STATUSES},
-                  "time_to_goal_median_s": _pct(ttg, 50), "time_to_goal_p95_s": _pct(ttg, 95),
-                  "min_clearance_min_m": min((c for c in clear if c is not None), default=None),
-                  "min_clearance_p5_m": _pct(clear, 5), "min_clearance_median_m": _pct(clear, 50),
-                  "control_effort_median": _pct([r["control_effort"] for r in ok], 50),
-                  "net_force_impulse_median": _pct([r.get("net_force_impulse_N_s") for r in ok], 50),
-                  "cbf_infeasible_mean": float(np.mean(cbf)) if cbf else None,
-                  "saturated_fraction_mean": _mean([r.get("saturated_fraction") for r in ok]),
-                  "peak_wrench_error_max": max((r["peak_wrench_error"] for r in ok
-                                                if r.get("peak_wrench_error") is not None), default=None),
-                  "unseen_fraction_mean": _mean([r.get("unseen_fraction") for r in ok]),
-                  "detection_range_median_m": _pct([r.get("detection_range_m") for r in ok], 50),
-                  "start_speed_median_m_s": _pct([r.get("start_speed_m_s") for r in ok], 50)})
-        out.append(d)
-    return out
 
 
 def _axis_names(rows) -> list[str]:
@@ -224,12 +123,6 @@ def axes_markdown(rows: list[dict]) -> str:
                   _f(s["start_speed_median_m_s"], ".3g")]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
-
-
-def _f(x, spec=".3g", pct=False):
-    if x is None:
-        return "n/a"
-    return f"{100 * x:.1f} %" if pct else f"{x:{spec}}"
 
 
 def summary_markdown(rows: list[dict]) -> str:

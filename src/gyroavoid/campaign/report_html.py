@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .report import _f, summarize, wilson_interval
 from .runner import STATUSES
+from .statistics import _f, summarize, wilson_interval
 
 __all__ = ["write_html", "report_html", "MAX_RUN_ROWS", "PLOTS"]
 

@@ -12,12 +12,14 @@ import numpy as np
 from .._jit import jit
 from ..geometry.vec3 import ZERO3, as_array
 
-__all__ = ["REF_NONE", "REF_LINE", "REF_CIRCLE", "REF_SPLINE", "pack_reference", "reference_state", "desired_state"]
+__all__ = ["REF_NONE", "REF_LINE", "REF_CIRCLE", "REF_SPLINE", "MAX_WAYPOINTS", "pack_reference", "reference_state",
+           "desired_state"]
 
 REF_NONE = 0
 REF_LINE = 1
 REF_CIRCLE = 2
 REF_SPLINE = 3
+MAX_WAYPOINTS = 33   # a waypoint reference holds at most this many points (32 spline segments)
 
 
 def pack_reference(rec, ref) -> None:

@@ -40,6 +40,7 @@ import numpy as np
 
 from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, HalfSpace, Shape, Sphere
 from ..outputs import private_file
+from ..vehicles.model import VehicleParams
 from .display import RichDisplay
 
 __all__ = ["Scene", "SceneVehicle", "SceneObstacle", "SceneGoal", "SavedRun", "RunLoadError",
@@ -109,18 +110,17 @@ class Scene:
     dt: float | None = None              # s
 
 
-def _control_info(params) -> dict:
-    """Actuator count, name, unit and limits of a vehicle parameter set."""
-    if getattr(params, "fully_actuated", True):
+def _control_info(params: VehicleParams) -> dict:
+    """Actuator count, name, unit and limits of a vehicle parameter set (vehicles/model.py)."""
+    if params.fully_actuated:
         n = int(np.asarray(params.allocation_matrix()).shape[1])
-        bounds = params.thrust_bounds() if hasattr(params, "thrust_bounds") else None
+        bounds = params.thrust_bounds()
         # per-thruster bounds: the widest range (the plot's axis limits)
         limits = (float(np.min(bounds[0])), float(np.max(bounds[1]))) if bounds is not None else None
         return dict(fully_actuated=True, n_controls=n, control_name="thrust", control_unit="N",
                     control_limits=limits)
-    lo, hi = getattr(params, "rotor_speed_min", None), getattr(params, "rotor_speed_max", None)
     return dict(fully_actuated=False, n_controls=4, control_name="rotor speed", control_unit="rad/s",
-                control_limits=(float(lo), float(hi)) if lo is not None and hi is not None else None)
+                control_limits=(float(params.rotor_speed_min), float(params.rotor_speed_max)))
 
 
 def plus_rotor_layout(arm: float) -> np.ndarray:
@@ -128,15 +128,12 @@ def plus_rotor_layout(arm: float) -> np.ndarray:
     return np.array([[a, 0.0, 0.0], [0.0, -a, 0.0], [-a, 0.0, 0.0], [0.0, a, 0.0]])
 
 
-def _rotor_info(params) -> dict:
+def _rotor_info(params: VehicleParams) -> dict:
     """Rotor positions (n, 3) m and radius m of a multirotor parameter set; {} for other models."""
-    pos = getattr(params, "rotor_positions", None)
-    if pos is None and getattr(params, "fully_actuated", True) is False and hasattr(params, "arm"):
-        pos = plus_rotor_layout(params.arm)
-    if pos is None:
+    if params.fully_actuated:
         return {}
-    rr = getattr(params, "rotor_radius", None)
-    return dict(rotor_positions=np.asarray(pos, float).reshape(-1, 3), rotor_radius=None if rr is None else float(rr))
+    return dict(rotor_positions=np.asarray(params.layout()[0], float).reshape(-1, 3),
+                rotor_radius=float(params.rotor_radius))
 
 
 def describe_scenario(scenario) -> Scene:
@@ -144,7 +141,7 @@ def describe_scenario(scenario) -> Scene:
     vehicles = []
     for v in scenario.vehicles:
         vehicles.append(SceneVehicle(
-            name=v.name, model=str(getattr(v.params, "model_name", type(v.params).__name__)), shape=v.shape,
+            name=v.name, model=str(v.params.model_name), shape=v.shape,
             position=np.asarray(v.position, float), attitude=np.asarray(v.attitude, float),
             goal=SceneGoal(np.asarray(v.goal.position, float),
                            None if v.goal.attitude is None else np.asarray(v.goal.attitude, float),

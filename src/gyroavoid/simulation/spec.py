@@ -14,6 +14,8 @@ import numpy as np
 from ..checks import finite_array, integer, non_negative, number, one_of, positive, rotation_matrix
 from ..control.config import ControllerConfig
 from ..geometry.shapes import Shape
+from ..vehicles.model import VehicleParams
+from .reference import MAX_WAYPOINTS
 from .sensing import SensorConfig
 
 __all__ = ["Goal", "VehicleSpec", "ObstacleSpec", "Environment", "Scenario", "Reference", "MAX_WAYPOINTS",
@@ -48,7 +50,7 @@ class VehicleSpec:
     """One vehicle: model parameters, initial state, goal, controller and shape."""
 
     name: str
-    params: Any                          # a vehicle parameter set, e.g. SatelliteParams
+    params: VehicleParams                # a vehicle model's parameter set (vehicles/model.py), e.g. SatelliteParams
     goal: Goal
     position: np.ndarray = field(default_factory=lambda: np.zeros(3))          # m
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))          # m/s
@@ -74,9 +76,8 @@ class VehicleSpec:
             if not isinstance(self.sensor, SensorConfig):
                 raise ValueError(f"sensor: must be a SensorConfig or None, got {type(self.sensor).__name__}")
             self.sensor.validated()
-        envelope = getattr(self.params, "thrust_envelope", None)
-        if envelope is not None:   # the quadrotor: the thrust range must hold the torque reserve
-            envelope(self.controller.torque_reserve)
+        if not self.params.fully_actuated:   # a multirotor: its thrust range must hold the torque reserve
+            self.params.thrust_envelope(self.controller.torque_reserve)
 
     @property
     def sensing_range(self) -> float:
@@ -194,7 +195,6 @@ class Scenario:
 
 
 REFERENCE_KINDS = ("line", "circle", "waypoints")
-MAX_WAYPOINTS = 33   # a waypoint reference holds at most this many points (32 spline segments)
 
 
 @dataclass(frozen=True, eq=False)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -33,9 +34,11 @@ from ..geometry.gjk import is_compiled_pair
 from ..geometry.shapes import SHAPE_CONVEX, Shape
 from .broadphase import BROAD_GRID
 from .latching import Latching, slot_adjacency, staging
-from .reference import pack_reference
+from .reference import MAX_WAYPOINTS, pack_reference
 from .sensing import MEM_SIZE, SP_RANGE, SP_SIZE, SensorConfig
-from .spec import MAX_WAYPOINTS, Scenario
+
+if TYPE_CHECKING:   # world packs what spec describes; spec's Reference.evaluate imports world
+    from .spec import Scenario
 
 __all__ = [
     "MODEL_FULLY_ACTUATED", "MODEL_UNDERACTUATED", "CTRL_NONE", "CTRL_GYROSCOPIC", "CTRL_APF", "CTRL_CBF",
@@ -213,15 +216,14 @@ def _pack_vehicle(rec, spec, dt: float, index: int) -> None:
         rec["n_act"] = B.shape[1]
         rec["B"][:, : B.shape[1]] = B
         rec["B_pinv"][: B.shape[1], :] = Bp
-        bounds = p.thrust_bounds() if hasattr(p, "thrust_bounds") else None
+        bounds = p.thrust_bounds()
         rec["bounded_alloc"] = 0 if bounds is None else 1
         rec["u_lo"][:] = 0.0
         rec["u_hi"][:] = 0.0
         if bounds is not None:
             rec["u_lo"][: B.shape[1]] = bounds[0]
             rec["u_hi"][: B.shape[1]] = bounds[1]
-        rec["alloc_w"] = p.allocation_weight_vector() if hasattr(p, "allocation_weight_vector") \
-            else force_priority_weights(0.01)
+        rec["alloc_w"] = p.allocation_weight_vector()
         rec["env_lo"], rec["env_hi"] = 0.0, 0.0
     else:
         rec["model"] = MODEL_UNDERACTUATED

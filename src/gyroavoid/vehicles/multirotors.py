@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .quadrotor import QuadrotorParams
+from .quadrotor import PRESETS, QuadrotorParams
 
 __all__ = ["PRESETS", "preset", "x_layout", "ring_layout", "from_rotorpy"]
 
@@ -65,8 +65,9 @@ def _quad2kg() -> QuadrotorParams:
                            thrust_floor=0.2)
 
 
-#: name → factory of the preset's parameters (scenario files: ``params.preset = "crazyflie"``)
-PRESETS = {"paper": QuadrotorParams, "crazyflie": _crazyflie, "hexarotor": _hexarotor, "quad-2kg": _quad2kg}
+#: name → factory of the preset's parameters (scenario files: ``params.preset = "crazyflie"``):
+#: the registry of vehicles/quadrotor.py (QuadrotorParams.presets()), filled here
+PRESETS.update({"paper": QuadrotorParams, "crazyflie": _crazyflie, "hexarotor": _hexarotor, "quad-2kg": _quad2kg})
 
 
 def preset(name: str, **overrides) -> QuadrotorParams:

@@ -39,7 +39,9 @@ Rotor limits: ``rotor_speed_min``/``rotor_speed_max`` (rad/s), or both at once a
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import ClassVar, Literal
 
 import numpy as np
 
@@ -48,7 +50,7 @@ from ..control.config import DEFAULT_PROFILE, PROFILES, ControllerConfig
 from ..dynamics.actuators import MAX_ACTUATORS
 from ..geometry.shapes import Shape, Sphere
 
-__all__ = ["QuadrotorParams", "SAFE_BANDWIDTH"]
+__all__ = ["QuadrotorParams", "SAFE_BANDWIDTH", "PRESETS"]
 
 SAFE_BANDWIDTH = 1.5   # rad/s: the safe profile's position-loop bandwidth ω (ζ = 1)
 
@@ -79,8 +81,8 @@ class QuadrotorParams(ValidatedOnce):
     translational_lift: float = 0.0                     # k_h, kg/m
     flapping: float = 0.0                               # k_flap, kg m/rad
 
-    model_name = "quadrotor"
-    fully_actuated = False
+    model_name: ClassVar[str] = "quadrotor"
+    fully_actuated: ClassVar[Literal[False]] = False   # a RotorModel (vehicles/model.py): Algorithm 2
 
     def __post_init__(self):
         lim = self.rotor_speed_limits
@@ -103,9 +105,8 @@ class QuadrotorParams(ValidatedOnce):
         object.__setattr__(self, "rotor_speed_max", hi)
 
     @staticmethod
-    def presets() -> dict:
-        """Named parameter sets, name → factory (vehicles/multirotors.py)."""
-        from .multirotors import PRESETS
+    def presets() -> dict[str, Callable[[], QuadrotorParams]]:
+        """Named parameter sets, name → factory (:data:`PRESETS`, filled by vehicles/multirotors.py)."""
         return PRESETS
 
     def _check(self) -> None:
@@ -304,3 +305,8 @@ class QuadrotorParams(ValidatedOnce):
         rec["k_yaw"] = self.yaw_damping
         rec["u_floor"] = self.thrust_floor
 
+
+#: preset name → factory of its parameter set (scenario files: ``params.preset = "crazyflie"``). The
+#: presets are defined in vehicles/multirotors.py, which adds them here when the package is imported
+#: (so this module does not import it back).
+PRESETS: dict[str, Callable[[], QuadrotorParams]] = {}

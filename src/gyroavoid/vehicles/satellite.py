@@ -31,6 +31,7 @@ error costs as much as 0.01 N m of torque error).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar, Literal
 
 import numpy as np
 
@@ -71,8 +72,8 @@ class SatelliteParams(ValidatedOnce):
     thrust_min: float | tuple[float, ...] = 0.0          # N, all thrusters or one each (used only with thrust_max)
     allocation_weights: tuple[float, ...] | None = None  # 6 wrench weights [τ x, y, z; f x, y, z]; None: the default
 
-    model_name = "satellite"
-    fully_actuated = True
+    model_name: ClassVar[str] = "satellite"
+    fully_actuated: ClassVar[Literal[True]] = True    # a ThrusterModel (vehicles/model.py): Algorithm 1
 
     def __post_init__(self):
         # arrays and lists (from code) become tuples, so the parameter set stays hashable
