@@ -246,3 +246,26 @@ def test_rotor_energy_and_net_impulse_against_closed_form_at_hover():
     wh = p.hover_rotor_speed
     assert m["rotor_energy_J"] == pytest.approx(6 * p.k_m * wh ** 3 * 2.0, rel=1e-9)
     assert m["net_force_impulse_N_s"] < 1e-9
+
+
+@pytest.mark.parametrize("name", ["paper", "crazyflie", "hexarotor", "quad-2kg"])
+def test_every_preset_flies_its_scaled_fig4_scene_with_default_gains(name):
+    """Fig. 4's scene (start (−3, 0.15, 1), goal (3, 0, 1), a 0.3 m cylinder at the origin) scaled
+    horizontally by the preset's bounding radius over the paper vehicle's, 40 s, default gains
+    (safe profile), motor lag simulated: no collision, at the goal, no altitude lost, rotor speeds
+    within the preset's limits. Measured 2026-12-19: clearance 0.51 / 0.59 / 0.49 / 0.55 m, time
+    to goal 14.5 / 20.4 / 16.7 / 19.9 s (paper, crazyflie, hexarotor, quad-2kg)."""
+    from gyroavoid.geometry import Cylinder
+    from gyroavoid.simulation import Environment, Goal, ObstacleSpec, Scenario, VehicleSpec, simulate
+    p = preset(name)
+    s = p.default_shape().radius / preset("paper").default_shape().radius
+    v = VehicleSpec(name="v", params=p, position=[-3.0 * s, 0.15 * s, 1.0], goal=Goal([3.0 * s, 0.0, 1.0], None, 0.02),
+                    controller=p.default_controller())
+    ob = ObstacleSpec(Cylinder(radius=0.3 * s, length=3.0), position=[0.0, 0.0, 1.5])
+    r = simulate(Scenario(name="fig4", vehicles=[v], obstacles=[ob], duration=40.0, dt=0.002,
+                          environment=Environment(gravity=[0.0, 0.0, -9.81])))
+    m = r.metrics["vehicles"][0]
+    assert not m["collided"] and m["min_clearance_m"] > 0.4
+    assert m["final_position_error_m"] < 1e-3 and m["time_to_goal_s"] < 25.0
+    assert 1.0 - r.position[:, 0, 2].min() < 0.01
+    assert p.rotor_speed_min <= m["min_rotor_speed_rad_s"] and m["max_rotor_speed_rad_s"] <= p.rotor_speed_max
