@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import os
 from pathlib import Path
+from typing import Any
 
 import numba
 
@@ -69,7 +70,9 @@ def _install_cache_key() -> None:
         Keyed.__name__ = Keyed.__qualname__ = f"Gyroavoid{base.__name__.lstrip('_')}"
         return Keyed
 
-    impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl
+    impl: Any = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)   # numba >= 0.59 / older
+    if impl is None:   # pragma: no cover - a numba without either: its own stamps only
+        return
     if getattr(impl, "_gyroavoid_keyed", None) == digest:
         return
     bases = [c for c in impl._locator_classes if not c.__name__.startswith("Gyroavoid")]

@@ -116,11 +116,12 @@ def integer(v: Any, path: str | None, minimum: int | None = None, *, bound: int 
     accepted magnitude."""
     if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
         raise ScenarioError(f"must be an integer, got {describe(v)}", path)
-    if minimum is not None and v < minimum:
+    n = int(v)
+    if minimum is not None and n < minimum:
         raise ScenarioError(f"must be an integer >= {minimum}, got {v!r}", path)
-    if bound is not None and abs(v) > bound:
+    if bound is not None and abs(n) > bound:
         raise ScenarioError(f"must be an integer within ±{bound:.0e}, got {v!r}", path)
-    return int(v)
+    return n
 
 
 def boolean(v: Any, path: str | None) -> bool:

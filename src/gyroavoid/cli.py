@@ -106,7 +106,7 @@ def _shown(out) -> str:
         return str(out)
 
 
-def _summary_lines(result, out: Path) -> list[str]:
+def _summary_lines(result, out: Path | str) -> list[str]:
     m = result.metrics
     lines = [f"{m['scenario']}: simulated {m['duration_s']:.6g} s in {m['steps']} steps "
              f"({m['wall_time_s']:.2f} s wall time){', stopped at the first collision' if m.get('stopped_at_collision') else ''}"]

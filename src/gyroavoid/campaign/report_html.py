@@ -19,19 +19,23 @@ import math
 import re
 import shlex
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .runner import STATUSES
 from .statistics import _f, summarize, wilson_interval
 
+if TYPE_CHECKING:
+    from matplotlib.typing import RcKeyType
+
 __all__ = ["write_html", "report_html", "MAX_RUN_ROWS", "PLOTS"]
 
 MAX_RUN_ROWS = 20_000       # runs listed in the page at most (the CSV has them all)
 PLOTS = ("success-by-kind", "clearance", "time-to-goal")
 _METHOD_COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf", "#7f7f7f"]
-_RC = {"font.size": 9, "axes.titlesize": 10, "axes.labelsize": 9, "legend.fontsize": 8.5, "svg.fonttype": "none",
-       "svg.hashsalt": "gyroavoid"}
+_RC: dict[RcKeyType, Any] = {"font.size": 9, "axes.titlesize": 10, "axes.labelsize": 9, "legend.fontsize": 8.5,
+                             "svg.fonttype": "none", "svg.hashsalt": "gyroavoid"}
 
 _CSS = """
 body{font-family:system-ui,-apple-system,"Segoe UI",sans-serif;margin:24px auto;max-width:1180px;color:#222;
@@ -147,13 +151,13 @@ def _plot_distribution(rows, key: str, name: str, xlabel: str, title: str, only_
             for m in methods:
                 vals = [r[key] for r in rows if r["model"] == model and r["method"] == m and r.get(key) is not None
                         and (not only_success or r["status"] == "success") and r["status"] != "error"]
-                vals = np.sort([v for v in vals if math.isfinite(v)])
-                if not len(vals):
+                ordered = np.sort([v for v in vals if math.isfinite(v)])
+                if not len(ordered):
                     continue
-                y = np.arange(1, len(vals) + 1) / len(vals)
-                ax.step(np.concatenate([[vals[0]], vals]), np.concatenate([[0.0], y]), where="post",
+                y = np.arange(1, len(ordered) + 1) / len(ordered)
+                ax.step(np.concatenate([[ordered[0]], ordered]), np.concatenate([[0.0], y]), where="post",
                         color=_color(methods, m), lw=1.4)
-                ax.plot([np.median(vals)], [0.5], "o", ms=3.5, color=_color(methods, m))
+                ax.plot([np.median(ordered)], [0.5], "o", ms=3.5, color=_color(methods, m))
             if key == "min_clearance_m":
                 ax.axvline(0.0, color="k", lw=0.8)
             ax.set_ylim(0, 1.02)

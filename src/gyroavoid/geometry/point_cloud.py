@@ -32,7 +32,7 @@ import math
 
 import numpy as np
 
-from .shapes import SHAPE_CONVEX, SHAPE_SPHERE, Shape, Sphere
+from .shapes import SHAPE_SPHERE, ConvexHull, Shape, Sphere
 
 __all__ = ["point_distances", "group_points", "point_obstacles"]
 
@@ -55,7 +55,7 @@ def point_distances(shape: Shape, position, rotation, points, verts=None) -> tup
         return r - shape.radius, u
     from .gjk import convex_signed_distance
     prm = shape.params()
-    if shape.kind == SHAPE_CONVEX:   # its own vertex table: rows 0…P−1
+    if isinstance(shape, ConvexHull):   # SHAPE_CONVEX: its own vertex table, rows 0…P−1
         verts = np.asarray(shape.points, float)
         prm = np.array([0.0, float(len(verts)), 0.0, 0.0])
     d, n, _, _ = convex_signed_distance(shape.kind, prm, x, np.asarray(rotation, float),

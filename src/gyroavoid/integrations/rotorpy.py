@@ -35,7 +35,7 @@ import numpy as np
 from ..geometry.gjk import convex_signed_distance
 from ..geometry.shapes import Box, Shape
 from ..simulation.spec import Environment, Goal, ObstacleSpec, VehicleSpec
-from ..simulation.standalone import AvoidanceController
+from ..simulation.standalone import AvoidanceController, ControlOutput
 from ..vehicles.multirotors import from_rotorpy
 
 __all__ = ["GyroavoidController", "obstacles_from_world", "rotation_from_quaternion", "quaternion_from_rotation"]
@@ -119,7 +119,7 @@ class GyroavoidController:
         self._ctrl: AvoidanceController | None = None
         self._kind = int(self.shape.kind)
         self._prm = np.asarray(self.shape.params(), float)
-        self.last = None      # the last ControlOutput
+        self.last: ControlOutput | None = None      # the last ControlOutput
         if ground is not None and not np.isfinite(ground):
             raise ValueError(f"ground: must be a finite height (m) or None, got {ground!r}")
         self.ground = None if ground is None else float(ground)
@@ -130,7 +130,7 @@ class GyroavoidController:
         assert self._goal is not None
         spec = VehicleSpec(name="rotorpy", params=self.params, goal=Goal(self._goal, None, self.tolerance),
                            position=self._goal.copy(), controller=self.controller_config, shape=self.shape)
-        self._ctrl = AvoidanceController(spec, self.dt, Environment(gravity=GRAVITY))
+        self._ctrl = AvoidanceController(spec, self.dt, Environment(gravity=np.array(GRAVITY)))
         return self._ctrl
 
     @property

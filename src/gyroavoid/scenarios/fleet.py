@@ -118,7 +118,7 @@ def hexagonal_cells(count: int) -> np.ndarray:
     Ring k holds 6k cells; within a ring, cells are ordered by angle from the first
     lattice direction.
     """
-    cells = []
+    cells: list[tuple[int, int]] = []
     k = 0
     while len(cells) < count:
         ring = []
@@ -158,6 +158,13 @@ def mirror_frame(normal) -> np.ndarray:
     return np.stack([x, y, n], axis=1)
 
 
+def _given(value, kind: str, name: str):
+    """``value``, which a ``kind`` start or formation needs (the loader always sets it)."""
+    if value is None:
+        raise ValueError(f"{name}: a {kind} needs {name}")
+    return value
+
+
 def _rz(angle):
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -169,10 +176,11 @@ def start_positions(start: FleetStart, count: int, bound_r: float, obstacles, rn
     obs = [(np.asarray(o.position, float), o.shape.bounding_radius) for o in obstacles if o.appears_at <= 0.0]
     need = 2.0 * bound_r + start.min_gap
     if start.kind == "random_box":
+        size = _given(start.size, "random_box start", "size")
         placed = np.empty((count, 3))
         for k in range(count):
             for _ in range(MAX_DRAWS):
-                p = start.center + (rng.random(3) - 0.5) * start.size
+                p = start.center + (rng.random(3) - 0.5) * size
                 if k and np.min(np.linalg.norm(placed[:k] - p, axis=1)) < need:
                     continue
                 if any(np.linalg.norm(p - c) < bound_r + r + start.min_gap for c, r in obs):
@@ -181,14 +189,14 @@ def start_positions(start: FleetStart, count: int, bound_r: float, obstacles, rn
                 break
             else:
                 raise ScenarioError(f"could not place vehicle {k + 1} of {count} in a box of size "
-                                    f"{list(map(float, start.size))} with min_gap {start.min_gap} m after "
+                                    f"{list(map(float, size))} with min_gap {start.min_gap} m after "
                                     f"{MAX_DRAWS} draws; enlarge size or lower count or min_gap", f"{path}.size")
         return placed
     if start.kind == "sphere_shell":
-        pts = fibonacci_sphere(count, start.radius, start.center)
+        pts = fibonacci_sphere(count, _given(start.radius, "sphere_shell start", "radius"), start.center)
         where = f"{path}.radius"
     else:
-        pts = grid_points(count, start.spacing, start.center, start.dims)
+        pts = grid_points(count, _given(start.spacing, "grid start", "spacing"), start.center, start.dims)
         where = f"{path}.spacing"
     if count > 1:
         from ..simulation.broadphase import pairs_numpy
@@ -235,9 +243,9 @@ def formation_slots(form: FleetFormation, count: int, starts: np.ndarray) -> tup
             att[k] = F @ _rz(sector * math.pi / 3)
         return pos, att
     if form.kind == "grid":
-        return grid_points(count, form.spacing, center, form.dims), att
+        return grid_points(count, _given(form.spacing, "grid formation", "spacing"), center, form.dims), att
     if form.kind == "sphere_shell":
-        return fibonacci_sphere(count, form.radius, center), att
+        return fibonacci_sphere(count, _given(form.radius, "sphere_shell formation", "radius"), center), att
     if form.kind == "antipodal":
         return 2.0 * center - starts, att
     raise AssertionError(form.kind)  # pragma: no cover

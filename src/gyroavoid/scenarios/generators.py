@@ -65,7 +65,7 @@ __all__ = ["MODEL_SETTINGS", "GENERATORS", "GeneratedScene", "generate", "genera
 class ModelSettings:
     """Per-model corridor and run settings (SI units)."""
 
-    params: Callable[[], Any]
+    params: type[SatelliteParams] | type[QuadrotorParams]   # the model's parameter set (vehicles.MODELS)
     environment: Callable[[], Environment]
     dt: float                  # controller period, s
     duration: float            # s
@@ -84,7 +84,7 @@ class ModelSettings:
 #: 90 s because an obstacle within the 2 m detection range of the goal keeps the gyroscopic
 #: term on during the final approach, which then settles with a ≈ 25 s time constant.
 MODEL_SETTINGS: dict[str, ModelSettings] = {
-    "quadrotor": ModelSettings(QuadrotorParams, lambda: Environment(gravity=[0.0, 0.0, -9.81]), dt=0.002,
+    "quadrotor": ModelSettings(QuadrotorParams, lambda: Environment(gravity=np.array([0.0, 0.0, -9.81])), dt=0.002,
                                duration=40.0, length=6.0, width=3.0, height=2.0, z_center=1.5, tolerance=0.05,
                                attitude_goal=False, radius=(0.15, 0.4), ref_speed=1.0),
     "satellite": ModelSettings(SatelliteParams, lambda: Environment(orbit_rate=0.0011), dt=0.01,
@@ -290,7 +290,7 @@ class _Builder:
                 return False
         return True
 
-    def place(self, make: Callable[[], tuple[Shape, np.ndarray, np.ndarray]], appears_at: float = 0.0,
+    def place(self, make: Callable[..., tuple[Shape, np.ndarray, np.ndarray]], appears_at: float = 0.0,
               name: str = "") -> bool:
         for _ in range(self.max_tries):
             shape, pos, R = make()
@@ -307,7 +307,7 @@ class _Builder:
                         velocity=self.velocity, attitude=self.attitude, controller=self.controller,
                         shape=self.vshape, reference=self.reference, sensor=self.sensor)
         name = f"{self.kind}-{self.model}" + (f"-{seed}" if seed is not None else "")
-        sc = Scenario(name=name, vehicles=[v], obstacles=self.obstacles, duration=self.duration, dt=self.dt,
+        sc = Scenario(name=name, vehicles=(v,), obstacles=tuple(self.obstacles), duration=self.duration, dt=self.dt,
                       environment=ms.environment(), description=f"generated {self.kind} scene ({self.model})",
                       stop_on_collision=self.stop_on_collision)
         vol = float(np.prod(self.hi - self.lo))
@@ -431,7 +431,8 @@ def popup(rng, model="quadrotor", controller=None, seed=None, vehicle=None, **pa
     b.jitter_ends()
     L = float(np.linalg.norm(b.goal - b.start))
     T = 1.875 * L / ref_speed                  # quintic rest-to-rest: peak speed 1.875 L / T
-    b.reference = Reference(kind="waypoints", times=[0.0, T], points=[b.start, b.goal], lookahead=lookahead)
+    b.reference = Reference(kind="waypoints", times=np.array([0.0, T]), points=np.array([b.start, b.goal]),
+                            lookahead=lookahead)
     direction = (b.goal - b.start) / L
 
     def s_of_t(t):
@@ -492,7 +493,7 @@ def trap(rng, model="quadrotor", controller=None, seed=None, vehicle=None, **par
         h = b.param("wall_height", 2.5 if big else 1.6)
         b.jitter_ends(same=True)
         c = np.array([b.rng.uniform(-0.5, 0.5), 0.0, b.ms.z_center])
-        shape: Shape = Box([thick, w, h])
+        shape: Shape = Box((thick, w, h))
     else:
         r = b.param("trap_radius", 1.2 if big else 0.7)
         b.jitter_ends(same=True)
@@ -645,7 +646,7 @@ def approach(rng, model="satellite", controller=None, seed=None, vehicle=None, *
         lateral = np.zeros(3)
         s0 = -(need + 0.5 * thick + rv) / math.cos(th)
         s1 = (goal_gap + 0.5 * thick + rv) / math.cos(th)
-        shape = Box([thick, wall_size, wall_size])
+        shape = Box((thick, wall_size, wall_size))
         c, s = math.cos(th), math.sin(th)
         R_obs = Q @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         b.used["incidence_deg"] = math.degrees(th)

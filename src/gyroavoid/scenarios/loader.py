@@ -23,7 +23,7 @@ import re
 import tomllib
 import types
 import typing
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -197,21 +197,21 @@ def _coerce(v: Any, hint: Any, path: str) -> Any:
     """Check a TOML value against a dataclass field's type hint and convert it (arrays → tuples)."""
     origin = typing.get_origin(hint)
     if origin in (typing.Union, types.UnionType):
-        args = [a for a in typing.get_args(hint) if a is not type(None)]
-        if len(args) == 1:
-            return _coerce(v, args[0], path)
+        options = [a for a in typing.get_args(hint) if a is not type(None)]
+        if len(options) == 1:
+            return _coerce(v, options[0], path)
         # e.g. ``float | tuple[float, ...]``: one number or an array, each checked as such
-        seqs = [a for a in args if typing.get_origin(a) in (tuple, list)]
-        nums = [a for a in args if a in (float, int)]
+        seqs = [a for a in options if typing.get_origin(a) in (tuple, list)]
+        nums = [a for a in options if a in (float, int)]
         if isinstance(v, list) and seqs:
             return _coerce(v, seqs[0], path)
         if nums and isinstance(v, (int, float)) and not isinstance(v, bool):
             return _coerce(v, float if float in nums else int, path)
         if seqs or nums:
-            what = (["a number" if float in nums else "an integer"] if nums else []) + \
+            kinds = (["a number" if float in nums else "an integer"] if nums else []) + \
                 (["an array of numbers" if typing.get_args(seqs[0])[:1] in ((float,), (int,)) else "an array"]
                  if seqs else [])
-            raise ScenarioError(f"must be {' or '.join(what)}, got {_describe(v)}", path)
+            raise ScenarioError(f"must be {' or '.join(kinds)}, got {_describe(v)}", path)
         return v
     if hint is bool:
         return _boolean(v, path)
@@ -307,16 +307,18 @@ def _shape(tbl: Mapping, t: str, path: str):
         args = (_number(tbl["circumradius"], p("circumradius")), _number(tbl["thickness"], p("thickness")))
     else:  # pragma: no cover
         raise AssertionError(t)
-    build = {"sphere": S.Sphere, "box": S.Box, "cylinder": S.Cylinder, "capsule": S.Capsule, "ellipsoid": S.Ellipsoid,
-             "convex": S.ConvexHull, "halfspace": S.HalfSpace, "hexagonal_prism": S.hexagonal_prism}[t]
+    builders: dict[str, Callable[..., S.Shape]] = {
+        "sphere": S.Sphere, "box": S.Box, "cylinder": S.Cylinder, "capsule": S.Capsule, "ellipsoid": S.Ellipsoid,
+        "convex": S.ConvexHull, "halfspace": S.HalfSpace, "hexagonal_prism": S.hexagonal_prism}
     with _reraise(path):
-        return build(*args)
+        return builders[t](*args)
 
 
 def _params(model_cls, v: Any, vpath: str):
     path = _join(vpath, "params")
     tbl = dict(_table(v, path))
-    presets = getattr(model_cls, "presets", None)   # a model with named parameter sets (vehicles/multirotors.py)
+    presets: Callable[[], dict[str, Callable[[], Any]]] | None = getattr(model_cls, "presets", None)
+    # (a model with named parameter sets, vehicles/multirotors.py)
     preset_name = None
     if presets is not None and "preset" in tbl:
         preset_name = _string(tbl.pop("preset"), _join(path, "preset"))
@@ -331,8 +333,11 @@ def _params(model_cls, v: Any, vpath: str):
     hints = _hints(model_cls)
     kwargs = {k: _coerce(val, hints.get(k, Any), _join(path, k)) for k, val in tbl.items()}
     with _reraise(vpath, "params"):   # the parameter set checks its own fields (rank of B included)
-        params = model_cls(**kwargs) if preset_name is None else \
-            dataclasses.replace(presets()[preset_name](), **kwargs)
+        if preset_name is None:
+            params = model_cls(**kwargs)
+        else:
+            assert presets is not None   # a preset name is read only for a model with presets
+            params = dataclasses.replace(presets()[preset_name](), **kwargs)
         return params.validated()
 
 
@@ -415,7 +420,7 @@ def _sensor(v: Any, vpath: str):
     tbl = _table(v, path)
     _check_keys(tbl, _init_fields(SensorConfig), path)
     hints = _hints(SensorConfig)
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     for k, val in tbl.items():
         kp = _join(path, k)
         if k == "seed":
@@ -434,7 +439,7 @@ _GUARANTEE_SOURCES = {"a_max": "guarantee.a_max", "speed": "guarantee.speed", "d
                       "k_zeta": "controller.k_zeta", "detection_range": "controller.detection_range"}
 
 
-def _guarantee(v: Any, vpath: str, controller, params, shape, dt: float):
+def _guarantee(v: Any, vpath: str | None, controller, params, shape, dt: float):
     """``guarantee = { a_max, d_safe, speed, solve_for, obstacle_radius }``: the controller with
     ``detection_range`` (or ``k_g``) set by :func:`~gyroavoid.control.guarantee.guaranteed_config`."""
     from ..control.guarantee import guaranteed_config
@@ -516,7 +521,7 @@ def _vehicle(v: Any, i: int, dt: float):
     params, controller, shape, _, sensor = _model_parts(tbl, model, path, dt)
     goal = _goal(_require(tbl, "goal", path, "; every vehicle needs a goal, e.g. "
                                              "goal = { position = [0.0, 0.0, 0.0] }"), path)
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     for key in ("position", "velocity", "angular_velocity"):
         if key in tbl:
             kwargs[key] = _vector(tbl[key], _join(path, key))
@@ -599,7 +604,8 @@ def _kind(tbl: Mapping, kinds: Iterable[str], path: str) -> str:
 def _dims(v: Any, path: str) -> tuple[int, int, int]:
     if not isinstance(v, list) or len(v) != 3:
         raise ScenarioError(f"must be an array of 3 integers [nx, ny, nz], got {_describe(v)}", path)
-    return tuple(_integer(x, f"{path}[{i}]", minimum=1) for i, x in enumerate(v))
+    nx, ny, nz = (_integer(x, f"{path}[{i}]", minimum=1) for i, x in enumerate(v))
+    return nx, ny, nz
 
 
 def _fleet_start(v: Any, count: int, path: str):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import tomllib
 from importlib import resources
+from importlib.resources.abc import Traversable
 from pathlib import Path
 
 from ..errors import ScenarioError
@@ -13,7 +14,7 @@ from .loader import load_scenario_file, loads_scenario
 __all__ = ["builtin_files", "list_builtin", "builtin_names", "load_builtin", "load_scenario", "scenario_source"]
 
 
-def builtin_files() -> list:
+def builtin_files() -> list[Traversable]:
     """The built-in scenario files (importlib.resources traversables), sorted by file name."""
     root = resources.files("gyroavoid.scenarios").joinpath("builtin")
     if not root.is_dir():
@@ -21,9 +22,9 @@ def builtin_files() -> list:
     return sorted((p for p in root.iterdir() if p.name.endswith(".toml") and p.is_file()), key=lambda p: p.name)
 
 
-def _index() -> dict[str, tuple[object, str]]:
+def _index() -> dict[str, tuple[Traversable, str]]:
     """name → (file, description), read from each file's top-level ``name`` and ``description``."""
-    out: dict[str, tuple[object, str]] = {}
+    out: dict[str, tuple[Traversable, str]] = {}
     for f in builtin_files():
         src = f"builtin/{f.name}"
         try:

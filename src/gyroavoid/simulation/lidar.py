@@ -18,7 +18,7 @@ lidar``); it is not part of the compiled loop.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -154,6 +154,7 @@ class Lidar:
     noise_std: float = 0.0
     axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
     seed: int = 0
+    _rng: np.random.Generator = field(init=False, repr=False, compare=False)   # the noise stream (from seed)
 
     def __post_init__(self):
         for name in ("rays_h", "rays_v"):
@@ -351,6 +352,7 @@ def fly_with_lidar(scenario, lidar: Lidar, rate_hz: float = 20.0, link: float | 
                 n_g[0] = ng
                 x_scan = pos[0].copy()
         if smooth:
+            assert new is not None   # the first period (k = 0) scans
             n_g[0] = _blend((t - t_scan) / (every * scenario.dt), prev[0], prev[1], prev[2], new[0], new[1], new[2],
                             pos[0], g_d, g_n, g_meas, R_det)
         else:

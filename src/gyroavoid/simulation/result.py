@@ -65,13 +65,14 @@ class SimulationResult(RichDisplay):
         C = int(n_act.max()) if n_act.size else 0
         fd, tmp = private_file(out, ".trajectory-")  # O_EXCL: never a planted link
         with os.fdopen(fd, "wb") as fh:
-            np.savez_compressed(
-                fh, t=self.t, position=self.position, velocity=self.velocity,
+            arrays: dict[str, Any] = dict(
+                t=self.t, position=self.position, velocity=self.velocity,
                 quaternion=self.quaternion, angular_velocity=self.angular_velocity,
                 clearance=self.clearance, controls=self.controls[:, :, :C], controls_count=n_act,
                 force=self.force, torque=self.torque, avoidance_weight=self.avoidance_weight,
                 lyapunov=self.lyapunov, vehicle_names=np.array(self.vehicle_names, dtype=str),
                 **({"latch_phase": self.latch_phase} if self.latch_phase is not None else {}))
+            np.savez_compressed(fh, **arrays)
         os.replace(tmp, out / "trajectory.npz")
         fd, tmp = private_file(out, ".metrics-")
         with os.fdopen(fd, "w", encoding="utf-8") as fh:

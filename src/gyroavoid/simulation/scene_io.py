@@ -190,13 +190,13 @@ def _shape_from_dict(d: dict) -> Shape:
     if t == "sphere":
         return Sphere(float(d["radius"]))
     if t == "box":
-        return Box(tuple(float(x) for x in d["size"]))
+        return Box(_triple(d["size"]))
     if t == "cylinder":
         return Cylinder(float(d["radius"]), float(d["length"]))
     if t == "capsule":
         return Capsule(float(d["radius"]), float(d["length"]))
     if t == "ellipsoid":
-        return Ellipsoid(tuple(float(x) for x in d["radii"]))
+        return Ellipsoid(_triple(d["radii"]))
     if t == "convex":
         return ConvexHull(np.asarray(d["points"], float))
     if t == "halfspace":
@@ -247,6 +247,11 @@ def _bounded(x, what: str) -> float:
     if not (np.isfinite(v) and abs(v) <= _MAGNITUDE):
         raise ValueError(f"{what}: must be a finite number within ±{_MAGNITUDE:g}, got {v!r}")
     return v
+
+
+def _triple(x) -> tuple[float, float, float]:
+    a, b, c = (float(v) for v in x)
+    return a, b, c
 
 
 def _rot(x) -> np.ndarray:
@@ -411,10 +416,10 @@ def _read_metrics(path: Path) -> dict:
     return m
 
 
-#: trailing shape of each saved array after (T, N); None: the array is (T,)
-_SHAPES = {"t": None, "position": (3,), "velocity": (3,), "quaternion": (4,), "angular_velocity": (3,),
-           "clearance": (), "force": (3,), "torque": (3,), "avoidance_weight": (), "lyapunov": (),
-           "controls": "C"}
+#: trailing shape of each saved array after (T, N); None: the array is (T,); "C": (C,), the controls saved
+_SHAPES: dict[str, tuple[int, ...] | str | None] = {
+    "t": None, "position": (3,), "velocity": (3,), "quaternion": (4,), "angular_velocity": (3,), "clearance": (),
+    "force": (3,), "torque": (3,), "avoidance_weight": (), "lyapunov": (), "controls": "C"}
 _MAY_BE_INFINITE = ("clearance", "lyapunov")   # +inf clearance: nothing measured; never NaN
 
 
@@ -461,7 +466,9 @@ def _read_trajectory(traj: Path, n_vehicles: int) -> dict:
                 shape = headers[k][0]
                 if tail is None:
                     continue
-                want = (T, n_vehicles) + (((shape[2],) if len(shape) == 3 else ("C",)) if tail == "C" else tail)
+                rest: tuple[int | str, ...] = tail if not isinstance(tail, str) else (
+                    (shape[2],) if len(shape) == 3 else ("C",))
+                want = (T, n_vehicles) + rest
                 if shape != want:
                     raise RunLoadError(f"{traj}: {k}: shape {shape}, expected {want} "
                                        f"({T} samples of {n_vehicles} vehicles)")
@@ -519,10 +526,10 @@ def load_run(run_dir) -> SavedRun:
     q = arr["quaternion"].astype(float)
     flat = q.reshape(-1, 4)
     good = np.all(np.isfinite(flat), axis=1) & (np.linalg.norm(np.nan_to_num(flat), axis=1) > 1e-12)
-    rot = np.full((len(flat), 3, 3), np.nan)
+    rows = np.full((len(flat), 3, 3), np.nan)
     if good.any():
-        rot[good] = quat_to_matrix(flat[good])
-    rot = rot.reshape(T, N, 3, 3)
+        rows[good] = quat_to_matrix(flat[good])
+    rot = rows.reshape(T, N, 3, 3)
     return SavedRun(scenario=scene, t=arr["t"], position=arr["position"], velocity=arr["velocity"], rotation=rot,
                     angular_velocity=arr["angular_velocity"], clearance=arr["clearance"], controls=arr["controls"],
                     force=arr["force"], torque=arr["torque"], avoidance_weight=arr["avoidance_weight"],

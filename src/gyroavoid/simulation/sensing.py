@@ -260,10 +260,8 @@ def new_memory(n_vehicles: int, n_slots: int) -> np.ndarray:
     return np.zeros((int(n_vehicles), max(int(n_slots), 1), MEM_SIZE))
 
 
-def _finite_number(name: str, x, *, positive: bool = False, allow_none: bool = False) -> float | None:
-    """A sensor field: a finite number, > 0 or >= 0 (``must be > 0, got 0.0``); None when allowed."""
-    if x is None and allow_none:
-        return None
+def _finite_number(name: str, x, *, positive: bool = False) -> float:
+    """A sensor field: a finite number, > 0 or >= 0 (``must be > 0, got 0.0``)."""
     v = _finite(name, x)
     return above(v, name, 0.0) if positive else at_least(v, name, 0.0)
 
@@ -297,7 +295,8 @@ class SensorConfig(ValidatedOnce):
 
     def _check(self) -> None:
         """Every field (paths ``sensor.FIELD``); :meth:`validated` runs this once per object."""
-        _finite_number("sensor.range", self.range, positive=True, allow_none=True)
+        if self.range is not None:
+            _finite_number("sensor.range", self.range, positive=True)
         fov = _finite_number("sensor.fov_deg", self.fov_deg, positive=True)
         in_interval(fov, "sensor.fov_deg", 0.0, 360.0, closed="(]")
         ns = self.noise_std
@@ -305,7 +304,8 @@ class SensorConfig(ValidatedOnce):
             raise ScenarioError(f"must be (range m, bearing rad), got {self.noise_std!r}", "sensor.noise_std")
         _finite_number("sensor.noise_std[0]", ns[0])
         _finite_number("sensor.noise_std[1]", ns[1])
-        _finite_number("sensor.rate_hz", self.rate_hz, positive=True, allow_none=True)
+        if self.rate_hz is not None:
+            _finite_number("sensor.rate_hz", self.rate_hz, positive=True)
         _finite_number("sensor.memory_s", self.memory_s)
         if not isinstance(self.axis, (tuple, list, np.ndarray)):
             raise ScenarioError(f"must have 3 numbers, got {self.axis!r}", "sensor.axis")

@@ -15,12 +15,14 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from typing import Any
 
 import numpy as np
 
 from .._jit import compile_notice
 from ..control.moving import AXIS_RELATIVE
 from ..dynamics.actuators import MAX_ACTUATORS
+from ..geometry.shapes import Shape
 from .broadphase import BROAD_GRID
 from .kernel import ST_COAL, ST_DONE, ST_GROW, ST_STOPPED, advance_world, new_accumulators
 from .metrics import fleet_metrics, vehicle_metrics
@@ -45,7 +47,7 @@ class _CoalPairs:
         self._req = coal.DistanceRequest()
         self._req.enable_signed_distance = True
         self._res = coal.DistanceResult()
-        self._geom: dict[int, object] = {}
+        self._geom: dict[int, tuple[Shape, Any]] = {}   # id → (shape, its coal geometry)
         self._shape_id: list[int] = []
         for s in world.vehicle_shapes:
             self._shape_id.append(self._geometry_of(s))
@@ -247,6 +249,7 @@ def simulate(scenario: Scenario, *, broad_phase: int = BROAD_GRID, moving_axis: 
         calls += 1
         ready = False
         if status == ST_COAL:
+            assert coal_pairs is not None   # the kernel asks for coal only when the world needs it
             coal_pairs.update()
             ready = True
         elif status == ST_GROW:

@@ -7,7 +7,7 @@ Rotations are stored as 3 × 3 matrices; quaternions (w, x, y, z) are accepted b
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -56,8 +56,10 @@ class VehicleSpec:
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))          # m/s
     attitude: np.ndarray = field(default_factory=lambda: np.eye(3))            # (3, 3)
     angular_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))  # rad/s, body
-    controller: ControllerConfig | None = None   # None: the model's default
-    shape: Shape | None = None                   # None: the model's default
+    # None (the default) means the model's default, filled in by __post_init__: the attribute
+    # is never None after construction, hence its type (``cast`` types the None default as such)
+    controller: ControllerConfig = cast(ControllerConfig, None)   # None: the model's default
+    shape: Shape = cast(Shape, None)                              # None: the model's default
     reference: Reference | None = None         # track x_r(t) instead of resting at the goal
     sensor: SensorConfig | None = None           # None: perfect sensing within the detection range
 

@@ -100,10 +100,9 @@ class AvoidanceController:
                              f"got {type(obstacles).__name__}")
         obs = []
         for k, o in enumerate(obstacles):
-            if isinstance(o, ProximityResult):
-                o = (o.distance, o.normal)
+            pair = (o.distance, o.normal) if isinstance(o, ProximityResult) else o
             try:
-                d, nrm = o
+                d, nrm = pair
                 d = float(d)
                 nrm = np.asarray(nrm, dtype=float)
             except (TypeError, ValueError):

@@ -108,8 +108,7 @@ class SatelliteParams(ValidatedOnce):
             for i, x in enumerate(w):
                 positive(x, f"params.allocation_weights[{i}]")
         if self.thrust_max is None:
-            lo = numbers(self.thrust_min, "params.thrust_min")
-            if any(x != 0.0 for x in lo):
+            if any(x != 0.0 for x in numbers(self.thrust_min, "params.thrust_min")):
                 raise ValueError("params.thrust_min: needs thrust_max (without it the thrusts are unbounded, "
                                  "allocated with the pseudo-inverse of eq. 13)")
             return

@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -42,6 +43,10 @@ from ..simulation.scene_io import Scene, as_scene
 from .glyphs import AXIS_COLORS, ROLE_COLORS, part_rgba, vehicle_glyph
 from .meshes import shape_mesh, silhouette_edges, sphere_wireframe
 
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.typing import RcKeyType
+
 __all__ = ["run_figure", "save_run_figure", "vehicle_colors", "envelope", "hidden_points", "FIGSIZE", "MAX_POINTS"]
 
 FIGSIZE = (13.5, 8.0)      # inches; 1485 x 880 px at the default 110 dpi
@@ -55,7 +60,7 @@ OBSTACLE = "#8c8c8c"
 LATE_OBSTACLE = "#9b8fb8"
 _FEW = ["#1f77b4", "#2ca02c", "#9467bd", "#17becf", "#8c564b", "#e377c2", "#bcbd22", "#7f7f7f"]
 
-_RC = {
+_RC: dict[RcKeyType, Any] = {
     "font.size": 8.5, "axes.labelsize": 8.5, "axes.titlesize": 10, "xtick.labelsize": 7.5,
     "ytick.labelsize": 7.5, "legend.fontsize": 7.5, "axes.linewidth": 0.7,
     "xtick.major.width": 0.6, "ytick.major.width": 0.6, "svg.fonttype": "none",
@@ -228,7 +233,7 @@ def _build(result, show_collision: bool = False) -> Figure:
     gl = fig.add_gridspec(1, 1, left=0.0, right=0.585, top=0.915, bottom=0.075)
     gr = fig.add_gridspec(len(panels), 1, left=0.662, right=0.925, top=0.86, bottom=0.065, hspace=0.42)
     ax3 = fig.add_subplot(gl[0, 0], projection="3d")
-    axes = []
+    axes: list[Axes] = []
     for k in range(len(panels)):
         axes.append(fig.add_subplot(gr[k, 0], sharex=axes[0] if axes else None))
 

@@ -156,13 +156,15 @@ def _wire_step(resolution: int) -> int:
     return max(1, resolution // 8)
 
 
-def _sphere_profile(r: float, resolution: int):
+def _sphere_profile(r: float, resolution: int) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """(ring radii, ring heights, north pole z, south pole z) of a sphere of radius r, m."""
     n_lat = max(resolution // 2, 3)
     th = math.pi * np.arange(1, n_lat) / n_lat
     return r * np.sin(th), r * np.cos(th), r, -r
 
 
-def _capsule_profile(r: float, hl: float, resolution: int):
+def _capsule_profile(r: float, hl: float, resolution: int) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """(ring radii, ring heights, north pole z, south pole z) of a capsule (radius r, half core hl), m."""
     n_half = max(resolution // 4, 2)
     th_top = 0.5 * math.pi * np.arange(1, n_half + 1) / n_half          # (0, π/2]
     th_bot = 0.5 * math.pi + 0.5 * math.pi * np.arange(0, n_half) / n_half  # [π/2, π)
@@ -189,25 +191,25 @@ def _revolution(rho, z, z_north, z_south, n_lon, sharp_rings=(), wire_every=1) -
 
     j = np.arange(n_lon)
     jn = (j + 1) % n_lon
-    tris = [np.stack([np.full(n_lon, north), j, jn], 1)]                     # top fan
+    fans = [np.stack([np.full(n_lon, north), j, jn], 1)]                     # top fan
     for k in range(n_r - 1):
         a, b = k * n_lon + j, k * n_lon + jn
         c, d = (k + 1) * n_lon + j, (k + 1) * n_lon + jn
-        tris.append(np.stack([a, c, d], 1))
-        tris.append(np.stack([a, d, b], 1))
+        fans.append(np.stack([a, c, d], 1))
+        fans.append(np.stack([a, d, b], 1))
     last = (n_r - 1) * n_lon
-    tris.append(np.stack([np.full(n_lon, south), last + jn, last + j], 1))  # bottom fan
-    tris = _orient_outward(verts, np.concatenate(tris).astype(np.int64), np.zeros(3))
+    fans.append(np.stack([np.full(n_lon, south), last + jn, last + j], 1))  # bottom fan
+    tris = _orient_outward(verts, np.concatenate(fans).astype(np.int64), np.zeros(3))
 
-    edges = [np.stack([k * n_lon + j, k * n_lon + jn], 1) for k in sharp_rings]
-    edges = np.concatenate(edges).astype(np.int64) if edges else np.zeros((0, 2), np.int64)
-    wire = []
+    rings = [np.stack([k * n_lon + j, k * n_lon + jn], 1) for k in sharp_rings]
+    edges = np.concatenate(rings).astype(np.int64) if rings else np.zeros((0, 2), np.int64)
+    lines = []
     for k in sorted(set(range(0, n_r, max(1, (n_r + 3) // 4))) | set(sharp_rings)):  # a few rings
-        wire.append(np.stack([k * n_lon + j, k * n_lon + jn], 1))
+        lines.append(np.stack([k * n_lon + j, k * n_lon + jn], 1))
     for m in range(0, n_lon, max(1, wire_every * 2)):                        # a few meridians
         col = [north] + [k * n_lon + m for k in range(n_r)] + [south]
-        wire.append(np.stack([col[:-1], col[1:]], 1))
-    wire = np.concatenate(wire).astype(np.int64)
+        lines.append(np.stack([col[:-1], col[1:]], 1))
+    wire = np.concatenate(lines).astype(np.int64)
     return Mesh(verts, tris, edges, wire)
 
 

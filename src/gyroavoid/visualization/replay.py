@@ -317,9 +317,10 @@ def _replay_spec(run, *, max_frames: int, speed: float) -> dict:
                          "x": [None], "y": [None], "z": [None], "line": {"color": colr, "width": 5},
                          "hoverinfo": "skip", "legendgroup": "axes"})
     for i, v in enumerate(vehicles):
-        if glyphs[i].collision is None or N > 12:
+        collision = glyphs[i].collision
+        if collision is None or N > 12:
             continue
-        m = shape_mesh(glyphs[i].collision, np.zeros(3), np.eye(3), resolution=12)
+        m = shape_mesh(collision, np.zeros(3), np.eye(3), resolution=12)
         segs = m.wire_segments()
         coll_local.append((i, segs))
         coll_idx.append(len(data))

@@ -124,7 +124,7 @@ class AvoidEnv(gymnasium.Env):
         self.task = task.with_overrides(**overrides)
         self._worlds = Worlds(self.task, 1, scene_pool, pool_seed, parallel=False, safety=safety_layer)
         self.observation_space, self.action_space = _spaces(self.task)
-        self._rngs = [None]
+        self._rngs: list[np.random.Generator | None] = [None]   # set by reset
 
     @property
     def safety_layer(self) -> bool:
@@ -203,7 +203,7 @@ class AvoidVectorEnv(VectorEnv):
         super().reset(seed=seed if isinstance(seed, (int, np.integer)) or seed is None else None)
         W = self.num_envs
         if seed is None:
-            seeds = [None] * W
+            seeds: list[int | None] = [None] * W
         elif isinstance(seed, (int, np.integer)):
             seeds = [int(seed) + i for i in range(W)]
         else:
