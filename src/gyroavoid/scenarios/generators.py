@@ -712,23 +712,10 @@ def generate(kind: str, seed: int | np.random.Generator, model: str = "quadrotor
 # --------------------------------------------------------------------------- density
 
 def _inside(shape: Shape, pos: np.ndarray, R: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """(P,) bool: which world points (P, 3) lie inside ``shape`` placed at ``pos`` with ``R``
+    (the shape's own inside test, Shape.contains)."""
     q = (pts - pos) @ R          # local coordinates: Rᵀ(p − c) for each row
-    if isinstance(shape, Sphere):
-        return np.einsum("ij,ij->i", q, q) <= shape.radius ** 2
-    if isinstance(shape, Box):
-        return np.all(np.abs(q) <= 0.5 * np.asarray(shape.size), axis=1)
-    if isinstance(shape, Cylinder):
-        return (q[:, 0] ** 2 + q[:, 1] ** 2 <= shape.radius ** 2) & (np.abs(q[:, 2]) <= 0.5 * shape.length)
-    if isinstance(shape, Capsule):
-        z = np.clip(q[:, 2], -0.5 * shape.length, 0.5 * shape.length)
-        return q[:, 0] ** 2 + q[:, 1] ** 2 + (q[:, 2] - z) ** 2 <= shape.radius ** 2
-    if isinstance(shape, Ellipsoid):
-        return np.sum((q / np.asarray(shape.radii)) ** 2, axis=1) <= 1.0
-    if isinstance(shape, ConvexHull):
-        from scipy.spatial import ConvexHull as QHull
-        eq = QHull(shape.points).equations
-        return np.all(q @ eq[:, :3].T + eq[:, 3] <= 1e-12, axis=1)
-    raise TypeError(f"no inside test for {type(shape).__name__}")
+    return shape.contains(q)
 
 
 def obstacle_volume_fraction(obstacles, lo, hi, rng: np.random.Generator, samples: int = 20000) -> float:

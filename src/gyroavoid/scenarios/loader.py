@@ -33,6 +33,7 @@ import numpy as np
 from .. import checks
 from ..control.config import DEFAULT_PROFILE, PROFILES
 from ..errors import ScenarioError
+from ..geometry.shape_registry import shape_type, shape_types
 from ..limits import MAX_INTEGER, MAX_MAGNITUDE, LimitError, read_input
 from ..limits import check as _check_limit
 from ..limits import limit as _limit
@@ -42,18 +43,10 @@ __all__ = [
     "scenario_from_dict", "loads_scenario", "load_scenario_file", "check_initial_clearance", "check_goals",
 ]
 
-#: Shape types of ``[[obstacles]]`` and ``vehicles[i].shape`` and the keys each one needs.
-_SHAPE_KEYS: dict[str, tuple[str, ...]] = {
-    "sphere": ("radius",),
-    "box": ("size",),
-    "cylinder": ("radius", "length"),
-    "capsule": ("radius", "length"),
-    "ellipsoid": ("radii",),
-    "convex": ("points",),
-    "hexagonal_prism": ("circumradius", "thickness"),
-    "halfspace": (),      # obstacles only: z <= 0 of the obstacle's frame (position, attitude), a ground
-}
-SHAPE_TYPES = tuple(_SHAPE_KEYS)
+#: The built-in shape types of ``[[obstacles]]`` and ``vehicles[i].shape`` (``halfspace``: obstacles
+#: only, z <= 0 of the obstacle's frame, a ground). The loader reads every type registered in
+#: gyroavoid.geometry.shape_registry, with the keys each one declares; this tuple is the list at import.
+SHAPE_TYPES = shape_types()
 
 QUATERNION_TOLERANCE = 1e-3   # accepted | |q| - 1 |; the quaternion is then normalised
 MAX_RECORD_BYTES = 2 * 1024**3  # default limit of the recorded time series (GYROAVOID_MAX_RECORD, limits.py)
@@ -275,43 +268,34 @@ def _known(value: str, choices: tuple[str, ...], path: str, what: str, plural: s
     return value
 
 
-def _shape_type(tbl: Mapping, path: str) -> str:
-    return _choice(tbl, "type", SHAPE_TYPES, path, "shape type", "types")
+def _shape_type(tbl: Mapping, path: str, *also: str) -> str:
+    """The ``type`` of a shape table: a registered shape type (or one of ``also``)."""
+    return _choice(tbl, "type", shape_types() + also, path, "shape type", "types")
 
 
 def _shape(tbl: Mapping, t: str, path: str):
-    """The shape described by the keys of ``tbl`` (already checked for unknown keys)."""
-    from ..geometry import shapes as S
-
-    need = _SHAPE_KEYS[t]
-    for key in need:
-        _require(tbl, key, path, f" (a {t} needs {' and '.join(need)})")
-    p = lambda key: _join(path, key)  # noqa: E731
-    # the file's values first (their paths are full), then the shape's own checks (relative paths)
-    if t == "sphere":
-        args: tuple = (_number(tbl["radius"], p("radius")),)
-    elif t in ("box", "ellipsoid"):
-        args = (tuple(_vector(tbl[need[0]], p(need[0]))),)
-    elif t in ("cylinder", "capsule"):
-        args = (_number(tbl["radius"], p("radius")), _number(tbl["length"], p("length")))
-    elif t == "convex":
-        pts = tbl["points"]
-        if not isinstance(pts, list):
-            raise ScenarioError(f"must be an array of [x, y, z] points, got {_describe(pts)}", p("points"))
-        if len(pts) < 4:
-            raise ScenarioError(f"needs at least 4 points, got {len(pts)}", p("points"))
-        args = (np.array([_vector(q, f"{p('points')}[{i}]") for i, q in enumerate(pts)]),)
-    elif t == "halfspace":
-        args = ()
-    elif t == "hexagonal_prism":
-        args = (_number(tbl["circumradius"], p("circumradius")), _number(tbl["thickness"], p("thickness")))
-    else:  # pragma: no cover
-        raise AssertionError(t)
-    builders: dict[str, Callable[..., S.Shape]] = {
-        "sphere": S.Sphere, "box": S.Box, "cylinder": S.Cylinder, "capsule": S.Capsule, "ellipsoid": S.Ellipsoid,
-        "convex": S.ConvexHull, "halfspace": S.HalfSpace, "hexagonal_prism": S.hexagonal_prism}
+    """The shape of registered type ``t`` described by the keys of ``tbl`` (already checked for
+    unknown keys): the file's values converted by their field kinds (paths full), then the
+    shape's own checks (its paths relative: ``radius``)."""
+    entry = shape_type(t)
+    for key in entry.fields:
+        _require(tbl, key, path, f" (a {t} needs {' and '.join(entry.fields)})")
+    kinds = {**entry.fields, **entry.optional}
+    values = {key: _field_value(tbl[key], kind, _join(path, key)) for key, kind in kinds.items() if key in tbl}
     with _reraise(path):
-        return builders[t](*args)
+        return entry.build(**values)
+
+
+def _field_value(v: Any, kind: str, path: str) -> Any:
+    """A shape table's value of field kind ``kind`` (geometry/shape_registry.py): a number, a
+    3-tuple of numbers, or an (N, 3) array of points."""
+    if kind == "number":
+        return _number(v, path)
+    if kind == "vector3":
+        return tuple(_vector(v, path))
+    if not isinstance(v, list):
+        raise ScenarioError(f"must be an array of [x, y, z] points, got {_describe(v)}", path)
+    return np.array([_vector(q, f"{path}[{i}]") for i, q in enumerate(v)])
 
 
 def _params(model_cls, v: Any, vpath: str):
@@ -491,10 +475,10 @@ def _model_parts(tbl: Mapping, model: str, path: str, dt: float):
         sp = _join(path, "shape")
         shape_tbl = _table(tbl["shape"], sp)
         t = _shape_type(shape_tbl, sp)
-        if t == "halfspace":
-            raise ScenarioError("a vehicle cannot be a half-space (it is unbounded); use it as an obstacle",
-                                _join(sp, "type"))
-        _check_keys(shape_tbl, ("type",) + _SHAPE_KEYS[t], sp, f" for a {t}")
+        refusal = shape_type(t).vehicle_body_error
+        if refusal:
+            raise ScenarioError(refusal, _join(sp, "type"))
+        _check_keys(shape_tbl, ("type",) + shape_type(t).keys, sp, f" for a {t}")
         shape = _shape(shape_tbl, t, sp)
     sensor = _sensor(tbl["sensor"], path) if "sensor" in tbl else None
     if "guarantee" in tbl:
@@ -541,8 +525,8 @@ def _obstacle(v: Any, j: int, base_dir: Path | None = None) -> list:
     path = f"obstacles[{j}]"
     tbl = _table(v, path)
     is_mesh = tbl.get("type") == "mesh"
-    t = "mesh" if is_mesh else _choice(tbl, "type", SHAPE_TYPES + ("mesh",), path, "shape type", "types")
-    _check_keys(tbl, _OBSTACLE_KEYS + (_MESH_KEYS if is_mesh else _SHAPE_KEYS[t]), path, f" for a {t} obstacle")
+    t = "mesh" if is_mesh else _shape_type(tbl, path, "mesh")
+    _check_keys(tbl, _OBSTACLE_KEYS + (_MESH_KEYS if is_mesh else shape_type(t).keys), path, f" for a {t} obstacle")
     kwargs: dict[str, Any] = {}
     if "position" in tbl:
         kwargs["position"] = _vector(tbl["position"], _join(path, "position"))
@@ -859,9 +843,11 @@ def scenario_from_dict(data: Mapping[str, Any], *, source: str | None = None, ba
     ``detection_range`` or ``k_g`` set by :func:`~gyroavoid.control.guarantee.guaranteed_config`
     with the scenario's ``dt``; docs/control-bounds.md §7). A ``[fleet]`` table takes
     ``params``, ``controller``, ``shape``, ``sensor`` and ``guarantee`` as well.
-    An obstacle: ``type`` (one of :data:`SHAPE_TYPES`) with that shape's keys (sphere:
-    ``radius``; box: ``size``; cylinder, capsule: ``radius``, ``length``; ellipsoid:
-    ``radii``; convex: ``points``; hexagonal_prism: ``circumradius``, ``thickness``), and
+    An obstacle: ``type`` (a registered shape type, :func:`gyroavoid.geometry.shape_types`)
+    with the keys that type declares (the built-ins, :data:`SHAPE_TYPES`: sphere: ``radius``;
+    box: ``size``; cylinder, capsule: ``radius``, ``length``; ellipsoid: ``radii``; convex:
+    ``points``; hexagonal_prism: ``circumradius``, ``thickness``; halfspace: ``extent``,
+    optional, the size of its drawn patch), and
     ``position``, ``attitude``, ``appears_at``, ``name``. A mesh obstacle, ``type = "mesh"``:
     ``file`` (STL/OBJ/PLY, relative to ``base_dir``, the scenario file's folder; the current
     folder when None), ``scale`` (a number or 3), ``threshold`` and ``max_pieces`` of the convex

@@ -38,7 +38,8 @@ from typing import Any
 
 import numpy as np
 
-from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, HalfSpace, Shape, Sphere
+from ..geometry.shape_registry import shape_from_dict, shape_to_dict
+from ..geometry.shapes import Shape
 from ..outputs import private_file
 from ..vehicles.model import VehicleParams
 from .display import RichDisplay
@@ -163,45 +164,19 @@ def as_scene(scenario) -> Scene:
 
 
 def _shape_to_dict(shape: Shape) -> dict:
-    if isinstance(shape, Sphere):
-        return {"type": "sphere", "radius": shape.radius}
-    if isinstance(shape, Box):
-        return {"type": "box", "size": list(shape.size)}
-    if isinstance(shape, Cylinder):
-        return {"type": "cylinder", "radius": shape.radius, "length": shape.length}
-    if isinstance(shape, Capsule):
-        return {"type": "capsule", "radius": shape.radius, "length": shape.length}
-    if isinstance(shape, Ellipsoid):
-        return {"type": "ellipsoid", "radii": list(shape.radii)}
-    if isinstance(shape, ConvexHull):
-        return {"type": "convex", "points": np.asarray(shape.points, float).tolist()}
-    if isinstance(shape, HalfSpace):
-        return {"type": "halfspace", "extent": shape.extent}
-    raise TypeError(f"scene.json: cannot describe shape {type(shape).__name__}")
+    """The shape as scene.json holds it: its own ``to_dict()`` (geometry/shape_registry.py)."""
+    return shape_to_dict(shape)
 
 
 def _shape_from_dict(d: dict) -> Shape:
+    """The shape a scene.json entry describes, through the registry of shape types; every
+    number within the range scenario files accept."""
     if not isinstance(d, dict):
         raise ValueError("a shape must be an object")
     for k, v in d.items():
         if k != "type" and not isinstance(v, list):
             _bounded(v, f"shape.{k}")
-    t = d["type"]
-    if t == "sphere":
-        return Sphere(float(d["radius"]))
-    if t == "box":
-        return Box(_triple(d["size"]))
-    if t == "cylinder":
-        return Cylinder(float(d["radius"]), float(d["length"]))
-    if t == "capsule":
-        return Capsule(float(d["radius"]), float(d["length"]))
-    if t == "ellipsoid":
-        return Ellipsoid(_triple(d["radii"]))
-    if t == "convex":
-        return ConvexHull(np.asarray(d["points"], float))
-    if t == "halfspace":
-        return HalfSpace(float(d.get("extent", 10.0)))
-    raise ValueError(f"unknown shape type {t!r}")
+    return shape_from_dict(d)
 
 
 def _m(a) -> list:
@@ -247,11 +222,6 @@ def _bounded(x, what: str) -> float:
     if not (np.isfinite(v) and abs(v) <= _MAGNITUDE):
         raise ValueError(f"{what}: must be a finite number within ±{_MAGNITUDE:g}, got {v!r}")
     return v
-
-
-def _triple(x) -> tuple[float, float, float]:
-    a, b, c = (float(v) for v in x)
-    return a, b, c
 
 
 def _rot(x) -> np.ndarray:
