@@ -269,3 +269,24 @@ def test_every_preset_flies_its_scaled_fig4_scene_with_default_gains(name):
     assert m["final_position_error_m"] < 1e-3 and m["time_to_goal_s"] < 25.0
     assert 1.0 - r.position[:, 0, 2].min() < 0.01
     assert p.rotor_speed_min <= m["min_rotor_speed_rad_s"] and m["max_rotor_speed_rad_s"] <= p.rotor_speed_max
+
+
+def test_a_hexarotor_run_saves_and_reloads_all_six_rotor_speeds(tmp_path):
+    """trajectory.npz and scene.json carry every rotor of a six-rotor vehicle (they held 4)."""
+    p = preset("hexarotor", motor_time_constant=0.0)
+    from gyroavoid.simulation import simulate
+    from gyroavoid.simulation.scene_io import load_run
+    from gyroavoid.simulation.spec import Environment, Goal, Scenario, VehicleSpec
+
+    v = VehicleSpec(name="v", params=p, goal=Goal([0.5, 0.0, 1.0], None, 0.02), position=[0.0, 0.0, 1.0])
+    sc = Scenario(name="hexa", vehicles=[v], duration=1.0, dt=0.01, environment=Environment(gravity=(0, 0, -G)))
+    r = simulate(sc)
+    r.save(tmp_path)
+    with np.load(tmp_path / "trajectory.npz") as z:
+        assert z["controls"].shape == (len(r.t), 1, 6) and int(z["controls_count"][0]) == 6
+        np.testing.assert_array_equal(z["controls"], np.asarray(r.controls)[:, :, :6])
+        assert np.all(z["controls"][:, 0, 4:] > 0.0)    # rotors 5 and 6 spin
+        z_controls = z["controls"]
+    run = load_run(tmp_path)
+    assert run.scenario.vehicles[0].n_controls == 6
+    np.testing.assert_array_equal(run.controls[:, :, :6], z_controls)

@@ -85,7 +85,7 @@ class SimulationResult(RichDisplay):
 
 def _n_controls(spec) -> int:
     p = spec.params
-    return p.allocation_matrix().shape[1] if p.fully_actuated else 4
+    return p.allocation_matrix().shape[1] if p.fully_actuated else int(p.n_rotors)
 
 
 def _jsonable(x):

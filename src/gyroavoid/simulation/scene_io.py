@@ -120,7 +120,7 @@ def _control_info(params: VehicleParams) -> dict:
         limits = (float(np.min(bounds[0])), float(np.max(bounds[1]))) if bounds is not None else None
         return dict(fully_actuated=True, n_controls=n, control_name="thrust", control_unit="N",
                     control_limits=limits)
-    return dict(fully_actuated=False, n_controls=4, control_name="rotor speed", control_unit="rad/s",
+    return dict(fully_actuated=False, n_controls=int(params.n_rotors), control_name="rotor speed", control_unit="rad/s",
                 control_limits=(float(params.rotor_speed_min), float(params.rotor_speed_max)))
 
 

@@ -87,6 +87,7 @@ class RotorModel(VehicleModel, Protocol):
     k_t ω² each along the body axis e = z.
 
     - ``layout()``: (rotor positions (n, 3) m in the body frame, spin signs (n,) ±1);
+    - ``n_rotors``: n, the number of controls (one rotor speed each, as saved and plotted);
     - ``rotor_speed_min``, ``rotor_speed_max``: rad/s, 0 ≤ min < max; ``rotor_radius``: m;
       ``motor_time_constant``: s (0: instant motors);
     - ``thrust_envelope(torque_reserve)``: (lo, hi) N, the total-thrust range Algorithm 2 keeps
@@ -98,6 +99,9 @@ class RotorModel(VehicleModel, Protocol):
 
     @property
     def fully_actuated(self) -> Literal[False]: ...
+
+    @property
+    def n_rotors(self) -> int: ...
 
     @property
     def rotor_speed_min(self) -> float: ...
