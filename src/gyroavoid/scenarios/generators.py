@@ -26,8 +26,8 @@ parameters) always gives the same scene. The obstacle density of each scene is r
 as the obstacle volume fraction of the corridor box (Monte-Carlo estimate with 20,000
 seeded points, ±1 % relative for fractions above 0.05) and as obstacles per m³.
 
-Model settings (corridor size, durations, environment) are this module's choices, in
-:data:`MODEL_SETTINGS`.
+Model settings (corridor size, durations, environment) are each model's choice, its
+``scene_scale`` (vehicles/model.py ``SceneScale``), collected in :data:`MODEL_SETTINGS`.
 
 Vehicle tables (every generator; the same fields as a scenario file's vehicle table, checked
 by the same code, :mod:`gyroavoid.scenarios.loader`): ``vehicle_params`` (fields of the
@@ -43,7 +43,7 @@ takes ``solve_for = "speed"`` (the approach speed is capped at
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -54,7 +54,8 @@ from ..control.config import DEFAULT_PROFILE
 from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, Pose, Shape, Sphere
 from ..geometry.so3 import quat_to_matrix
 from ..simulation.spec import Environment, Goal, ObstacleSpec, Reference, Scenario, VehicleSpec
-from ..vehicles import QuadrotorParams, SatelliteParams
+from ..vehicles import MODELS, QuadrotorParams, SatelliteParams
+from ..vehicles.model import SceneScale
 
 __all__ = ["MODEL_SETTINGS", "GENERATORS", "GeneratedScene", "generate", "generator_names",
            "sphere_field", "cylinder_forest", "boxes", "mixed", "popup", "trap", "approach",
@@ -63,7 +64,9 @@ __all__ = ["MODEL_SETTINGS", "GENERATORS", "GeneratedScene", "generate", "genera
 
 @dataclass(frozen=True)
 class ModelSettings:
-    """Per-model corridor and run settings (SI units)."""
+    """Per-model corridor and run settings (SI units): the model's :class:`SceneScale`
+    (vehicles/model.py, where each model states its own and why) with its parameter set and
+    environment."""
 
     params: type[SatelliteParams] | type[QuadrotorParams]   # the model's parameter set (vehicles.MODELS)
     environment: Callable[[], Environment]
@@ -78,19 +81,36 @@ class ModelSettings:
     radius: tuple[float, float]  # default obstacle size range (radius / half size), m
     ref_speed: float           # peak speed of the pop-up scenes' reference, m/s
 
+    @classmethod
+    def of(cls, params: type[SatelliteParams] | type[QuadrotorParams]) -> ModelSettings:
+        """The settings of a registered model, from its ``scene_scale``."""
+        sc: SceneScale = params.scene_scale
+        g = sc.gravity
 
-#: quadrotor: the Fig. 4 scale (6 m at ≈ 1 m/s, goal 1.5 m up, gravity);
-#: satellite: the Fig. 2 scale (8 m, orbital f_ext with ω_c = 0.0011 rad/s, attitude goal);
-#: 90 s because an obstacle within the 2 m detection range of the goal keeps the gyroscopic
-#: term on during the final approach, which then settles with a ≈ 25 s time constant.
-MODEL_SETTINGS: dict[str, ModelSettings] = {
-    "quadrotor": ModelSettings(QuadrotorParams, lambda: Environment(gravity=np.array([0.0, 0.0, -9.81])), dt=0.002,
-                               duration=40.0, length=6.0, width=3.0, height=2.0, z_center=1.5, tolerance=0.05,
-                               attitude_goal=False, radius=(0.15, 0.4), ref_speed=1.0),
-    "satellite": ModelSettings(SatelliteParams, lambda: Environment(orbit_rate=0.0011), dt=0.01,
-                               duration=90.0, length=8.0, width=4.0, height=4.0, z_center=0.0, tolerance=0.05,
-                               attitude_goal=True, radius=(0.3, 0.7), ref_speed=0.5),
-}
+        def environment() -> Environment:
+            return Environment(gravity=np.array(g, float) if any(g) else None,
+                               orbit_rate=sc.orbit_rate if sc.orbit_rate > 0.0 else None)
+
+        return cls(params, environment, sc.dt, sc.duration, sc.length, sc.width, sc.height, sc.z_center,
+                   sc.tolerance, sc.attitude_goal, sc.radius, sc.ref_speed)
+
+
+class _ModelSettingsView(Mapping[str, ModelSettings]):
+    """name → ModelSettings of every model in gyroavoid.vehicles.MODELS, read at each access (so a
+    model registered later with ``register_model`` is known)."""
+
+    def __getitem__(self, name: str) -> ModelSettings:
+        return ModelSettings.of(MODELS[name])
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(MODELS)
+
+    def __len__(self) -> int:
+        return len(MODELS)
+
+
+#: one entry per registered vehicle model (gyroavoid.vehicles.MODELS), from its scene_scale
+MODEL_SETTINGS: Mapping[str, ModelSettings] = _ModelSettingsView()
 
 
 @dataclass(frozen=True, eq=False)

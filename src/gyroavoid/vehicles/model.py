@@ -16,7 +16,8 @@ Units are SI throughout. docs/extending.md says how to add a model.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Literal, Protocol
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar, Literal, Protocol
 
 import numpy as np
 
@@ -26,7 +27,28 @@ if TYPE_CHECKING:
     from ..control.config import ControllerConfig
     from ..geometry.shapes import Shape
 
-__all__ = ["VehicleModel", "ThrusterModel", "RotorModel", "VehicleParams"]
+__all__ = ["SceneScale", "VehicleModel", "ThrusterModel", "RotorModel", "VehicleParams"]
+
+
+@dataclass(frozen=True)
+class SceneScale:
+    """The scale of the scenes generated for a model (scenarios/generators.py), SI units.
+
+    A straight corridor along x from start to goal; obstacles are placed in it.
+    """
+
+    gravity: tuple[float, float, float]   # m/s², world frame ((0, 0, 0): none)
+    orbit_rate: float                     # rad/s, HCW orbital forces about the target (0: none)
+    dt: float                             # controller period, s
+    duration: float                       # s
+    length: float                         # corridor length along x (start to goal), m
+    width: float                          # corridor width along y, m
+    height: float                         # corridor height along z, m
+    z_center: float                       # m
+    tolerance: float                      # goal tolerance, m
+    attitude_goal: bool                   # the goal includes an attitude (identity)
+    radius: tuple[float, float]           # default obstacle size range (radius / half size), m
+    ref_speed: float                      # peak speed of the pop-up scenes' reference, m/s
 
 
 class VehicleModel(Protocol):
@@ -38,8 +60,11 @@ class VehicleModel(Protocol):
     - ``validated()``: check every field (once per object, checks.ValidatedOnce) and return the
       object; raises ScenarioError / ValueError whose message starts with ``params.FIELD:``;
     - ``default_shape()``: the vehicle's body for distances (a geometry.shapes.Shape, m);
-    - ``default_controller(profile)``: the model's gains for ``profile`` ("safe" or "paper").
+    - ``default_controller(profile)``: the model's gains for ``profile`` ("safe" or "paper");
+    - ``scene_scale``: a :class:`SceneScale`, the model's generated scenes (class attribute).
     """
+
+    scene_scale: ClassVar[SceneScale]
 
     @property
     def model_name(self) -> str: ...

@@ -49,6 +49,7 @@ from ..checks import ValidatedOnce, non_negative, positive, sized
 from ..control.config import DEFAULT_PROFILE, PROFILES, ControllerConfig
 from ..dynamics.actuators import MAX_ACTUATORS
 from ..geometry.shapes import Shape, Sphere
+from .model import SceneScale
 
 __all__ = ["QuadrotorParams", "SAFE_BANDWIDTH", "PRESETS"]
 
@@ -83,6 +84,10 @@ class QuadrotorParams(ValidatedOnce):
 
     model_name: ClassVar[str] = "quadrotor"
     fully_actuated: ClassVar[Literal[False]] = False   # a RotorModel (vehicles/model.py): Algorithm 2
+    #: generated scenes (scenarios/generators.py): the Fig. 4 scale, 6 m at ≈ 1 m/s, goal 1.5 m up, gravity
+    scene_scale: ClassVar[SceneScale] = SceneScale(
+        gravity=(0.0, 0.0, -9.81), orbit_rate=0.0, dt=0.002, duration=40.0, length=6.0, width=3.0, height=2.0,
+        z_center=1.5, tolerance=0.05, attitude_goal=False, radius=(0.15, 0.4), ref_speed=1.0)
 
     def __post_init__(self):
         lim = self.rotor_speed_limits

@@ -40,6 +40,7 @@ from ..control.config import DEFAULT_PROFILE, PROFILES, ControllerConfig
 from ..dynamics.actuators import allocation_pseudo_inverse
 from ..dynamics.bounded_allocation import bounded_allocation, force_priority_weights
 from ..geometry.shapes import Box, Shape
+from .model import SceneScale
 
 SAFE_BANDWIDTH = 0.6   # rad/s: the safe profile's position-loop bandwidth ω (ζ = 1)
 
@@ -74,6 +75,13 @@ class SatelliteParams(ValidatedOnce):
 
     model_name: ClassVar[str] = "satellite"
     fully_actuated: ClassVar[Literal[True]] = True    # a ThrusterModel (vehicles/model.py): Algorithm 1
+    #: generated scenes (scenarios/generators.py): the Fig. 2 scale, 8 m, orbital f_ext with
+    #: ω_c = 0.0011 rad/s, attitude goal; 90 s because an obstacle within the 2 m detection range
+    #: of the goal keeps the gyroscopic term on during the final approach, which then settles
+    #: with a ≈ 25 s time constant
+    scene_scale: ClassVar[SceneScale] = SceneScale(
+        gravity=(0.0, 0.0, 0.0), orbit_rate=0.0011, dt=0.01, duration=90.0, length=8.0, width=4.0, height=4.0,
+        z_center=0.0, tolerance=0.05, attitude_goal=True, radius=(0.3, 0.7), ref_speed=0.5)
 
     def __post_init__(self):
         # arrays and lists (from code) become tuples, so the parameter set stays hashable
