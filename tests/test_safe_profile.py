@@ -369,3 +369,45 @@ def test_released_satellite_energy_never_increases():
     assert not m["collided"]
     assert np.diff(E).max() < 1e-7 * E[0]
     assert m["final_position_error_m"] < 0.01
+
+
+# --- a reference never commands a velocity into an obstacle in range (approach_free_velocity) ---
+
+from gyroavoid.control.activation import distance_weight  # noqa: E402
+from gyroavoid.control.gyroscopic import approach_free_velocity  # noqa: E402
+
+
+@settings(max_examples=300, deadline=None)
+@given(vd=st.tuples(*[st.floats(-2.0, 2.0)] * 3), n=st.tuples(*[st.floats(-1.0, 1.0)] * 3),
+       d=st.floats(-0.1, 1.5))
+def test_approach_free_velocity_removes_only_the_part_towards_the_obstacle(vd, n, d):
+    nn = np.asarray(n)
+    if np.linalg.norm(nn) < 1e-3:
+        return
+    nn = nn / np.linalg.norm(nn)
+    R, band = 1.0, 0.5
+    out = np.asarray(approach_free_velocity(np.asarray(vd), nn.reshape(1, 3), np.array([d]), np.array([True]), 1,
+                                            R, band))
+    a = float(nn @ np.asarray(vd))
+    om = distance_weight(d, R, band)
+    if a <= 0.0:
+        np.testing.assert_array_equal(out, np.asarray(vd))            # moving away or along: untouched
+    else:
+        assert float(nn @ out) == pytest.approx((1.0 - om) * a, abs=1e-12)   # towards: scaled down by ω
+        np.testing.assert_allclose(out - nn * float(nn @ out), np.asarray(vd) - nn * a, atol=1e-12)  # tangent kept
+    if d <= (1.0 - band) * R:
+        assert float(nn @ out) <= 1e-12                                # well within range: nothing towards it
+
+
+def test_a_reference_does_not_fly_the_vehicle_into_a_popup():
+    """Pop-up scene 939 of the safe-quadrotor-10k campaign: the vehicle stopped 0.3 m in front of the
+    cylinder, where Γẋ ≈ 0 leaves condition (12) nothing to act on, and the reference's velocity
+    (≈ 1 m/s, straight at it) flew it in at 1.5 m/s (−4.7 cm at 6.26 s). With the reference's
+    approach velocity removed in range: no collision, the speed within 1.1 v_max, at the goal."""
+    from gyroavoid.scenarios.generators import generate
+
+    r = simulate(generate("popup", 939, "quadrotor", count=1).scenario)
+    m = r.metrics["vehicles"][0]
+    assert not m["collided"] and m["min_clearance_m"] > 0.3
+    assert float(np.linalg.norm(np.asarray(r.velocity)[:, 0], axis=1).max()) < 1.1
+    assert m["time_to_goal_s"] is not None and m["time_to_goal_s"] < 25.0

@@ -15,7 +15,9 @@ Profiles (``profile``):
   (``head_on_band``); and the goal pull follows the boundary of an obstacle it presses into
   (``boundary_follow``, control/boundary_follow.py); and obstacles that the goal's energy ball
   cannot reach are let go, so the vehicle arrives at a goal just in front of an obstacle at its
-  free-space pace (``goal_release``, control/goal_release.py).
+  free-space pace (``goal_release``, control/goal_release.py); and a tracked reference never
+  commands a velocity towards an obstacle in range (``approach_free_velocity``,
+  control/gyroscopic.py).
 - ``"paper"``: version 0.2's rules, the paper's law as printed with this project's documented
   departures (errata, smooth activation for the quadrotor): linear goal terms unless
   ``force_limit_*`` are given, the paper's axis of eq. (8), no boundary following. The

@@ -29,12 +29,12 @@ import numpy as np
 
 from .._jit import jit
 from ..geometry.vec3 import ZERO3, as_array, axpy, dot, scale
-from .activation import ACTIVATION_ON_OFF, activation_weight, smoothstep5
+from .activation import ACTIVATION_ON_OFF, activation_weight, distance_weight, smoothstep5
 from .goal_release import release_factor
 
 __all__ = [
     "D_MIN", "gyroscopic_term", "gyroscopic_force", "total_gyroscopic_force",
-    "VD_BRAKE", "VD_PROJECT", "W_ENGAGE", "engagement", "admissible_desired_velocity",
+    "VD_BRAKE", "VD_PROJECT", "W_ENGAGE", "engagement", "admissible_desired_velocity", "approach_free_velocity",
 ]
 
 D_MIN = 1e-3        # m, smallest distance used in eq. (7)
@@ -209,6 +209,35 @@ def _admissible(vd, f_gyro, weight, rule):
     if d < 0.0 and g2 > 0.0:
         return axpy(vd, -sig * d / g2, f_gyro)
     return (vd[0], vd[1], vd[2])
+
+
+@jit(inline="always")
+def approach_free_velocity(vd, normals, dists, visible, count, detection_range, distance_band):
+    """ẋ_d without its parts towards the static obstacles in range (safe profile, references). 3-tuple, m/s.
+
+    For each visible obstacle k (unit normal n_k, vehicle → obstacle, distance d_k):
+    ẋ_d ← ẋ_d − ω_k max(0, n_kᵀẋ_d) n_k, ω_k the distance factor S((R − d_k)/(b R)) of the
+    activation (independent of the heading, so it holds at rest). Why: condition (12) only
+    constrains ẋ_d against Γẋ, which vanishes with the speed; a vehicle stopped in front of an
+    obstacle was told by the reference to fly into it at the reference's speed, on top of the
+    bounded goal pull, and reached 1.5 m/s from 0.3 m (a pop-up scene of the 10,000-scene
+    campaign, −4.7 cm). With the approach parts removed the speed towards an obstacle in range
+    comes only from the bounded goal terms, as for a fixed goal (docs/paper-notes.md,
+    "Reference tracking"). Apply before :func:`admissible_desired_velocity`.
+    """
+    x0, x1, x2 = vd[0], vd[1], vd[2]
+    for k in range(count):
+        if not visible[k]:
+            continue
+        n = normals[k]
+        a = n[0] * x0 + n[1] * x1 + n[2] * x2
+        if a <= 0.0:
+            continue
+        om = distance_weight(dists[k], detection_range, distance_band) * a
+        x0 -= om * n[0]
+        x1 -= om * n[1]
+        x2 -= om * n[2]
+    return (x0, x1, x2)
 
 
 def gyroscopic_force(velocity, normal, distance, k_g, v_max) -> np.ndarray:

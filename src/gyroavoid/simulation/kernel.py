@@ -30,7 +30,7 @@ from ..control.boundary_follow import follow_subgoal
 from ..control.cbf import cbf_filter
 from ..control.fully_actuated import algorithm1
 from ..control.goal_release import release_radius
-from ..control.gyroscopic import VD_BRAKE, _admissible, _total_gyroscopic, engagement
+from ..control.gyroscopic import VD_BRAKE, _admissible, _total_gyroscopic, approach_free_velocity, engagement
 from ..control.moving import _moving_sum
 from ..control.saturation import limited_spring_potential
 from ..control.underactuated import CS_CLAMPED, CS_FLAG, CS_U, algorithm2
@@ -493,6 +493,8 @@ def vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, 
         xd, vd, ad, jd, sd = desired_state(rec, t, weight)
         if follow:
             xd = x_sub
+        if rec.ref_guard == 1 and rec.ref_kind != 0:
+            vd = approach_free_velocity(vd, normals, dists, visible, n_static, rec.detection_range, rec.distance_band)
     V, saturated, thrust_sum, e_w, e_f, e_t = _apply_model(rec, dt, x, v, R, w, cst, xd, vd, ad, jd, sd, f_ext,
                                                            f_gyro, weight, env_kind, orbit_rate, u, f_body,
                                                            tau_body, work)

@@ -96,7 +96,7 @@ VEHICLE_DTYPE = np.dtype([
     # (the next field: k_c of Algorithm 2's V₂ weighting, control/underactuated.py; 0 read as 1)
     ("k_d", np.float64), ("k_z", np.float64), ("k_h", np.float64), ("k_flap", np.float64),
     # reference trajectory (see simulation/reference.py)
-    ("ref_kind", np.int64), ("ref_prm", np.float64, 16), ("lookahead", np.float64),
+    ("ref_kind", np.int64), ("ref_prm", np.float64, 16), ("lookahead", np.float64), ("ref_guard", np.int64),
     ("ref_n", np.int64), ("ref_t", np.float64, MAX_WAYPOINTS), ("ref_c", np.float64, (MAX_WAYPOINTS - 1, 6, 3)),
     # latching (see simulation/latching.py); latch = 0: never latches
     ("latch", np.int64), ("cap_dist", np.float64), ("cap_ang", np.float64),
@@ -272,6 +272,7 @@ def _pack_vehicle(rec, spec, dt: float, index: int) -> None:
     rec["goal_pos"] = spec.goal.position
     rec["goal_tol"] = spec.goal.tolerance
     pack_reference(rec, spec.reference)
+    rec["ref_guard"] = 1 if c.safe else 0   # safe: no reference velocity into an obstacle in range
     if spec.goal.attitude is not None:
         rec["has_goal_att"] = 1
         rec["goal_R"] = spec.goal.attitude
