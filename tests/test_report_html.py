@@ -116,6 +116,11 @@ def test_report_html_is_self_contained_escaped_and_complete(report, db):
     k = sum(r["status"] == "success" for r in sel)
     lo, hi = wilson_interval(k, len(sel))
     assert f"<td>{len(sel)}</td><td>{100 * k / len(sel):.1f} % <small>[{100 * lo:.1f}, {100 * hi:.1f}]</small>" in table
+    # the summary table has the Markdown summary's columns
+    summ = text[text.index('id="summary-table"'):text.index("</table>", text.index('id="summary-table"'))]
+    head_md = md.split("\n")[0]
+    for col in ("effort median [N s]", "net force impulse median [N s]", "CBF infeasible", "p95 [s]"):
+        assert col in summ and col in head_md
     # every run listed, each with its drill-down command and replay link
     for r in rows:
         h = r["hash"][:12]
@@ -136,6 +141,22 @@ def test_rerun_reproduces_a_row_and_draws_it(db, tmp_path, capsys):
     assert main(["report", str(db), "--rerun", "zz"]) == 2
     assert main(["report", str(db), "--rerun", "0123456789ab"]) == 2
     assert "no run with a hash" in capsys.readouterr().err
+
+
+def test_report_written_by_the_command_names_its_final_folder(db, tmp_path):
+    """``gyroavoid report`` writes into a staging folder and moves it into place: the page's
+    re-run commands must name the final folder (they named the vanished staging one), and a
+    command copied from the page writes the replay its link opens."""
+    out = tmp_path / "rep"
+    assert main(["report", str(db), "--out", str(out)]) == 0
+    text = (out / "report.html").read_text()
+    assert ".partial-" not in text
+    rows = [r for r in read_rows(db) if r["hash"] != "f" * 64 and r["method"] == "gyroscopic"]
+    h = rows[0]["hash"][:12]
+    cmd = f"--rerun {h} --out {shlex.quote(str(out / 'runs' / h))}"
+    assert cmd in text and f'href="runs/{h}/replay.html"' in text
+    assert main(["report", str(db), "--rerun", h, "--out", str(out / "runs" / h)]) == 0
+    assert (out / "runs" / h / "replay.html").stat().st_size > 0
 
 
 # ----------------------------------------------------------------------------- in the browser

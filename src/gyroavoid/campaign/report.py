@@ -246,8 +246,11 @@ def _plots(rows: list[dict], out: Path) -> list[Path]:
     return written
 
 
-def write_report(db_path: str | os.PathLike, out_dir: str | os.PathLike) -> tuple[str, list[Path]]:
-    """Write the report files; returns (the Markdown tables, the files written)."""
+def write_report(db_path: str | os.PathLike, out_dir: str | os.PathLike,
+                 final_dir: str | os.PathLike | None = None) -> tuple[str, list[Path]]:
+    """Write the report files into ``out_dir``; returns (the Markdown tables, the files written).
+    ``final_dir``: where the folder is moved afterwards, if it is a staging folder (report.html's
+    re-run commands name it)."""
     rows = read_rows(db_path)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -269,5 +272,5 @@ def write_report(db_path: str | os.PathLike, out_dir: str | os.PathLike) -> tupl
         files += _plots(rows, out)
     from .report_html import write_html
 
-    files.append(write_html(rows, out / "report.html", db_path))
+    files.append(write_html(rows, out / "report.html", db_path, final_dir))
     return md, files

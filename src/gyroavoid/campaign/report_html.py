@@ -207,7 +207,8 @@ def report_html(rows: list[dict], db_path, out_dir) -> str:
 
     # summary per model and method
     head = ["model", "method", "runs", "success", "collision", "stuck", "timeout", "error",
-            "time to goal median [s]", "p95 [s]", "clearance min [m]", "p5 [m]", "median [m]"]
+            "time to goal median [s]", "p95 [s]", "clearance min [m]", "p5 [m]", "median [m]",
+            "effort median [N s]", "net force impulse median [N s]", "CBF infeasible"]
     parts.append("<h2 id=\"summary\">Summary per method</h2><div class=\"wide\"><table id=\"summary-table\"><tr>"
                  + "".join(f"<th>{_e(h)}</th>" for h in head) + "</tr>")
     by = _counts(rows, ("model", "method"))
@@ -218,6 +219,8 @@ def report_html(rows: list[dict], db_path, out_dir) -> str:
         cells += [f"<td>{_f(s[k], '.1f' if 'time' in k else '.3f')}</td>" for k in
                   ("time_to_goal_median_s", "time_to_goal_p95_s", "min_clearance_min_m", "min_clearance_p5_m",
                    "min_clearance_median_m")]
+        cells += [f"<td>{_f(s['control_effort_median'], '.3g')}</td>", f"<td>{_f(s['net_force_impulse_median'], '.3g')}</td>",
+                  "<td>" + ("n/a" if s["cbf_infeasible_mean"] is None else f"{100 * s['cbf_infeasible_mean']:.1f} %") + "</td>"]
         parts.append("<tr>" + "".join(cells) + "</tr>")
     parts.append("</table></div>")
 
@@ -277,12 +280,15 @@ def report_html(rows: list[dict], db_path, out_dir) -> str:
     return "".join(parts)
 
 
-def write_html(rows: list[dict], path, db_path) -> Path:
-    """Write ``report.html`` (atomically) beside the other report files; return its path."""
+def write_html(rows: list[dict], path, db_path, final_dir=None) -> Path:
+    """Write ``report.html`` (atomically) beside the other report files; return its path.
+    ``final_dir``: the folder the report will be read from, when ``path`` is written into a
+    staging folder that is moved there afterwards (the CLI's outputs): the page's re-run
+    commands name it (default: ``path``'s folder)."""
     path = Path(path)
     from ..outputs import write_text_atomic
 
-    return write_text_atomic(path, report_html(rows, db_path, path.parent))
+    return write_text_atomic(path, report_html(rows, db_path, path.parent if final_dir is None else final_dir))
 
 
 def find_row(rows: list[dict], prefix: str) -> dict:
