@@ -177,3 +177,38 @@ def test_legends_never_cover_an_axes_and_every_panel_is_explained(n_vehicles):
         assert lb.x0 >= 0 and lb.y0 >= 0 and lb.x1 <= fig.bbox.width and lb.y1 <= fig.bbox.height
     for ax in fig.axes[1:]:
         assert len(ax.get_title(loc="left")) > 8, ax.get_ylabel()
+
+
+def test_collision_sphere_option_draws_the_shape_about_each_drawn_instant_in_figure_and_animation():
+    """``show_collision`` (``--collision-sphere`` on run, show and animate): the multirotor's
+    collision sphere as a wireframe about the vehicle at every drawn instant (figure) and at the
+    frame's sample (animation); nothing of it without the option, nothing for a satellite."""
+    from gyroavoid.visualization.animation import _AnimatedScene
+
+    pos, rot = _spinning(401)
+    r = _run(QuadrotorParams(), pos, rot)
+    radius = QuadrotorParams().default_shape().radius
+    ax3 = run_figure(r, show_collision=True).axes[0]
+    (coll,) = _by_gid(ax3, "collision-shape")
+    pts = np.asarray(coll._segments3d).reshape(-1, 3)
+    centres = np.array([p for (_, _, p, _) in ax3._gyroavoid_vehicles])
+    d = np.linalg.norm(pts[:, None, :] - centres[None, :, :], axis=2).min(axis=1)
+    np.testing.assert_allclose(d, radius, rtol=0.02)        # every wire point on a sphere about an instant
+    assert not _by_gid(run_figure(r).axes[0], "collision-shape")
+    sat = _run(SatelliteParams(), pos, rot)
+    assert not _by_gid(run_figure(sat, show_collision=True).axes[0], "collision-shape")
+
+    scene = _AnimatedScene(r, (320, 240), 1.0, 0.05, show_collision=True)
+    scene.frame(float(r.t[200]))
+    seg = np.asarray(scene.coll._segments3d).reshape(-1, 3)
+    np.testing.assert_allclose(np.linalg.norm(seg - pos[200], axis=1), radius, rtol=0.02)
+    assert _AnimatedScene(r, (320, 240), 1.0, 0.05).coll is None
+
+
+def test_collision_sphere_flag_on_run_show_and_animate():
+    from gyroavoid.cli import build_parser
+
+    p = build_parser()
+    for argv in (["run", "paper-quadrotor"], ["show", "d"], ["animate", "d"]):
+        assert p.parse_args(argv + ["--collision-sphere"]).collision_sphere is True
+        assert p.parse_args(argv).collision_sphere is False

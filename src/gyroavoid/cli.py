@@ -116,7 +116,7 @@ def _summary_lines(result, out: Path | str) -> list[str]:
     return lines
 
 
-def _write_figure(result, figure: Path, enabled: bool) -> None:
+def _write_figure(result, figure: Path, enabled: bool, show_collision: bool = False) -> None:
     """Draw ``figure`` (lazy import: matplotlib is slow to load). Raises OSError on write errors."""
     if not enabled:
         return
@@ -127,7 +127,7 @@ def _write_figure(result, figure: Path, enabled: bool) -> None:
             raise
         print(f"{PROG}: warning: figure not written ({err.name} is not available)", file=sys.stderr)
         return
-    save_run_figure(result, figure)
+    save_run_figure(result, figure, show_collision=show_collision)
 
 
 ANIMATION_FILES = ("animation.mp4", "animation.gif")
@@ -192,12 +192,13 @@ def _bounded_for_replay(run):
 
 
 def _write_views(run, out: Path, *, figure: bool, replay: bool, animate: str | None,
-                 speed: float = 1.0, fps: float = 20.0, shown: Path | None = None) -> list[str]:
+                 speed: float = 1.0, fps: float = 20.0, shown: Path | None = None,
+                 collision: bool = False) -> list[str]:
     """Figure, replay page and animation of ``run`` into the (fresh) folder ``out``; ``shown``:
     the folder named in the returned lines (where the files will be). Raises OSError on write errors."""
     lines = []
     shown = out if shown is None else shown
-    _write_figure(run, out / "figure.png", figure)
+    _write_figure(run, out / "figure.png", figure, show_collision=collision)
     if replay:
         mod = _optional_viz("replay")
         if mod is not None:
@@ -209,7 +210,8 @@ def _write_views(run, out: Path, *, figure: bool, replay: bool, animate: str | N
     if animate:
         mod = _optional_viz("animation")
         if mod is not None:
-            info = mod.save_animation(run, out / f"animation.{animate}", fps=fps, speed=speed, fmt=animate)
+            info = mod.save_animation(run, out / f"animation.{animate}", fps=fps, speed=speed, fmt=animate,
+                                      show_collision=collision)
             lines.append(f"animation: {_shown(shown / Path(info.path).name)} ({info.frames} frames at "
                          f"{info.fps:g} fps, x{info.speed:g} speed, {info.render_seconds:.1f} s to render)")
     return lines
@@ -244,7 +246,7 @@ def _cmd_run(args) -> int:
             result.save(stage)
             views = _write_views(_saved_views(result, stage), stage, figure=not args.no_figure,
                                  replay=not args.no_replay, animate=args.animation_format if args.animate else None,
-                                 speed=args.speed, fps=args.fps, shown=out)
+                                 speed=args.speed, fps=args.fps, shown=out, collision=args.collision_sphere)
     except (OSError, RunLoadError) as err:
         print(f"{PROG}: error: cannot write results to {shown}: {_one_line(err)}; nothing there was changed",
               file=sys.stderr)
@@ -282,7 +284,7 @@ def _cmd_show(args) -> int:
     try:
         with staged_files(out, "run", replaces=ANIMATION_FILES if animate else ()) as stage:
             views = _write_views(run, stage, figure=not args.no_figure, replay=not args.no_replay, animate=animate,
-                                 speed=args.speed, fps=args.fps, shown=out)
+                                 speed=args.speed, fps=args.fps, shown=out, collision=args.collision_sphere)
     except OSError as err:
         print(f"{PROG}: error: cannot write to {out}: {_one_line(err)}; the files there are unchanged",
               file=sys.stderr)
@@ -305,6 +307,7 @@ def _cmd_animate(args) -> int:
     try:
         with staged_files(out, "run", replaces=ANIMATION_FILES) as stage:   # one animation per run folder
             info = mod.save_animation(run, stage / f"animation.{args.animation_format}", fps=args.fps,
+                                      show_collision=args.collision_sphere,
                                       speed=args.speed, fmt=args.animation_format)
     except OSError as err:
         print(f"{PROG}: error: cannot write to {out}: {_one_line(err)}; the earlier animation (if any) is unchanged",
@@ -625,6 +628,12 @@ def _rerun(db: Path, args) -> int:
 
 # --------------------------------------------------------------------------- parser
 
+def _collision_option(p) -> None:
+    p.add_argument("--collision-sphere", action="store_true",
+                   help="also draw each multirotor's collision sphere (dotted) in figure.png and the animation "
+                        "(the replay page has it in its legend)")
+
+
 def _animation_options(p) -> None:
     p.add_argument("--speed", type=float, default=1.0, metavar="X",
                    help="animation speed-up: 1 = real time (default), 4 = four times faster")
@@ -668,6 +677,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--animate", action="store_true", help="also write animation.mp4 (or .gif, see --animation-format)")
     _animation_format_option(p)
     _animation_options(p)
+    _collision_option(p)
     p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
                    help="override a scenario field, e.g. controller.k_g=5 or vehicles[0].position=[0,0,1] (repeatable)")
     p.set_defaults(func=_cmd_run)
@@ -696,6 +706,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--animate", action="store_true", help="also write the animation (re-rendered anyway if DIR has one)")
     _animation_format_option(p)
     _animation_options(p)
+    _collision_option(p)
     p.set_defaults(func=_cmd_show)
 
     p = sub.add_parser("animate", help="write the animation of a saved run",
@@ -703,6 +714,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("dir", metavar="DIR", help="a run directory written by 'gyroavoid run'")
     _animation_format_option(p)
     _animation_options(p)
+    _collision_option(p)
     p.set_defaults(func=_cmd_animate)
 
     p = sub.add_parser("campaign", help="run a campaign of generated scenes x methods x seeds into a SQLite database",

@@ -88,12 +88,13 @@ def _clock_format(step: float) -> str:
 
 
 def save_animation(run, path, *, fps: float = DEFAULT_FPS, speed: float = 1.0, fmt: str | None = None,
-                   size: tuple[int, int] | None = None) -> AnimationInfo:
+                   size: tuple[int, int] | None = None, show_collision: bool = False) -> AnimationInfo:
     """Render the animation of ``run`` (a SimulationResult or a loaded run) to ``path``.
 
     ``fmt`` is ``"mp4"`` or ``"gif"`` (default: from the suffix, else MP4). ``speed`` is the
     speed-up (1 = real time, 2 = twice as fast). ``size`` (width, height) in pixels, even
-    numbers. The file is written beside its final name and renamed into place.
+    numbers. ``show_collision``: also draw each multirotor's collision sphere (dotted wireframe,
+    as the figure's option). The file is written beside its final name and renamed into place.
     """
     import matplotlib as mpl
 
@@ -117,7 +118,7 @@ def save_animation(run, path, *, fps: float = DEFAULT_FPS, speed: float = 1.0, f
     tmp = path.with_name(path.stem + ".tmp" + path.suffix if path.suffix else path.name + ".tmp")
     try:
         with mpl.rc_context(_RC):
-            scene = _AnimatedScene(run, (w, h), speed, 1.0 / fps)
+            scene = _AnimatedScene(run, (w, h), speed, 1.0 / fps, show_collision=show_collision)
             if fmt == "mp4":
                 _write_mp4(tmp, scene, times, fps, (w, h))
             else:
@@ -126,6 +127,11 @@ def save_animation(run, path, *, fps: float = DEFAULT_FPS, speed: float = 1.0, f
     finally:
         tmp.unlink(missing_ok=True)
     return AnimationInfo(path, fmt, len(times), float(fps), float(speed), (w, h), time.perf_counter() - start)
+
+
+def _finite(R) -> np.ndarray:
+    R = np.asarray(R, dtype=float)
+    return R if np.all(np.isfinite(R)) else np.eye(3)
 
 
 def _write_mp4(tmp: Path, scene, times, fps, size):
@@ -163,7 +169,8 @@ def _write_gif(tmp: Path, scene, times, fps):
 class _AnimatedScene:
     """One figure, drawn once; :meth:`frame` updates the moving artists and returns RGB pixels."""
 
-    def __init__(self, run, size, speed, frame_step):
+    def __init__(self, run, size, speed, frame_step, show_collision=False):
+        self.show_collision = bool(show_collision)
         sc = _scene(run)
         self.sc = sc
         self.vehicles = list(sc.vehicles)
@@ -350,6 +357,21 @@ class _AnimatedScene:
             ax.add_collection3d(self.detect, autolim=False)
         self.cursor = self.ax2.axvline(float(self.t[0]), color="#d62728", lw=1.0, animated=True)
 
+        # the collision spheres (optional): each multirotor's shape about its position
+        self.coll = None
+        self.coll_local = []            # (vehicle, (S, 2, 3) wireframe about the origin)
+        if self.show_collision:
+            for i, v in enumerate(self.vehicles):
+                c = vehicle_glyph(v).collision
+                if c is not None:   # in the body frame, about the vehicle's origin
+                    self.coll_local.append((i, shape_mesh(c, np.zeros(3), np.eye(3), resolution=16).wire_segments()))
+            if self.coll_local:
+                self.coll = Line3DCollection(np.concatenate([w for _, w in self.coll_local]),
+                                             colors=[to_rgba("#7048e8", 0.55)], linewidths=0.6,
+                                             linestyles=(0, (1.5, 1.5)), zorder=3.6, animated=True,
+                                             gid="collision-shape")
+                ax.add_collection3d(self.coll, autolim=False)
+
     def frame(self, tk: float) -> np.ndarray:
         """RGBA pixels (H, W, 4) uint8 of the scene at simulated time tk (a view of the canvas)."""
         t = self.t
@@ -402,6 +424,12 @@ class _AnimatedScene:
             self.triad.set_segments(segs)
             self.triad.do_3d_projection()
             self.triad.draw(renderer)
+
+        if self.coll is not None:
+            self.coll.set_segments(np.concatenate([w @ _finite(self.rot[k, i]).T + self.pos[k, i]
+                                                   for i, w in self.coll_local]))
+            self.coll.do_3d_projection()
+            self.coll.draw(renderer)
 
         self.cursor.set_xdata([tk, tk])
         self.ax2.draw_artist(self.cursor)
