@@ -3,7 +3,8 @@
 Checks: no console errors or page errors, no network request besides the file itself,
 the expected obstacle and vehicle traces, the slider (dragged with the mouse and driven
 through Plotly.animate) moves the vehicles, the axis titles as written and inside the page,
-the whole scene in view at load (a wide scene too), the legend clear of the 3-D scene and of
+the whole scene in view at load (a wide scene and the built-in quadrotor-popup too), every
+caption inside the page, the legend clear of the 3-D scene and of
 the plots, the body axes following the recorded attitude, and screenshots (kept in
 tests/output/, git-ignored) that are not blank.
 
@@ -83,6 +84,17 @@ def wide_file(tmp_path_factory):
     return save_replay(_wide_run(), d / "replay.html")
 
 
+@pytest.fixture(scope="module")
+def popup_file(tmp_path_factory):
+    """A built-in scenario's page as `gyroavoid run` writes it: quadrotor-popup, where 0.2 cut the
+    y title ("y [r") and let the legend cover the z ticks."""
+    from gyroavoid.scenarios import load_builtin
+    from gyroavoid.simulation import simulate
+
+    d = tmp_path_factory.mktemp("popup")
+    return save_replay(simulate(load_builtin("quadrotor-popup")), d / "replay.html")
+
+
 def _payload(path: Path) -> dict:
     blob = re.search(r'id="run-gz">([^<]*)<', path.read_text()).group(1)
     return json.loads(gzip.decompress(base64.b64decode(blob)))
@@ -123,9 +135,9 @@ def page(browser, replay_file):
     ctx.close()
 
 
-@pytest.fixture(params=["synthetic", "wide"])
-def any_page(request, browser, replay_file, wide_file):
-    ctx, pg = _open(browser, replay_file if request.param == "synthetic" else wide_file)
+@pytest.fixture(params=["synthetic", "wide", "quadrotor-popup"])
+def any_page(request, browser, replay_file, wide_file, popup_file):
+    ctx, pg = _open(browser, {"synthetic": replay_file, "wide": wide_file, "quadrotor-popup": popup_file}[request.param])
     pg.scene_name = request.param
     yield pg
     ctx.close()
@@ -279,6 +291,8 @@ def test_axis_titles_read_as_written_and_are_inside_the_page(any_page):
         assert got == text, (sel, got)
         assert _inside(_rect(pg, sel), view), (sel, _rect(pg, sel))      # not cut at the page's edge
     assert any("detection range" in t for t in found)                    # the dashed line is labelled
+    for t, r in texts:                                                   # no caption cut at the page's edge
+        assert _inside(r, view), (t, r)
 
 
 def test_whole_scene_in_view_at_load(any_page):

@@ -461,7 +461,8 @@ def _replay_spec(run, *, max_frames: int, speed: float) -> dict:
         "annotations": [
             {"xref": "paper", "yref": "paper", "x": 0.72, "y": 0.955, "xanchor": "left", "yanchor": "bottom",
              "text": "distance to the nearest " + ("obstacle or vehicle" if N > 1 else "obstacle")
-                     + " (dashed: detection range" + ("; no line: nothing within range)" if gaps else ")"),
+                     + (" (dashed: detection range;<br>no line: nothing within range)" if gaps
+                        else " (dashed: detection range)"),
              "showarrow": False, "font": {"size": 11, "color": "#555"},
              "name": "clearance-caption"},
             {"xref": "paper", "yref": "paper", "x": 0.72, "y": 0.585, "xanchor": "left", "yanchor": "bottom",
