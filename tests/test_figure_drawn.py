@@ -212,3 +212,25 @@ def test_collision_sphere_flag_on_run_show_and_animate():
     for argv in (["run", "paper-quadrotor"], ["show", "d"], ["animate", "d"]):
         assert p.parse_args(argv + ["--collision-sphere"]).collision_sphere is True
         assert p.parse_args(argv).collision_sphere is False
+
+
+def test_animation_frames_draw_the_vehicle_at_the_recorded_pose():
+    """Each animation frame draws the body axes along R e_j from the recorded position of the
+    frame's sample, and the vehicle's triangles are its glyph moved by that pose."""
+    from gyroavoid.visualization.animation import _AnimatedScene
+
+    pos, rot = _spinning(401)
+    r = _run(QuadrotorParams(), pos, rot)
+    scene = _AnimatedScene(r, (320, 240), 1.0, 0.05)
+    for k in (0, 137, 400):
+        scene.frame(float(r.t[k]))
+        segs = np.asarray(scene.triad._segments3d)
+        L = scene.triad_len[0]
+        for j in range(3):
+            np.testing.assert_allclose(segs[j, 0], pos[k], atol=1e-12)
+            np.testing.assert_allclose((segs[j, 1] - segs[j, 0]) / L, rot[k][:, j], atol=1e-12)
+        drawn = np.asarray(scene.bodies._faces).reshape(-1, 3)      # the front faces drawn this frame (mpl 3.11 attribute)
+        expect = (scene.local[0] @ rot[k].T + pos[k]).reshape(-1, 3)  # the glyph at the recorded pose
+        assert len(drawn) > 0
+        dmin = np.linalg.norm(drawn[:, None, :] - expect[None, :, :], axis=2).min(axis=1)
+        assert dmin.max() < 1e-9
