@@ -234,3 +234,27 @@ def test_animation_frames_draw_the_vehicle_at_the_recorded_pose():
         assert len(drawn) > 0
         dmin = np.linalg.norm(drawn[:, None, :] - expect[None, :, :], axis=2).min(axis=1)
         assert dmin.max() < 1e-9
+
+
+def test_animation_trails_behind_an_obstacle_are_dashed():
+    """The animation's trails are depth-honest as the figure's paths: the part of a path behind a
+    sphere (from the camera) is a dashed, fainter run; a path in front has none."""
+    from gyroavoid.visualization.animation import _AnimatedScene
+
+    r, pos, u = _path_past_sphere(behind=True)
+    scene = _AnimatedScene(r, (320, 240), 1.0, 0.05)
+    scene.frame(float(r.t[-1]))
+    hidden = [(a0, a1, line) for (_, a0, a1, line) in scene.trail_runs if line.get_gid() == "trail-hidden"]
+    assert len(hidden) == 1
+    a0, a1, line = hidden[0]
+    x, y, z = line.get_data_3d()
+    off = np.abs(np.stack([x, y, z], axis=1) @ u)
+    assert off.min() < 0.05 and off.max() < 1.1          # the part the unit sphere covers, and nothing else
+    assert line.get_linestyle() != "-" and line.get_alpha() < 1.0
+    for (_, b0, b1, ln) in scene.trail_runs:
+        if ln.get_gid() == "trail":
+            px, py, pz = ln.get_data_3d()
+            assert np.abs(np.stack([px, py, pz], axis=1) @ u).min() > 0.85
+    r, pos, u = _path_past_sphere(behind=False)
+    scene = _AnimatedScene(r, (320, 240), 1.0, 0.05)
+    assert all(ln.get_gid() == "trail" for (_, _, _, ln) in scene.trail_runs)

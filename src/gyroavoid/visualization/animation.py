@@ -14,11 +14,14 @@ shown and the video lasts ``duration / speed`` seconds (plus one frame).
 
 Vehicles are drawn from their geometry (:mod:`~gyroavoid.visualization.glyphs`: a multirotor
 as hub, arms and rotors, other vehicles as their bodies) with their body axes in every frame.
-Moving shapes are drawn above the static obstacles, not depth-sorted against them (the run
-figure dashes what an obstacle hides).
+Moving shapes are drawn above the static obstacles, not depth-sorted against them; the
+trails are depth-honest as in the run figure: a stretch of path that an obstacle present from
+the start hides from the viewer is drawn dashed and fainter (pop-up obstacles are not used as
+occluders, since a trail drawn before one appears would be marked hidden).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import time
@@ -42,10 +45,12 @@ from .figure import (
     _add_surfaces,
     _equal_axes,
     _eye,
+    _occluders,
     _outline,
     _sample_index,
     _scene,
     _shade,
+    hidden_points,
     vehicle_colors,
 )
 from .glyphs import AXIS_COLORS, part_rgba, vehicle_glyph
@@ -324,21 +329,31 @@ class _AnimatedScene:
         idx = self.trail_idx
         lw = 1.8 if N == 1 else 1.3 if N <= 8 else 0.7
         self.trail_runs = []        # (vehicle, first, last) indices into trail_idx, Line3D
+        occ = _occluders(dataclasses.replace(self.sc, obstacles=tuple(
+            o for o in self.sc.obstacles if (getattr(o, "appears_at", None) or 0.0) <= float(self.t[0]))))
+        self.trail_hidden = []
         for i in range(N):
             act = self.active[idx, i]
             if len(idx) > 1:        # a segment is 'active' when any sample in its window is
                 act = np.logical_or.reduceat(self.active[:, i], idx)
-            cuts = np.nonzero(np.diff(act.astype(np.int8)))[0] + 1
+            hid = hidden_points(self.pos[idx, i], occ)          # behind an obstacle, seen from the camera
+            self.trail_hidden.append(hid)
+            hseg = hid | np.concatenate([hid[1:], hid[-1:]])    # the segment from sample a to a + 1
+            key = act.astype(np.int8) * 2 + hseg.astype(np.int8)
+            cuts = np.nonzero(np.diff(key))[0] + 1
             starts = np.concatenate([[0], cuts])
             ends = np.concatenate([cuts, [len(idx) - 1]])
             for a0, a1 in zip(starts, ends):
                 on = bool(act[a0])
+                behind = bool(hseg[a0])
                 if N == 1:
                     color, width = (ACTIVE if on else INACTIVE), lw
                 else:
                     color, width = self.colors[i], lw * (2.2 if on else 1.0)
                 (line,) = ax.plot([], [], [], color=color, lw=width, solid_capstyle="round", zorder=2,
-                                  animated=True)
+                                  animated=True, alpha=0.55 if behind else 1.0,
+                                  linestyle=(0, (3.0, 2.0)) if behind else "-",
+                                  gid="trail-hidden" if behind else "trail")
                 self.trail_runs.append((i, int(a0), int(a1), line))
 
         # body axes (x red, y green, z blue): the attitude is visible in every frame
