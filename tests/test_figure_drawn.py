@@ -177,6 +177,25 @@ def test_legends_never_cover_an_axes_and_every_panel_is_explained(n_vehicles):
         assert lb.x0 >= 0 and lb.y0 >= 0 and lb.x1 <= fig.bbox.width and lb.y1 <= fig.bbox.height
     for ax in fig.axes[1:]:
         assert len(ax.get_title(loc="left")) > 8, ax.get_ylabel()
+        tb = ax._left_title.get_window_extent(renderer)           # the caption is not cut by the page
+        assert tb.x0 >= 0 and tb.x1 <= fig.bbox.width, ax.get_title(loc="left")
+
+
+def test_the_fleet_figure_explains_its_clearance_gaps_inside_the_page():
+    """paper-fleet: the clearance curves start only when something is within the detection range;
+    the caption says so, and fits the page (a longer wording ran off it)."""
+    from gyroavoid.scenarios import load_builtin
+    from gyroavoid.simulation import simulate
+
+    r = simulate(load_builtin("paper-fleet"))
+    assert np.isinf(np.asarray(r.clearance)[0]).any()             # gaps: nothing in range at the start
+    fig = run_figure(r)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    (ax,) = [a for a in fig.axes if a.get_title(loc="left").startswith("clearance")]
+    assert "within detection range" in ax.get_title(loc="left")
+    tb = ax._left_title.get_window_extent(renderer)
+    assert tb.x0 >= 0 and tb.x1 <= fig.bbox.width
 
 
 def test_collision_sphere_option_draws_the_shape_about_each_drawn_instant_in_figure_and_animation():

@@ -787,8 +787,8 @@ def _draw_series(axes, panels, result, colors, active):
     if any(o.appears_at > 0 for o in sc.obstacles):
         ax.plot([], [], color="#5e5180", lw=0.8, ls=":", label="obstacle appears")
     what = "obstacle or vehicle" if fleet else "obstacle"
-    explain(ax, f"clearance to the nearest {what} (< 0: contact)"
-            + ("; gaps: none within range" if gaps else ""))
+    # where nothing is within the detection range the clearance is not measured (no line)
+    explain(ax, f"clearance to the nearest {what}" + (" within detection range" if gaps else "") + " (< 0: contact)")
     ax.set_ylabel("clearance\n[m]")
 
     # --- position error
