@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -63,36 +63,23 @@ __all__ = ["MODEL_SETTINGS", "GENERATORS", "GeneratedScene", "generate", "genera
 
 
 @dataclass(frozen=True)
-class ModelSettings:
+class ModelSettings(SceneScale):
     """Per-model corridor and run settings (SI units): the model's :class:`SceneScale`
-    (vehicles/model.py, where each model states its own and why) with its parameter set and
-    environment."""
+    (vehicles/model.py, where each model states its own and why) with its parameter set."""
 
-    params: type[SatelliteParams] | type[QuadrotorParams]   # the model's parameter set (vehicles.MODELS)
-    environment: Callable[[], Environment]
-    dt: float                  # controller period, s
-    duration: float            # s
-    length: float              # corridor length along x (start to goal), m
-    width: float               # corridor width along y, m
-    height: float              # corridor height along z, m
-    z_center: float            # m
-    tolerance: float           # goal tolerance, m
-    attitude_goal: bool        # the goal includes an attitude (identity)
-    radius: tuple[float, float]  # default obstacle size range (radius / half size), m
-    ref_speed: float           # peak speed of the pop-up scenes' reference, m/s
+    params: type[SatelliteParams] | type[QuadrotorParams] = SatelliteParams   # the model's parameter set
+
+    def environment(self) -> Environment:
+        """The scenes' external forces: gravity, or the orbital f_ext, or none."""
+        g = self.gravity
+        return Environment(gravity=np.array(g, float) if any(g) else None,
+                           orbit_rate=self.orbit_rate if self.orbit_rate > 0.0 else None)
 
     @classmethod
     def of(cls, params: type[SatelliteParams] | type[QuadrotorParams]) -> ModelSettings:
         """The settings of a registered model, from its ``scene_scale``."""
         sc: SceneScale = params.scene_scale
-        g = sc.gravity
-
-        def environment() -> Environment:
-            return Environment(gravity=np.array(g, float) if any(g) else None,
-                               orbit_rate=sc.orbit_rate if sc.orbit_rate > 0.0 else None)
-
-        return cls(params, environment, sc.dt, sc.duration, sc.length, sc.width, sc.height, sc.z_center,
-                   sc.tolerance, sc.attitude_goal, sc.radius, sc.ref_speed)
+        return cls(**{f.name: getattr(sc, f.name) for f in fields(SceneScale)}, params=params)
 
 
 class _ModelSettingsView(Mapping[str, ModelSettings]):
