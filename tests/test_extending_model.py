@@ -118,6 +118,21 @@ def test_the_generators_and_campaigns_know_the_registered_model(tug_registered):
     assert spec.model == "tug"
 
 
+def test_a_campaign_of_a_registered_model_runs_in_this_process_and_refuses_workers(tug_registered, tmp_path):
+    """Worker processes import gyroavoid afresh and would store every run as an error: refused with
+    a one-line reason; in this process the campaign runs."""
+    from gyroavoid.campaign import read_rows, run_campaign
+    from gyroavoid.campaign.spec import loads_campaign
+
+    spec = loads_campaign('name = "t"\nmodel = "tug"\nmethods = ["gyroscopic"]\nseeds = 1\n'
+                          '[[scenes]]\nkind = "sphere-field"\ncount = 3\n')
+    with pytest.raises(ValueError, match="registered in this process only"):
+        run_campaign(spec, tmp_path / "w.sqlite", workers=2, progress=False)
+    run_campaign(spec, tmp_path / "c.sqlite", workers=1, progress=False)
+    (row,) = read_rows(tmp_path / "c.sqlite")
+    assert row["model"] == "tug" and row["status"] == "success" and not row["collided"]
+
+
 def test_registration_checks_what_the_model_declares():
     @dataclass(frozen=True)
     class NoScale:

@@ -411,3 +411,17 @@ def test_a_reference_does_not_fly_the_vehicle_into_a_popup():
     assert not m["collided"] and m["min_clearance_m"] > 0.3
     assert float(np.linalg.norm(np.asarray(r.velocity)[:, 0], axis=1).max()) < 1.1
     assert m["time_to_goal_s"] is not None and m["time_to_goal_s"] < 25.0
+
+
+def test_approach_free_velocity_with_two_obstacles_leaves_no_approach_to_either():
+    """Two obstacles either side of a gap (normals 120° apart), both well within range: a single
+    pass of removals gave back 0.375 m/s towards the first; the projections leave none."""
+    n = np.array([[0.5, math.sqrt(3) / 2, 0.0], [0.5, -math.sqrt(3) / 2, 0.0]])
+    out = np.asarray(approach_free_velocity(np.array([1.0, 0.0, 0.0]), n, np.array([0.1, 0.1]),
+                                            np.array([True, True]), 2, 1.0, 0.5))
+    assert float(n[0] @ out) <= 1e-9 and float(n[1] @ out) <= 1e-9
+    np.testing.assert_allclose(out, 0.0, atol=1e-9)          # the gap's cone admits no forward motion here
+    # one obstacle out of range: only the other constrains
+    out = np.asarray(approach_free_velocity(np.array([1.0, 0.0, 0.0]), n, np.array([0.1, 5.0]),
+                                            np.array([True, True]), 2, 1.0, 0.5))
+    np.testing.assert_allclose(out, [0.75, -math.sqrt(3) / 4, 0.0], atol=1e-12)   # towards the far one: allowed

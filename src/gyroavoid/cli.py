@@ -576,7 +576,7 @@ def _cmd_report(args) -> int:
     out = _output_target(args.out if args.out is not None else db.with_name(db.stem + "-report"), "report")
     try:
         with staged_folder(out, "report", {"database": str(db)}) as stage:
-            md, files = write_report(db, stage, final_dir=out)
+            md, files = write_report(Path(db).resolve(), stage, final_dir=out)   # commands work from anywhere
     except sqlite3.DatabaseError as err:
         raise UsageError(f"{db}: cannot read the database ({_one_line(err)})") from None
     except OSError as err:

@@ -122,8 +122,16 @@ def run_campaign(spec: CampaignSpec, db_path: str | os.PathLike, workers: int = 
     """Run every run of ``spec`` that ``db_path`` does not hold yet; one row per run.
 
     Returns a summary; raises KeyboardInterrupt (after closing the database cleanly) when
-    interrupted, RuntimeError when a worker runs another gyroavoid version.
+    interrupted, RuntimeError when a worker runs another gyroavoid version, ValueError when
+    ``spec.model`` was registered in this process (``register_model``) and the runs would go to
+    other processes, which import gyroavoid afresh and do not know it.
     """
+    from ..vehicles import builtin_model_names
+
+    if (workers > 1 or scheduler) and spec.model not in builtin_model_names():
+        raise ValueError(f"model {spec.model!r} is registered in this process only (register_model); worker "
+                         "processes import gyroavoid afresh and would not know it: run it with workers = 1, or "
+                         "register it where gyroavoid is imported (e.g. in a module the workers import)")
     t0 = time.perf_counter()
     conn = open_db(db_path)
     owner = new_owner()

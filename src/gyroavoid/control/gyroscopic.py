@@ -211,32 +211,50 @@ def _admissible(vd, f_gyro, weight, rule):
     return (vd[0], vd[1], vd[2])
 
 
+APPROACH_PASSES = 16   # projection passes of approach_free_velocity over several obstacles
+
+
 @jit(inline="always")
 def approach_free_velocity(vd, normals, dists, visible, count, detection_range, distance_band):
     """ẋ_d without its parts towards the static obstacles in range (safe profile, references). 3-tuple, m/s.
 
-    For each visible obstacle k (unit normal n_k, vehicle → obstacle, distance d_k):
-    ẋ_d ← ẋ_d − ω_k max(0, n_kᵀẋ_d) n_k, ω_k the distance factor S((R − d_k)/(b R)) of the
-    activation (independent of the heading, so it holds at rest). Why: condition (12) only
-    constrains ẋ_d against Γẋ, which vanishes with the speed; a vehicle stopped in front of an
-    obstacle was told by the reference to fly into it at the reference's speed, on top of the
-    bounded goal pull, and reached 1.5 m/s from 0.3 m (a pop-up scene of the 10,000-scene
+    For each visible obstacle k in range (unit normal n_k, vehicle → obstacle, distance d_k,
+    ω_k = S((R − d_k)/(b R)) > 0, the activation's distance factor, independent of the heading
+    so that it holds at rest) the result x obeys n_kᵀx ≤ (1 − ω_k) max(0, n_kᵀẋ_d): well within
+    range nothing of it points towards obstacle k. x is the projection of ẋ_d onto each of
+    these half-spaces in turn, repeated until every bound holds (to 1e-12 relative) or
+    APPROACH_PASSES passes: with one obstacle the first pass is exact, ẋ_d − ω max(0, nᵀẋ_d) n;
+    with several the cyclic projections converge because every half-space contains 0 (a single
+    pass could put back an approach towards an obstacle already treated). Why: condition (12)
+    only constrains ẋ_d against Γẋ, which vanishes with the speed; a vehicle stopped in front
+    of an obstacle was told by the reference to fly into it at the reference's speed, on top of
+    the bounded goal pull, and reached 1.5 m/s from 0.3 m (a pop-up scene of the 10,000-scene
     campaign, −4.7 cm). With the approach parts removed the speed towards an obstacle in range
-    comes only from the bounded goal terms, as for a fixed goal (docs/paper-notes.md,
-    "Reference tracking"). Apply before :func:`admissible_desired_velocity`.
+    comes from the bounded goal terms (docs/paper-notes.md, "Reference tracking", which also
+    says what is not guarded). Apply before :func:`admissible_desired_velocity`. C⁰ where the
+    reference is tangent to an obstacle (the max).
     """
     x0, x1, x2 = vd[0], vd[1], vd[2]
-    for k in range(count):
-        if not visible[k]:
-            continue
-        n = normals[k]
-        a = n[0] * x0 + n[1] * x1 + n[2] * x2
-        if a <= 0.0:
-            continue
-        om = distance_weight(dists[k], detection_range, distance_band) * a
-        x0 -= om * n[0]
-        x1 -= om * n[1]
-        x2 -= om * n[2]
+    scale = 1e-12 * (1.0 + abs(vd[0]) + abs(vd[1]) + abs(vd[2]))
+    for _ in range(APPROACH_PASSES):
+        worst = 0.0
+        for k in range(count):
+            if not visible[k]:
+                continue
+            om = distance_weight(dists[k], detection_range, distance_band)
+            if om <= 0.0:
+                continue
+            n = normals[k]
+            c = (1.0 - om) * max(0.0, n[0] * vd[0] + n[1] * vd[1] + n[2] * vd[2])
+            e = n[0] * x0 + n[1] * x1 + n[2] * x2 - c
+            if e > 0.0:
+                x0 -= e * n[0]
+                x1 -= e * n[1]
+                x2 -= e * n[2]
+                if e > worst:
+                    worst = e
+        if worst <= scale:
+            break
     return (x0, x1, x2)
 
 

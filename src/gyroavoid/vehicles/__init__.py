@@ -15,7 +15,7 @@ _BUILTIN_MODELS = tuple(MODELS)
 
 __all__ = ["SatelliteParams", "QuadrotorParams", "satellite_allocation_matrix", "MODELS", "PRESETS", "preset",
            "from_rotorpy", "ring_layout", "x_layout", "VehicleModel", "ThrusterModel", "RotorModel", "VehicleParams",
-           "SceneScale", "register_model", "unregister_model"]
+           "SceneScale", "register_model", "unregister_model", "builtin_model_names"]
 
 
 def register_model(cls: Any) -> Any:
@@ -43,6 +43,11 @@ def register_model(cls: Any) -> Any:
         raise ValueError(f"register_model: the model name {name!r} is taken by {MODELS[name].__name__}")
     MODELS[name] = cls
     return cls
+
+
+def builtin_model_names() -> tuple[str, ...]:
+    """The models registered by gyroavoid itself (every process that imports it knows them)."""
+    return _BUILTIN_MODELS
 
 
 def unregister_model(name: str) -> None:
