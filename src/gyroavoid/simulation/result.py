@@ -61,7 +61,8 @@ class SimulationResult(RichDisplay):
         drawing the run again needs, see :mod:`gyroavoid.simulation.scene_io`) into ``out_dir``."""
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        n_act = np.array([_n_controls(v) for v in self.scenario.vehicles], dtype=np.int64)
+        from .scene_io import _control_info  # one place says how many controls a model has
+        n_act = np.array([_control_info(v.params)["n_controls"] for v in self.scenario.vehicles], dtype=np.int64)
         C = int(n_act.max()) if n_act.size else 0
         fd, tmp = private_file(out, ".trajectory-")  # O_EXCL: never a planted link
         with os.fdopen(fd, "wb") as fh:
@@ -81,11 +82,6 @@ class SimulationResult(RichDisplay):
         from .scene_io import write_scene
         write_scene(self.scenario, out)
         return out
-
-
-def _n_controls(spec) -> int:
-    p = spec.params
-    return p.allocation_matrix().shape[1] if p.fully_actuated else int(p.n_rotors)
 
 
 def _jsonable(x):

@@ -45,6 +45,7 @@ from .figure import (
     _add_surfaces,
     _equal_axes,
     _eye,
+    _finite_rot,
     _occluders,
     _outline,
     _sample_index,
@@ -132,11 +133,6 @@ def save_animation(run, path, *, fps: float = DEFAULT_FPS, speed: float = 1.0, f
     finally:
         tmp.unlink(missing_ok=True)
     return AnimationInfo(path, fmt, len(times), float(fps), float(speed), (w, h), time.perf_counter() - start)
-
-
-def _finite(R) -> np.ndarray:
-    R = np.asarray(R, dtype=float)
-    return R if np.all(np.isfinite(R)) else np.eye(3)
 
 
 def _write_mp4(tmp: Path, scene, times, fps, size):
@@ -331,13 +327,11 @@ class _AnimatedScene:
         self.trail_runs = []        # (vehicle, first, last) indices into trail_idx, Line3D
         occ = _occluders(dataclasses.replace(self.sc, obstacles=tuple(
             o for o in self.sc.obstacles if (getattr(o, "appears_at", None) or 0.0) <= float(self.t[0]))))
-        self.trail_hidden = []
         for i in range(N):
             act = self.active[idx, i]
             if len(idx) > 1:        # a segment is 'active' when any sample in its window is
                 act = np.logical_or.reduceat(self.active[:, i], idx)
             hid = hidden_points(self.pos[idx, i], occ)          # behind an obstacle, seen from the camera
-            self.trail_hidden.append(hid)
             hseg = hid | np.concatenate([hid[1:], hid[-1:]])    # the segment from sample a to a + 1
             key = act.astype(np.int8) * 2 + hseg.astype(np.int8)
             cuts = np.nonzero(np.diff(key))[0] + 1
@@ -441,7 +435,7 @@ class _AnimatedScene:
             self.triad.draw(renderer)
 
         if self.coll is not None:
-            self.coll.set_segments(np.concatenate([w @ _finite(self.rot[k, i]).T + self.pos[k, i]
+            self.coll.set_segments(np.concatenate([w @ _finite_rot(self.rot[k, i]).T + self.pos[k, i]
                                                    for i, w in self.coll_local]))
             self.coll.do_3d_projection()
             self.coll.draw(renderer)
