@@ -114,6 +114,47 @@ def test_one_step_is_simulate_with_the_commanded_line_reference():
     np.testing.assert_allclose(w.vel[0], res.velocity[-1, 0], atol=1e-9)
 
 
+#: a Crazyflie (vehicles/multirotors.py: RotorPy's parameters, 72 ms motors) with RotorPy's crazyflie drag
+_LAGGED = {"preset": "crazyflie", "drag_coefficients": [0.5e-2, 0.5e-2, 1e-2], "rotor_drag": 1.19e-4,
+           "induced_inflow": 2.32e-4, "translational_lift": 3.39e-3}
+
+
+def _line_step(vehicle_params, P=150, substeps=1):
+    """(environment after one step of P periods, ``simulate`` of the same scene with the commanded line)."""
+    env = ga.QuadrotorAvoidEnv(periods_per_step=P, scene_pool=1, safety_layer=True, substeps=substeps,
+                               vehicle_params=vehicle_params)
+    _, info = env.reset(seed=0)
+    a = np.array([0.6, -0.3, 0.1], np.float32)
+    env.step(a)
+    sc = env.unwrapped._worlds.pool.scenario(int(info["scene_seed"])).scenario
+    v0 = sc.vehicles[0]
+    veh = type(v0)(name=v0.name, params=v0.params, goal=v0.goal, position=v0.position, velocity=v0.velocity,
+                   attitude=v0.attitude, controller=v0.controller, shape=v0.shape,
+                   reference=Reference(kind="line", start=v0.position, velocity=env.task.speed_limit * a.astype(float),
+                                       lookahead=0.0))
+    sc2 = type(sc)(name="line", vehicles=[veh], obstacles=sc.obstacles, duration=P * env.task.dt, dt=sc.dt,
+                   substeps=substeps, environment=sc.environment)
+    return env, simulate(sc2)
+
+
+@pytest.mark.parametrize("substeps", [1, 4])
+def test_a_step_flies_the_motor_lag_and_the_drag_as_simulate_does(substeps):
+    """A multirotor with motor lag and aerodynamics (the Crazyflie preset, 72 ms motors, RotorPy's
+    drag) in the environment: one step of 150 periods is ``simulate``'s flight of the same scene
+    and commanded line to 1e-9 — the plant is the simulator's (kernel.integrate_period), motors
+    and drag included — and differs by more than a centimetre from the same vehicle with instant
+    motors and no drag (so the test would see a step that left them out)."""
+    env, res = _line_step(_LAGGED, substeps=substeps)
+    w = env.unwrapped._worlds
+    assert w.veh[0]["motor_tau"] == pytest.approx(0.072) and w.veh[0]["aero"] == 1
+    np.testing.assert_allclose(w.pos[0], res.position[-1, 0], atol=1e-9)
+    np.testing.assert_allclose(w.vel[0], res.velocity[-1, 0], atol=1e-9)
+    np.testing.assert_allclose(w.rot[0], res.rotation[-1, 0], atol=1e-9)
+    instant = {k: v for k, v in _LAGGED.items() if k == "preset"} | {"motor_time_constant": 0.0}
+    env2, _ = _line_step(instant, substeps=substeps)
+    assert np.linalg.norm(env2.unwrapped._worlds.pos[0] - w.pos[0]) > 0.01
+
+
 def test_velocity_command_is_tracked_in_free_flight():
     """Held for 4 s with no obstacle within the detection range, a 0.5 m/s command along y is the
     quadrotor's velocity within 2 cm/s, and the altitude is held within 5 cm."""
@@ -179,6 +220,23 @@ def test_quadrotor_safety_layer_removes_every_collision(policy):
         assert on["success"] >= 0.9 * on["episodes"]
 
 
+@pytest.mark.parametrize("preset", ["crazyflie", "quad-2kg"])
+def test_other_multirotors_fly_the_task_with_their_own_gains(preset):
+    """``vehicle_params={"preset": ...}``: a 30 g Crazyflie (72 ms motors) or a 2 kg quadrotor in
+    the quadrotor task flies with its own gains (controller.profile "safe", chosen because a
+    vehicle was given): flying straight at the goal it collides in nearly every scene without
+    the layer, in none with it, and reaches the goal in most (measured 86 % / 73 % of 512)."""
+    env = ga.QuadrotorAvoidVectorEnv(num_envs=128, scene_pool=128, vehicle_params={"preset": preset})
+    assert env.task.controller["profile"] == "safe"
+    off = _episodes(env, "goal", 256, seed=0)
+    env.set_safety_layer(True)
+    on = _episodes(env, "goal", 256, seed=0)
+    assert off["collision"] > 0.95 * off["episodes"]
+    assert on["collision"] == 0 and on["success"] > 0.6 * on["episodes"]
+    paper = ga.QuadrotorAvoidEnv(vehicle_params={"preset": preset}, controller={"profile": "paper"})
+    assert paper.task.controller["profile"] == "paper"   # a profile given is kept
+
+
 def test_satellite_safety_layer_removes_the_go_to_goal_collisions():
     kw = dict(num_envs=128, scene_pool=128)
     off = _episodes(ga.SatelliteAvoidVectorEnv(**kw, safety_layer=False), "goal", 128, 3)
@@ -208,7 +266,9 @@ def test_safety_wrapper_reports_interventions_per_episode():
 @pytest.mark.parametrize("kwargs, name", [
     (dict(num_envs=0), "num_envs"), (dict(speed_limit=-1.0), "speed_limit"), (dict(bogus=1), "bogus"),
     (dict(scene_pool=0), "scene_pool"), (dict(periods_per_step=0), "periods_per_step"),
-    (dict(render_mode="human"), "render_mode"),
+    (dict(render_mode="human"), "render_mode"), (dict(vehicle_params={"mass": -1.0}), "vehicle_params.mass"),
+    (dict(vehicle_params={"preset": "crazyfly"}), "vehicle_params.preset"), (dict(vehicle_params=3), "vehicle_params"),
+    (dict(scene_params={"vehicle_params": {}}), "scene_params.vehicle_params"),
 ])
 def test_bad_settings_name_the_argument(kwargs, name):
     with pytest.raises(ValueError, match=f"^{name}: "):

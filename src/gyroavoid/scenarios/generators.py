@@ -1,7 +1,8 @@
 """Seeded random scenes: sphere fields, cylinder forests, boxes, mixed convex shapes, pop-up
-obstacles on a reference path, "trap" scenes where potential fields have a local minimum, and
+obstacles on a reference path, "trap" scenes where potential fields have a local minimum,
 "approach" scenes: one vehicle already moving towards one obstacle (randomised approaches, for
-the control-bounds and sensing campaigns).
+the control-bounds and sensing campaigns), and "mesh-trap" scenes: a concave U or arch from a
+triangle mesh (scenarios/mesh_traps.py).
 
 >>> from gyroavoid.scenarios.generators import generate
 >>> scene = generate("sphere-field", seed=3, model="quadrotor", count=10)
@@ -135,12 +136,16 @@ def _yaw(rng: np.random.Generator) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def _distance(a: Shape, pa: Pose, b: Shape, pb: Pose) -> float:
-    """Signed distance; bounding spheres first, coal only when they are close."""
-    gap = float(np.linalg.norm(pa.position - pb.position)) - a.bounding_radius - b.bounding_radius
-    if gap > 0.0:
-        return gap if gap > 1.0 else _exact(a, pa, b, pb)
-    return _exact(a, pa, b, pb)
+def _closer_than(a: Shape, pa: Pose, b: Shape, pb: Pose, need: float) -> bool:
+    """Whether the signed distance of the posed shapes is below ``need`` (m). The gap of their
+    bounding spheres is a lower bound of it: a gap ≥ ``need`` says no without coal, and a gap
+    over 1 m is taken for the distance (coal is called only when the spheres cannot decide)."""
+    x, y = pa.position, pb.position
+    dx, dy, dz = float(x[0] - y[0]), float(x[1] - y[1]), float(x[2] - y[2])
+    gap = math.sqrt(dx * dx + dy * dy + dz * dz) - a.bounding_radius - b.bounding_radius
+    if gap > 1.0 or (gap > 0.0 and gap >= need):
+        return gap < need
+    return _exact(a, pa, b, pb) < need
 
 
 def _exact(a, pa, b, pb) -> float:
@@ -207,6 +212,7 @@ class _Builder:
         self.attitude = np.eye(3)
         self.goal_attitude = np.eye(3) if ms.attitude_goal else None
         self.obstacles: list[ObstacleSpec] = []
+        self._placed: list[tuple[Shape, Pose]] = []   # (shape, pose) of each of self.obstacles, for fits()
         self.reference: Reference | None = None
         self.stop_on_collision = False
         if corridor:
@@ -287,15 +293,13 @@ class _Builder:
 
     def fits(self, shape, pose: Pose) -> bool:
         start_need = self.free_margin + (self.sensing_range if self.detect_in_time else 0.0)
-        vs = Pose(self.start)
-        if _distance(self.vshape, vs, shape, pose) < start_need:
+        if _closer_than(self.vshape, Pose(self.start), shape, pose, start_need):
             return False
-        if _distance(self.vshape, Pose(self.goal), shape, pose) < self.free_margin:
+        if _closer_than(self.vshape, Pose(self.goal), shape, pose, self.free_margin):
             return False
-        for o in self.obstacles:
-            if _distance(o.shape, Pose(o.position, o.attitude), shape, pose) < self.separation:
-                return False
-        return True
+        if len(self._placed) != len(self.obstacles):
+            self._placed = [(o.shape, Pose(o.position, o.attitude)) for o in self.obstacles]
+        return not any(_closer_than(s, p, shape, pose, self.separation) for s, p in self._placed)
 
     def place(self, make: Callable[..., tuple[Shape, np.ndarray, np.ndarray]], appears_at: float = 0.0,
               name: str = "") -> bool:
@@ -303,6 +307,7 @@ class _Builder:
             shape, pos, R = make()
             if self.fits(shape, Pose(pos, R)):
                 self.obstacles.append(ObstacleSpec(shape, pos, R, appears_at=appears_at, name=name))
+                self._placed.append((shape, Pose(pos, R)))
                 return True
         return False
 
@@ -677,6 +682,15 @@ def approach(rng, model="satellite", controller=None, seed=None, vehicle=None, *
     return b.build(seed, 1)
 
 
+def mesh_trap(rng, model="quadrotor", controller=None, seed=None, vehicle=None, **params) -> GeneratedScene:
+    """A concave trap from the built-in meshes, a U or an arch, given to the controller as its
+    CoACD pieces or decomposed exactly (``pieces``): scenarios/mesh_traps.py."""
+    from .mesh_traps import mesh_trap as fill
+    b = _Builder(rng, model, "mesh-trap", params, controller, vehicle)
+    fill(b, seed)
+    return b.build(seed, 1)
+
+
 GENERATORS: dict[str, Callable[..., GeneratedScene]] = {
     "sphere-field": sphere_field,
     "cylinder-forest": cylinder_forest,
@@ -685,6 +699,7 @@ GENERATORS: dict[str, Callable[..., GeneratedScene]] = {
     "popup": popup,
     "trap": trap,
     "approach": approach,
+    "mesh-trap": mesh_trap,
 }
 
 

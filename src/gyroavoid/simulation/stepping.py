@@ -10,8 +10,9 @@ among static obstacles by one period with every buffer the caller's and no refer
   (``measure_static_pairs``, eq. 5);
 - :func:`period_world`: what ``advance_world`` does for that vehicle in one period — the collision
   test on those measurements, the detection-range test, the controller (``vehicle_control_fleet``:
-  the gyroscopic term, Algorithm 1 or 2, the mixer or the allocation) and the zero-order-hold
-  RKMK4 integration.
+  the gyroscopic term, Algorithm 1 or 2, the mixer or the allocation) and the plant over the period
+  (``integrate_period``: zero-order-hold RKMK4, the motors' lag and the aerodynamics of a
+  multirotor that has them).
 
 Same laws, same order, same arithmetic: ``tests/test_gym_env.py`` checks that periods stepped
 here give ``simulate``'s trajectory to 1e-9. Limits: one vehicle per world, static closed-form
@@ -28,11 +29,14 @@ import math
 import numpy as np
 
 from .._jit import hot
-from ..dynamics.integrator import rkmk4_step
-from .kernel import WORK_SIZE, measure_static_pairs, vehicle_control_fleet
+from ..dynamics.actuators import MAX_ACTUATORS
+from .kernel import WORK_SIZE, integrate_period, measure_static_pairs, vehicle_control_fleet
 from .latching import PHASE_FREE
 
 __all__ = ["WORK_SIZE", "measure_world", "period_world"]
+
+if WORK_SIZE < MAX_ACTUATORS + 6:   # pragma: no cover - period_world lends the controller's scratch row to the plant
+    raise ImportError(f"stepping: WORK_SIZE {WORK_SIZE} < MAX_ACTUATORS + 6 = {MAX_ACTUATORS + 6}")
 
 
 @hot
@@ -86,8 +90,10 @@ def period_world(w, Mo, veh, n_obs, pos, vel, rot, omg, cstate, ob_dist, ob_norm
         rec, t, dt, pos[w], vel[w], rot[w], omg[w], cstate[w], sc_n[a:a + Mo], sc_d[a:a + Mo], sc_vis[a:a + Mo],
         cnt, cnt, sc_u[a:a + Mo], axis[w], PHASE_FREE, False, env_kind[w], gravity[w], orbit_rate[w], u[w], fb[w],
         tb[w], work[w])
-    h = dt / substeps
-    for s in range(substeps):
-        rkmk4_step(pos[w], vel[w], rot[w], omg[w], h, rec.mass, rec.J, fb[w], tb[w], env_kind[w], gravity[w],
-                   orbit_rate[w])
+    # the plant, as advance_world integrates it (motor lag and aerodynamics included); the
+    # controller's scratch row is free again and holds the plant's
+    ww = work[w]
+    integrate_period(rec, pos[w], vel[w], rot[w], omg[w], cstate[w], u[w], fb[w], tb[w], dt / substeps, substeps,
+                     env_kind[w], gravity[w], orbit_rate[w], ww[:MAX_ACTUATORS], ww[MAX_ACTUATORS:MAX_ACTUATORS + 3],
+                     ww[MAX_ACTUATORS + 3:MAX_ACTUATORS + 6])
     return False, wgt, V

@@ -53,6 +53,11 @@ class TaskSettings:
     scene: str = "sphere-field"                 # generator kind (scenarios/generators.py); closed-form pairs only
     scene_params: Mapping[str, Any] = field(default_factory=lambda: {"count": 8, "max_tries": 30})
     controller: Mapping[str, Any] = field(default_factory=dict)   # ControllerConfig overrides
+    # the vehicle's parameter table of a scenario file ([vehicles.params]), e.g. {"preset": "crazyflie"}
+    # or {"motor_time_constant": 0.03}: {} is the model's defaults; motor lag and aerodynamics are flown.
+    # Given as a keyword, it also selects controller.profile = "safe" (the vehicle's own gains) unless
+    # the controller keyword names a profile
+    vehicle_params: Mapping[str, Any] = field(default_factory=dict)
     dt: float = 0.01                            # controller period h, s
     periods_per_step: int = 1                   # controller periods per environment step
     substeps: int = 1                           # integrator steps per controller period
@@ -79,27 +84,47 @@ class TaskSettings:
             raise ValueError(f"scene_params: must be a mapping of generator parameters, got {self.scene_params!r}")
         if not isinstance(self.controller, Mapping):
             raise ValueError(f"controller: must be a mapping of ControllerConfig fields, got {self.controller!r}")
+        if not isinstance(self.vehicle_params, Mapping):
+            raise ValueError(f"vehicle_params: must be a mapping of the model's parameters, got {self.vehicle_params!r}")
+        if self.vehicle_params:
+            from ...scenarios.loader import _params
+            try:
+                _params(MODEL_SETTINGS[self.model].params, dict(self.vehicle_params), None)
+            except ValueError as err:   # "params.mass: ..." of the scenario table → this setting's name
+                msg = str(err)
+                raise ValueError("vehicle_" + msg if msg.startswith("params") else f"vehicle_params: {msg}") from None
         if self.controller.get("type", "gyroscopic") != "gyroscopic":
             raise ValueError("controller.type: the environments run the gyroscopic controller (the safety layer "
                              f"switches its obstacle term), got {self.controller['type']!r}")
-        for key in ("sensor", "dt"):
+        why = {"sensor": "sensor models are not simulated by the environments' step",
+               "dt": "set the task's dt instead", "vehicle_params": "set the task's vehicle_params instead"}
+        for key, reason in why.items():
             if key in self.scene_params:
-                raise ValueError(f"scene_params.{key}: " + ("sensor models are not simulated by the environments' "
-                                                            "step" if key == "sensor" else "set the task's dt instead"))
+                raise ValueError(f"scene_params.{key}: {reason}")
         return self
 
     def with_overrides(self, **kwargs) -> TaskSettings:
-        """A copy with ``kwargs`` set; ``scene_params`` and ``controller`` are merged into the
-        current mappings (so ``scene_params={"count": 5}`` keeps the other generator settings)."""
+        """A copy with ``kwargs`` set; ``scene_params``, ``controller`` and ``vehicle_params`` are
+        merged into the current mappings (so ``scene_params={"count": 5}`` keeps the other
+        generator settings). A non-empty ``vehicle_params`` selects ``controller.profile =
+        "safe"`` (the vehicle's own gains) unless ``controller`` names a profile."""
         known = {f.name for f in fields(self)} - {"model"}
         for k in kwargs:
             if k not in known:
                 raise ValueError(f"{k}: unknown setting; known: {', '.join(sorted(known))}")
-        for k in ("scene_params", "controller"):
+        for k in ("scene_params", "controller", "vehicle_params"):
             if k in kwargs:
                 if not isinstance(kwargs[k], Mapping):
                     raise ValueError(f"{k}: must be a mapping, got {kwargs[k]!r}")
+        own_profile = "profile" in kwargs.get("controller", {})
+        for k in ("scene_params", "controller", "vehicle_params"):
+            if k in kwargs:
                 kwargs[k] = {**getattr(self, k), **kwargs[k]}
+        if kwargs.get("vehicle_params") and not own_profile:
+            # another vehicle than the paper's: its own gains (the safe profile's, scaled to its mass
+            # and inertia, vehicles/quadrotor.py); the paper profile's are Fig. 4's 0.5 kg quadrotor's,
+            # on which a 30 g Crazyflie sinks out of the arena
+            kwargs["controller"] = {**kwargs.get("controller", self.controller), "profile": "safe"}
         return replace(self, **kwargs).validated()
 
 
@@ -172,7 +197,8 @@ class ScenePool:
         t = self.task
         params = dict(t.scene_params)
         params["dt"] = t.dt          # the controller period is the task's
-        return generate(t.scene, seed, t.model, dict(t.controller), **params)
+        return generate(t.scene, seed, t.model, dict(t.controller), vehicle_params=dict(t.vehicle_params) or None,
+                        **params)
 
     def pack(self, seed: int) -> dict:
         """One scene as the arrays the worlds copy from on reset."""
