@@ -506,17 +506,17 @@ def vehicle_control_fleet(rec, t, dt, x, v, R, w, cst, normals, dists, visible, 
 
 
 @hot
-def integrate_period(rec, x, v, R, w, cs, u, f_b, t_b, h_sub, substeps, env_kind, gravity, orbit_rate,
-                     lag_w, lag_f, lag_t):
-    """The plant over one controller period (in place): ``substeps`` RKMK4 steps of h_sub s
-    (dynamics/integrator.py, eqs. 1–4) of the vehicle's state x, v (3,), R (3, 3), w (3,) under
-    the period's commands, held (zero-order hold).
+def integrate_period(rec, i, pos, vel, rot, omg, cstate, u_all, fb, tb, h_sub, substeps, env_kind, gravity,
+                     orbit_rate, lag_w, lag_f, lag_t):
+    """The plant of vehicle row i over one controller period (in place): ``substeps`` RKMK4 steps
+    of h_sub s (dynamics/integrator.py, eqs. 1–4) of its state pos, vel (N, 3), rot (N, 3, 3),
+    omg (N, 3) under the period's commands, held (zero-order hold).
 
     A fully actuated vehicle, or a multirotor with instant motors and no aerodynamics, applies
-    the body wrench f_b, t_b (3,) N, N m its controller wrote. A multirotor with motor lag
+    the body wrench fb[i], tb[i] (N, m N) its controller wrote. A multirotor with motor lag
     (rec.motor_tau > 0) or aerodynamics (rec.aero) flies its rotors instead: first-order motors
-    ω̇ = (ω_c − ω)/τ_m, exact over each substep, from the commands u (n_act,) rad/s, the motors
-    starting at the first command (their speeds live in the controller memory cs,
+    ω̇ = (ω_c − ω)/τ_m, exact over each substep, from the commands u_all[i] (n_act,) rad/s, the
+    motors starting at the first command (their speeds live in the controller memory cstate[i],
     CS_ROTOR…); each substep's wrench from the speeds at its midpoint, plus the aerodynamics
     (dynamics/aero.py) at the substep's start. lag_w (MAX_ACTUATORS,), lag_f, lag_t (3,):
     scratch. One implementation for the simulator's loop (advance_world) and the period-by-
@@ -524,28 +524,31 @@ def integrate_period(rec, x, v, R, w, cs, u, f_b, t_b, h_sub, substeps, env_kind
     """
     lagged = rec.motor_tau > 0.0
     if rec.model != MODEL_FULLY_ACTUATED and (lagged or rec.aero == 1) and rec.controller != CTRL_NONE:
+        cs = cstate[i]
         if lagged and cs[CS_ROTOR_INIT] == 0.0:
             for c in range(rec.n_act):
-                cs[CS_ROTOR + c] = u[c]
+                cs[CS_ROTOR + c] = u_all[i, c]
             cs[CS_ROTOR_INIT] = 1.0
         a_half = math.exp(-0.5 * h_sub / rec.motor_tau) if lagged else 0.0
         for s in range(substeps):
             for c in range(rec.n_act):
-                lag_w[c] = u[c] + (cs[CS_ROTOR + c] - u[c]) * a_half if lagged else u[c]
+                lag_w[c] = u_all[i, c] + (cs[CS_ROTOR + c] - u_all[i, c]) * a_half if lagged else u_all[i, c]
             f_l, t_l = rotors_wrench(rec.B, rec.n_act, rec.rotor_max, lag_w)
             for c in range(3):
                 lag_f[c] = rec.e[c] * f_l
                 lag_t[c] = t_l[c]
             if rec.aero == 1:
                 aero_wrench(rec.n_act, rec.rotor_pos, rec.c_drag, rec.k_d, rec.k_z, rec.k_h, rec.k_flap,
-                            R, v, w, lag_w, lag_f, lag_t)
-            rkmk4_step(x, v, R, w, h_sub, rec.mass, rec.J, lag_f, lag_t, env_kind, gravity, orbit_rate)
+                            rot[i], vel[i], omg[i], lag_w, lag_f, lag_t)
+            rkmk4_step(pos[i], vel[i], rot[i], omg[i], h_sub, rec.mass, rec.J, lag_f, lag_t,
+                       env_kind, gravity, orbit_rate)
             if lagged:
                 for c in range(rec.n_act):
-                    cs[CS_ROTOR + c] = u[c] + (cs[CS_ROTOR + c] - u[c]) * a_half * a_half
+                    cs[CS_ROTOR + c] = u_all[i, c] + (cs[CS_ROTOR + c] - u_all[i, c]) * a_half * a_half
     else:
         for s in range(substeps):
-            rkmk4_step(x, v, R, w, h_sub, rec.mass, rec.J, f_b, t_b, env_kind, gravity, orbit_rate)
+            rkmk4_step(pos[i], vel[i], rot[i], omg[i], h_sub, rec.mass, rec.J, fb[i], tb[i],
+                       env_kind, gravity, orbit_rate)
 
 
 @jit
@@ -835,8 +838,8 @@ def advance_world(veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, mar
             x0 = pos[i, 0]
             y0 = pos[i, 1]
             z0 = pos[i, 2]
-            integrate_period(rec, pos[i], vel[i], rot[i], omg[i], cstate[i], u_all[i], fb[i], tb[i], h_sub, substeps,
-                             env_kind, gravity, orbit_rate, lag_w, lag_f, lag_t)
+            integrate_period(rec, i, pos, vel, rot, omg, cstate, u_all, fb, tb, h_sub, substeps, env_kind, gravity,
+                             orbit_rate, lag_w, lag_f, lag_t)
             acc[i, A_PATH] += math.sqrt((pos[i, 0] - x0) ** 2 + (pos[i, 1] - y0) ** 2 + (pos[i, 2] - z0) ** 2)
         k += 1
     return k, ST_DONE

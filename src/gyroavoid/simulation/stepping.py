@@ -92,8 +92,7 @@ def period_world(w, Mo, veh, n_obs, pos, vel, rot, omg, cstate, ob_dist, ob_norm
         tb[w], work[w])
     # the plant, as advance_world integrates it (motor lag and aerodynamics included); the
     # controller's scratch row is free again and holds the plant's
-    ww = work[w]
-    integrate_period(rec, pos[w], vel[w], rot[w], omg[w], cstate[w], u[w], fb[w], tb[w], dt / substeps, substeps,
-                     env_kind[w], gravity[w], orbit_rate[w], ww[:MAX_ACTUATORS], ww[MAX_ACTUATORS:MAX_ACTUATORS + 3],
-                     ww[MAX_ACTUATORS + 3:MAX_ACTUATORS + 6])
+    U = MAX_ACTUATORS
+    integrate_period(rec, w, pos, vel, rot, omg, cstate, u, fb, tb, dt / substeps, substeps, env_kind[w], gravity[w],
+                     orbit_rate[w], work[w, :U], work[w, U:U + 3], work[w, U + 3:U + 6])
     return False, wgt, V

@@ -1,0 +1,69 @@
+"""The "mesh-trap" generator (scenarios/mesh_traps.py): U-traps and arches from the built-in meshes,
+as CoACD pieces or decomposed exactly — the same scene either way, the same solid, free ends."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("trimesh")
+
+from gyroavoid.geometry.proximity import proximity  # noqa: E402
+from gyroavoid.geometry.shapes import Pose, Sphere  # noqa: E402
+from gyroavoid.scenarios.generators import generate, obstacle_volume_fraction  # noqa: E402
+
+
+def _scene(trap, pieces, seed=0):
+    return generate("mesh-trap", seed, "quadrotor", trap=trap, pieces=pieces, dt=0.004, duration=60.0)
+
+
+def _trap_pieces(scene):
+    return [o for o in scene.scenario.obstacles if o.name != "ground"]
+
+
+@pytest.mark.parametrize("trap", ["u", "arch"])
+@pytest.mark.parametrize("seed", [0, 7])
+def test_mesh_and_exact_pieces_are_the_same_scene_and_solid(trap, seed):
+    """Same seed: the same start, goal and ground with either ``pieces``; the CoACD pieces and the
+    exact decomposition fill the same volume (Monte Carlo, 100,000 points about the trap:
+    within 3 % of each other) and lie at the same distance from the start (within 2 cm)."""
+    m, e = _scene(trap, "mesh", seed), _scene(trap, "exact", seed)
+    vm, ve = m.scenario.vehicles[0], e.scenario.vehicles[0]
+    np.testing.assert_array_equal(vm.position, ve.position)
+    np.testing.assert_array_equal(vm.goal.position, ve.goal.position)
+    pm, pe = _trap_pieces(m), _trap_pieces(e)
+    assert all(o.group for o in pm + pe)
+    lo, hi = np.array([-2.5, -2.5, 0.0]), np.array([1.5, 2.5, 4.2])
+    fm = obstacle_volume_fraction(pm, lo, hi, np.random.default_rng(1), samples=100_000)
+    fe = obstacle_volume_fraction(pe, lo, hi, np.random.default_rng(1), samples=100_000)
+    assert fe > 0.01 and abs(fm - fe) < 0.03 * fe   # measured: U 0.04–0.09 %, arch 1.3–1.4 % apart
+    probe = Sphere(1e-3)
+
+    def gap(obstacles):
+        return min(proximity(probe, Pose(vm.position), o.shape, Pose(o.position, o.attitude)).distance
+                   for o in obstacles)
+    assert abs(gap(pm) - gap(pe)) < 0.02
+
+
+@pytest.mark.parametrize("trap", ["u", "arch"])
+def test_start_and_goal_are_free_and_the_path_meets_the_trap(trap):
+    """The vehicle starts and ends ≥ 1 m from the trap, and the straight start–goal line passes
+    inside the U (it must be escaped) or through the arch's opening (it must be threaded)."""
+    for seed in range(5):
+        sc = _scene(trap, "exact", seed).scenario
+        v = sc.vehicles[0]
+        pieces = _trap_pieces(_scene(trap, "exact", seed))
+        for p in (v.position, v.goal.position):
+            d = min(proximity(v.shape, Pose(p), o.shape, Pose(o.position, o.attitude)).distance for o in pieces)
+            assert d > 1.0
+        line = np.linspace(v.position, v.goal.position, 400)
+        hits = [bool(o.shape.contains((line - o.position) @ o.attitude).any()) for o in pieces]
+        assert any(hits) == (trap == "u")   # the U's bottom is on the line; the arch leaves it open
+
+
+def test_bad_parameters_name_the_parameter():
+    with pytest.raises(ValueError, match="^trap: "):
+        generate("mesh-trap", 0, "quadrotor", trap="v")
+    with pytest.raises(ValueError, match="^pieces: "):
+        generate("mesh-trap", 0, "quadrotor", pieces="hull")
+    with pytest.raises(ValueError, match="^wall_height: "):
+        generate("mesh-trap", 0, "quadrotor", wall_height=[2.0, 1.0])
