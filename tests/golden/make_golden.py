@@ -22,7 +22,7 @@ It runs, in this process and one core:
   and with ``metrics`` parsed, in ``campaigns.json``.
 
 A difference anywhere in a run propagates to the later samples and to the metrics, so the
-sampling hides little and keeps the fixture small (well under 1 MB).
+sampling hides little and keeps the fixture small (about 1 MB).
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ FIELDS = ("t", "position", "velocity", "quaternion", "angular_velocity", "cleara
           "force", "torque", "avoidance_weight", "lyapunov")
 #: built-in campaigns run whole; every other built-in campaign contributes its seed-0 runs
 WHOLE_CAMPAIGNS = ("bounds-sensing-satellite-small", "gyro-vs-apf-vs-cbf-quadrotor-small",
-                   "gyro-vs-apf-vs-cbf-satellite-small", "multirotor-presets")
+                   "gyro-vs-apf-vs-cbf-satellite-small", "mesh-traps-quadrotor-small", "multirotor-presets")
 #: row columns that are not behaviour (they differ from one run to the next or one version to the next)
 ROW_SKIP = ("wall_time_s", "version")
 
