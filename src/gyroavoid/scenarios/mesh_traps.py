@@ -49,16 +49,16 @@ _U_FILE_HEIGHT = 3.0   # m, the U of examples/make_meshes.py (scaled along z to 
 def exact_u(sx: float = 1.0, sy: float = 1.0, h: float = 3.0) -> list[ObstacleSpec]:
     """The U of ``meshes/u-trap.stl`` scaled by (sx, sy, h / 3) as three boxes, in its frame:
     bottom 0.2 × 2.0 m at x ∈ [0, 0.2], sides 1.2 × 0.2 m at y = ± 0.9 m, z ∈ [0, h]."""
-    return [ObstacleSpec(Box((0.2 * sx, 2.0 * sy, h)), [0.1 * sx, 0.0, 0.5 * h], name="u bottom"),
-            ObstacleSpec(Box((1.2 * sx, 0.2 * sy, h)), [-0.6 * sx, 0.9 * sy, 0.5 * h], name="u side +y"),
-            ObstacleSpec(Box((1.2 * sx, 0.2 * sy, h)), [-0.6 * sx, -0.9 * sy, 0.5 * h], name="u side -y")]
+    return [ObstacleSpec(Box((0.2 * sx, 2.0 * sy, h)), np.array([0.1 * sx, 0.0, 0.5 * h]), name="u bottom"),
+            ObstacleSpec(Box((1.2 * sx, 0.2 * sy, h)), np.array([-0.6 * sx, 0.9 * sy, 0.5 * h]), name="u side +y"),
+            ObstacleSpec(Box((1.2 * sx, 0.2 * sy, h)), np.array([-0.6 * sx, -0.9 * sy, 0.5 * h]), name="u side -y")]
 
 
 def exact_arch(s: float = 1.0) -> list[ObstacleSpec]:
     """The arch of ``meshes/arch.stl`` scaled by s as convex pieces, in its frame: posts
     |y| ∈ [0.7, 1.1] s up to 2.4 s, and above the 16-facet arc (radius 0.7 s, spring line
     1.2 s) one prism per facet up to the top (2.4 s); 0.4 s deep along x."""
-    out = [ObstacleSpec(Box((0.4 * s, 0.4 * s, 2.4 * s)), [0.0, k * 0.9 * s, 1.2 * s], name=f"post {k:+d}")
+    out = [ObstacleSpec(Box((0.4 * s, 0.4 * s, 2.4 * s)), np.array([0.0, k * 0.9 * s, 1.2 * s]), name=f"post {k:+d}")
            for k in (-1, 1)]
     ang = np.linspace(0.0, np.pi, 17)
     arc = s * np.c_[0.7 * np.cos(ang), 1.2 + 0.7 * np.sin(ang)]
@@ -111,6 +111,6 @@ def mesh_trap(b, seed=None) -> None:
         obstacles = mesh_obstacles(_MESHES / f"{name}.stl", attitude=R, scale=scale, name=name)
     b.obstacles.extend(obstacles)
     if b.ms.gravity != (0.0, 0.0, 0.0):
-        b.obstacles.append(ObstacleSpec(Box((12.0, 8.0, 0.2)), [0.0, 0.0, -0.1], name="ground"))
+        b.obstacles.append(ObstacleSpec(Box((12.0, 8.0, 0.2)), np.array([0.0, 0.0, -0.1]), name="ground"))
     b.lo = np.array([-5.0, -3.0, 0.0])      # the box the density is reported for, m
     b.hi = np.array([4.0, 3.0, height + 1.0])

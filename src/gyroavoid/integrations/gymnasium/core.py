@@ -89,7 +89,7 @@ class TaskSettings:
         if self.vehicle_params:
             from ...scenarios.loader import _params
             try:
-                _params(MODEL_SETTINGS[self.model].params, dict(self.vehicle_params), None)
+                _params(MODEL_SETTINGS[self.model].params, dict(self.vehicle_params), "")
             except ValueError as err:   # "params.mass: ..." of the scenario table → this setting's name
                 msg = str(err)
                 raise ValueError("vehicle_" + msg if msg.startswith("params") else f"vehicle_params: {msg}") from None
