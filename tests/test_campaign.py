@@ -275,7 +275,9 @@ def test_safe_10k_campaigns_cover_every_kind_with_wide_walls_and_head_on():
         spec = spec_mod.load_campaign(f"safe-{model}-10k")
         assert spec.model == model and tuple(spec.methods) == ("gyroscopic",) and spec.n_scenes == 10_000
         kinds = {r.kind for r in spec.runs}
-        assert kinds == set(generator_names())
+        # every kind but the mesh traps, which need the mesh extra and have their own campaign
+        # (mesh-traps-quadrotor: the same scenes on CoACD pieces and exact pieces)
+        assert kinds == set(generator_names()) - {"mesh-trap"}
         labels = {r.label for r in spec.runs}
         assert {"wide wall", "sphere on the line", "approach wall"} <= labels
         wide = [r for r in spec.runs if r.label == "wide wall"]

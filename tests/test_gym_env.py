@@ -235,6 +235,8 @@ def test_other_multirotors_fly_the_task_with_their_own_gains(preset):
     assert on["collision"] == 0 and on["success"] > 0.6 * on["episodes"]
     paper = ga.QuadrotorAvoidEnv(vehicle_params={"preset": preset}, controller={"profile": "paper"})
     assert paper.task.controller["profile"] == "paper"   # a profile given is kept
+    same = ga.QuadrotorAvoidEnv(vehicle_params={"motor_time_constant": 0.03})   # Fig. 4's mass and inertia
+    assert same.task.controller["profile"] == "paper" and same.task.vehicle_params == {"motor_time_constant": 0.03}
 
 
 def test_satellite_safety_layer_removes_the_go_to_goal_collisions():

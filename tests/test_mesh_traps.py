@@ -9,7 +9,7 @@ pytest.importorskip("trimesh")
 
 from gyroavoid.geometry.proximity import proximity  # noqa: E402
 from gyroavoid.geometry.shapes import Pose, Sphere  # noqa: E402
-from gyroavoid.scenarios.generators import generate, obstacle_volume_fraction  # noqa: E402
+from gyroavoid.scenarios.generators import generate  # noqa: E402
 
 
 def _scene(trap, pieces, seed=0):
@@ -24,8 +24,8 @@ def _trap_pieces(scene):
 @pytest.mark.parametrize("seed", [0, 7])
 def test_mesh_and_exact_pieces_are_the_same_scene_and_solid(trap, seed):
     """Same seed: the same start, goal and ground with either ``pieces``; the CoACD pieces and the
-    exact decomposition fill the same volume (Monte Carlo, 100,000 points about the trap:
-    within 3 % of each other) and lie at the same distance from the start (within 2 cm)."""
+    exact decomposition hold the same points (100,000 random points about the trap: those inside
+    one and not the other under 3 % of those inside) and lie at the same distance from the start (within 2 cm)."""
     m, e = _scene(trap, "mesh", seed), _scene(trap, "exact", seed)
     vm, ve = m.scenario.vehicles[0], e.scenario.vehicles[0]
     np.testing.assert_array_equal(vm.position, ve.position)
@@ -33,9 +33,16 @@ def test_mesh_and_exact_pieces_are_the_same_scene_and_solid(trap, seed):
     pm, pe = _trap_pieces(m), _trap_pieces(e)
     assert all(o.group for o in pm + pe)
     lo, hi = np.array([-2.5, -2.5, 0.0]), np.array([1.5, 2.5, 4.2])
-    fm = obstacle_volume_fraction(pm, lo, hi, np.random.default_rng(1), samples=100_000)
-    fe = obstacle_volume_fraction(pe, lo, hi, np.random.default_rng(1), samples=100_000)
-    assert fe > 0.01 and abs(fm - fe) < 0.03 * fe   # measured: U 0.04–0.09 %, arch 1.3–1.4 % apart
+    pts = np.random.default_rng(1).uniform(lo, hi, size=(100_000, 3))
+
+    def inside(obstacles):
+        hit = np.zeros(len(pts), bool)
+        for o in obstacles:
+            hit |= o.shape.contains((pts - o.position) @ o.attitude)
+        return hit
+    im, ie = inside(pm), inside(pe)
+    # the same points inside (a pose error in one of them would show here, not only in volume)
+    assert ie.sum() > 1000 and (im ^ ie).sum() < 0.03 * ie.sum()   # measured: U < 0.1 %, arch ≈ 1.4 %
     probe = Sphere(1e-3)
 
     def gap(obstacles):
@@ -44,19 +51,20 @@ def test_mesh_and_exact_pieces_are_the_same_scene_and_solid(trap, seed):
     assert abs(gap(pm) - gap(pe)) < 0.02
 
 
+@pytest.mark.parametrize("pieces", ["mesh", "exact"])
 @pytest.mark.parametrize("trap", ["u", "arch"])
-def test_start_and_goal_are_free_and_the_path_meets_the_trap(trap):
+def test_start_and_goal_are_free_and_the_path_meets_the_trap(trap, pieces):
     """The vehicle starts and ends ≥ 1 m from the trap, and the straight start–goal line passes
     inside the U (it must be escaped) or through the arch's opening (it must be threaded)."""
     for seed in range(5):
-        sc = _scene(trap, "exact", seed).scenario
-        v = sc.vehicles[0]
-        pieces = _trap_pieces(_scene(trap, "exact", seed))
+        scene = _scene(trap, pieces, seed)
+        v = scene.scenario.vehicles[0]
+        solid = _trap_pieces(scene)
         for p in (v.position, v.goal.position):
-            d = min(proximity(v.shape, Pose(p), o.shape, Pose(o.position, o.attitude)).distance for o in pieces)
+            d = min(proximity(v.shape, Pose(p), o.shape, Pose(o.position, o.attitude)).distance for o in solid)
             assert d > 1.0
         line = np.linspace(v.position, v.goal.position, 400)
-        hits = [bool(o.shape.contains((line - o.position) @ o.attitude).any()) for o in pieces]
+        hits = [bool(o.shape.contains((line - o.position) @ o.attitude).any()) for o in solid]
         assert any(hits) == (trap == "u")   # the U's bottom is on the line; the arch leaves it open
 
 
@@ -67,3 +75,7 @@ def test_bad_parameters_name_the_parameter():
         generate("mesh-trap", 0, "quadrotor", pieces="hull")
     with pytest.raises(ValueError, match="^wall_height: "):
         generate("mesh-trap", 0, "quadrotor", wall_height=[2.0, 1.0])
+    with pytest.raises(ValueError, match="^yaw_deg: "):
+        generate("mesh-trap", 0, "quadrotor", yaw_deg=200.0)
+    with pytest.raises(ValueError, match="^length: unknown parameter"):   # no corridor here
+        generate("mesh-trap", 0, "quadrotor", length=8.0)

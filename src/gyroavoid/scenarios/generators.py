@@ -59,7 +59,7 @@ from ..vehicles import MODELS, QuadrotorParams, SatelliteParams
 from ..vehicles.model import SceneScale
 
 __all__ = ["MODEL_SETTINGS", "GENERATORS", "GeneratedScene", "generate", "generator_names",
-           "sphere_field", "cylinder_forest", "boxes", "mixed", "popup", "trap", "approach",
+           "sphere_field", "cylinder_forest", "boxes", "mixed", "popup", "trap", "approach", "mesh_trap",
            "obstacle_volume_fraction"]
 
 
@@ -686,7 +686,7 @@ def mesh_trap(rng, model="quadrotor", controller=None, seed=None, vehicle=None, 
     """A concave trap from the built-in meshes, a U or an arch, given to the controller as its
     CoACD pieces or decomposed exactly (``pieces``): scenarios/mesh_traps.py."""
     from .mesh_traps import mesh_trap as fill
-    b = _Builder(rng, model, "mesh-trap", params, controller, vehicle)
+    b = _Builder(rng, model, "mesh-trap", params, controller, vehicle, corridor=False)
     fill(b, seed)
     return b.build(seed, 1)
 

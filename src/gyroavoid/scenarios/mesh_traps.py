@@ -78,7 +78,8 @@ def _placed(obstacles: list[ObstacleSpec], R: np.ndarray, name: str) -> list[Obs
 
 
 def mesh_trap(b, seed=None) -> None:
-    """Fill the builder ``b`` (generators._Builder) with a trap scene (module docstring)."""
+    """Fill the builder ``b`` (generators._Builder, built with corridor=False: the corridor's
+    parameters do not apply) with a trap scene (module docstring)."""
     trap = b.extra.pop("trap", "u")
     pieces = b.extra.pop("pieces", "mesh")
     if trap not in TRAPS:
@@ -87,10 +88,12 @@ def mesh_trap(b, seed=None) -> None:
         raise ValueError(f"pieces: must be one of {', '.join(map(repr, PIECES))}, got {pieces!r}")
     b.used.update(trap=trap, pieces=pieces)
     yaw_max = b.param("yaw_deg", 15.0, minimum=0.0)
+    if yaw_max > 180.0:
+        raise ValueError(f"yaw_deg: must be at most 180, got {yaw_max!r}")
+    jitter = b.param("jitter", 0.2, minimum=0.0)
     if trap == "u":
         h_lo, h_hi = b.range_param("wall_height", (1.0, 1.5))
     s_lo, s_hi = b.range_param("size", (0.9, 1.2) if trap == "u" else (1.3, 1.7))
-    jitter = b.jitter
     rng = b.rng
     # the draws, in one order whatever ``pieces`` is (the same scene for both)
     size = rng.uniform(s_lo, s_hi)
@@ -110,7 +113,8 @@ def mesh_trap(b, seed=None) -> None:
         scale = (size, size, height / _U_FILE_HEIGHT) if trap == "u" else size
         obstacles = mesh_obstacles(_MESHES / f"{name}.stl", attitude=R, scale=scale, name=name)
     b.obstacles.extend(obstacles)
-    if b.ms.gravity != (0.0, 0.0, 0.0):
+    if any(b.ms.gravity):
         b.obstacles.append(ObstacleSpec(Box((12.0, 8.0, 0.2)), np.array([0.0, 0.0, -0.1]), name="ground"))
     b.lo = np.array([-5.0, -3.0, 0.0])      # the box the density is reported for, m
     b.hi = np.array([4.0, 3.0, height + 1.0])
+    b.apply_guarantee()

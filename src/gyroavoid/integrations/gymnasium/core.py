@@ -55,8 +55,9 @@ class TaskSettings:
     controller: Mapping[str, Any] = field(default_factory=dict)   # ControllerConfig overrides
     # the vehicle's parameter table of a scenario file ([vehicles.params]), e.g. {"preset": "crazyflie"}
     # or {"motor_time_constant": 0.03}: {} is the model's defaults; motor lag and aerodynamics are flown.
-    # Given as a keyword, it also selects controller.profile = "safe" (the vehicle's own gains) unless
-    # the controller keyword names a profile
+    # Given as an environment keyword (with_overrides) with another mass or inertia than the model's,
+    # it also selects controller.profile = "safe" (the vehicle's own gains) unless the same call's
+    # controller keyword names a profile
     vehicle_params: Mapping[str, Any] = field(default_factory=dict)
     dt: float = 0.01                            # controller period h, s
     periods_per_step: int = 1                   # controller periods per environment step
@@ -106,8 +107,9 @@ class TaskSettings:
     def with_overrides(self, **kwargs) -> TaskSettings:
         """A copy with ``kwargs`` set; ``scene_params``, ``controller`` and ``vehicle_params`` are
         merged into the current mappings (so ``scene_params={"count": 5}`` keeps the other
-        generator settings). A non-empty ``vehicle_params`` selects ``controller.profile =
-        "safe"`` (the vehicle's own gains) unless ``controller`` names a profile."""
+        generator settings). A ``vehicle_params`` that changes the vehicle's mass or inertia
+        selects ``controller.profile = "safe"`` (the vehicle's own gains) unless ``controller``
+        names a profile in the same call."""
         known = {f.name for f in fields(self)} - {"model"}
         for k in kwargs:
             if k not in known:
@@ -120,12 +122,22 @@ class TaskSettings:
         for k in ("scene_params", "controller", "vehicle_params"):
             if k in kwargs:
                 kwargs[k] = {**getattr(self, k), **kwargs[k]}
-        if kwargs.get("vehicle_params") and not own_profile:
-            # another vehicle than the paper's: its own gains (the safe profile's, scaled to its mass
+        out = replace(self, **kwargs).validated()
+        if "vehicle_params" in kwargs and not own_profile and out.other_vehicle():
+            # another vehicle than the model's: its own gains (the safe profile's, scaled to its mass
             # and inertia, vehicles/quadrotor.py); the paper profile's are Fig. 4's 0.5 kg quadrotor's,
             # on which a 30 g Crazyflie sinks out of the arena
-            kwargs["controller"] = {**kwargs.get("controller", self.controller), "profile": "safe"}
-        return replace(self, **kwargs).validated()
+            out = replace(out, controller={**out.controller, "profile": "safe"}).validated()
+        return out
+
+    def other_vehicle(self) -> bool:
+        """Whether ``vehicle_params`` gives the vehicle another mass or inertia than the model's."""
+        if not self.vehicle_params:
+            return False
+        from ...scenarios.loader import _params
+        cls = MODEL_SETTINGS[self.model].params
+        mine, base = _params(cls, dict(self.vehicle_params), ""), cls()
+        return mine.mass != base.mass or tuple(mine.inertia) != tuple(base.inertia)
 
 
 #: The quadrotor task: Fig. 4's vehicle (vehicles/quadrotor.py) at a 100 Hz controller period, one
