@@ -15,18 +15,11 @@ import sys
 
 import numpy as np
 
-from gyroavoid.geometry import Box, ConvexHull
 from gyroavoid.scenarios import load_scenario
-from gyroavoid.simulation import ObstacleSpec, simulate
+from gyroavoid.scenarios.mesh_traps import exact_arch, exact_u
+from gyroavoid.simulation import simulate
 
 STARTS_Y = (-0.3, -0.1, 0.1, 0.3, 0.5)
-
-
-def exact_u(h=3.0):
-    """The U of examples/make_meshes.py as three boxes (z from 0 to h m; the file: 3 m)."""
-    return [ObstacleSpec(Box((0.2, 2.0, h)), [0.1, 0.0, 0.5 * h], name="u bottom"),
-            ObstacleSpec(Box((1.2, 0.2, h)), [-0.6, 0.9, 0.5 * h], name="u side +y"),
-            ObstacleSpec(Box((1.2, 0.2, h)), [-0.6, -0.9, 0.5 * h], name="u side -y")]
 
 
 def u_scene(height_scale):
@@ -39,23 +32,6 @@ def u_scene(height_scale):
     return loads_scenario(text, base_dir=source_dir(src))
 
 
-def exact_arch(s=1.5):
-    """The arch of examples/make_meshes.py at scale s (mesh-arch: 1.5): posts |y| in [0.7, 1.1] s,
-    and above the 16-facet arc (radius 0.7 s, spring line 1.2 s) one prism per facet up to the
-    top (2.4 s); 0.4 s deep."""
-    out = [ObstacleSpec(Box((0.4 * s, 0.4 * s, 2.4 * s)), [0.0, k * 0.9 * s, 1.2 * s], name=f"post {k:+d}")
-           for k in (-1, 1)]
-    ang = np.linspace(0.0, np.pi, 17)
-    arc = s * np.c_[0.7 * np.cos(ang), 1.2 + 0.7 * np.sin(ang)]
-    for k in range(16):
-        (y0, z0), (y1, z1) = arc[k], arc[k + 1]
-        quad = [(y0, z0), (y1, z1), (y1, 2.4 * s), (y0, 2.4 * s)]
-        pts = np.array([(x, y, z) for x in (-0.2 * s, 0.2 * s) for y, z in quad])
-        c = pts.mean(axis=0)
-        out.append(ObstacleSpec(ConvexHull(pts - c), c, name=f"top {k}"))
-    return out
-
-
 def row(tag, results):
     ok = sum(r["time_to_goal_s"] is not None for r in results)
     coll = sum(bool(r["collided"]) for r in results)
@@ -66,10 +42,11 @@ def row(tag, results):
 def main(argv=()):
     lines = ["| scene | obstacles | runs | reached the goal | collisions | min clearance [m] |",
              "|---|---|---|---|---|---|"]
-    for name, exact, scene in (("mesh-u-trap (walls 1.5 m)", lambda: exact_u(1.5), lambda: load_scenario("mesh-u-trap")),
-                               ("mesh-u-trap, walls 3 m", lambda: exact_u(3.0), lambda: u_scene(1.0)),
-                               ("mesh-u-trap, walls 9 m", lambda: exact_u(9.0), lambda: u_scene(3.0)),
-                               ("mesh-arch", exact_arch, lambda: load_scenario("mesh-arch"))):
+    for name, exact, scene in (("mesh-u-trap (walls 1.5 m)", lambda: exact_u(1.0, 1.0, 1.5),
+                                lambda: load_scenario("mesh-u-trap")),
+                               ("mesh-u-trap, walls 3 m", lambda: exact_u(1.0, 1.0, 3.0), lambda: u_scene(1.0)),
+                               ("mesh-u-trap, walls 9 m", lambda: exact_u(1.0, 1.0, 9.0), lambda: u_scene(3.0)),
+                               ("mesh-arch", lambda: exact_arch(1.5), lambda: load_scenario("mesh-arch"))):
         base = scene()
         ground = [o for o in base.obstacles if not o.group]
         pieces = [o for o in base.obstacles if o.group]
