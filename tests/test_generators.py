@@ -13,7 +13,11 @@ from gyroavoid.scenarios.generators import GENERATORS, MODEL_SETTINGS, generate,
 from gyroavoid.simulation import ObstacleSpec
 from gyroavoid.vehicles import SatelliteParams
 
-KINDS = list(GENERATORS)
+try:
+    import trimesh  # noqa: F401  (the mesh extra: mesh-trap reads the built-in meshes)
+    KINDS = list(GENERATORS)
+except ImportError:   # pragma: no cover
+    KINDS = [k for k in GENERATORS if k != "mesh-trap"]
 MODELS = list(MODEL_SETTINGS)
 
 
@@ -32,6 +36,8 @@ def _check(scene, detect_in_time=False):
         need = p["free_margin"] + (v.controller.detection_range if detect_in_time else 0.0)
         assert _d(v.shape, Pose(v.position), o.shape, po) >= need - 1e-9
         assert _d(v.shape, Pose(v.goal.position), o.shape, po) >= p["free_margin"] - 1e-9
+        if "separation" not in p:   # mesh-trap: its pieces form one solid (and stand on the ground)
+            continue
         for o2 in obs[:i]:
             assert _d(o2.shape, Pose(o2.position, o2.attitude), o.shape, po) >= p["separation"] - 1e-9
     assert 0.0 <= scene.density < 1.0
