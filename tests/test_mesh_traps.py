@@ -79,3 +79,15 @@ def test_bad_parameters_name_the_parameter():
         generate("mesh-trap", 0, "quadrotor", yaw_deg=200.0)
     with pytest.raises(ValueError, match="^length: unknown parameter"):   # no corridor here
         generate("mesh-trap", 0, "quadrotor", length=8.0)
+
+
+@pytest.mark.xfail(strict=True, reason="open defect (issue 15, docs/meshes.md): in a deep U the quadrotor comes "
+                                       "to rest against a side wall and creeps into it; remove the mark when fixed")
+def test_deep_u_trap_is_left_without_collision():
+    """Seed 1 of the deep U (walls 2.0–2.5 m, exact pieces): the traced collision at 57.9 s
+    (clearance −0.375 m). Strict: the day the law keeps off, this test fails until the mark goes."""
+    from gyroavoid.simulation import simulate
+    sc = generate("mesh-trap", 1, "quadrotor", trap="u", pieces="exact", wall_height=[2.0, 2.5], duration=90.0,
+                  dt=0.004).scenario
+    m = simulate(sc).metrics["vehicles"][0]
+    assert not m["collided"]
