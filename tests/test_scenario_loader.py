@@ -503,3 +503,19 @@ def test_reference_trajectory_table():
     assert str(err).startswith("vehicles[0].reference.kind: must be one of")
     err = error_of(scenario_text(vehicle_extra='reference = { kind = "line", speeed = 1.0 }\n'))
     assert str(err).startswith("vehicles[0].reference.speeed: unknown key (did you mean 'speed'?)")
+
+
+@pytest.mark.parametrize("value", [[5.0, 20.0], "abc", None, True])
+def test_controller_number_fields_refuse_what_is_not_a_number(value):
+    """ControllerConfig is checked where it enters, not only from TOML: a list, a string, None or
+    a boolean for a numeric gain is refused in one line naming the field (from the library, and
+    from a campaign file whose controller table gives a list where a number or an axis belongs)."""
+    from gyroavoid.campaign.spec import loads_campaign
+    from gyroavoid.control.config import ControllerConfig
+    with pytest.raises(ValueError, match=r"^controller\.k_g: must be a finite number >= 0, got "):
+        ControllerConfig(k_g=value).validated()
+    if isinstance(value, list):
+        text = ('name = "c"\nmodel = "quadrotor"\nmethods = ["gyroscopic"]\nseeds = 1\n[[scenes]]\n'
+                'kind = "sphere-field"\n[controller]\nk_g = [5.0, 20.0]\n')
+        with pytest.raises(ValueError, match=r"controller\.k_g: must be a finite number >= 0"):
+            loads_campaign(text)

@@ -133,7 +133,7 @@ class ControllerConfig(ValidatedOnce):
             if f.name in ("K_R", "K_omega"):
                 for x in sized(v, f"controller.{f.name}", 3):
                     positive(x, f"controller.{f.name}")
-            elif is_number(v):
+            elif is_number(f.default):   # a numeric field: a number, whatever was passed (a list, a string: no)
                 (non_negative if f.name in _ZERO_ALLOWED else positive)(v, f"controller.{f.name}")
         for name in _BANDS:
             in_interval(getattr(self, name), f"controller.{name}", 0.0, 1.0, closed="(]" if name != "head_on_band" else "[]")
