@@ -42,7 +42,7 @@ def test_mesh_and_exact_pieces_are_the_same_scene_and_solid(trap, seed):
         return hit
     im, ie = inside(pm), inside(pe)
     # the same points inside (a pose error in one of them would show here, not only in volume)
-    assert ie.sum() > 1000 and (im ^ ie).sum() < 0.03 * ie.sum()   # measured: U < 0.1 %, arch ≈ 1.4 %
+    assert ie.sum() > 1000 and (im ^ ie).sum() < 0.03 * ie.sum()   # measured: U 0.06–0.07 %, arch 1.5–1.6 %
     probe = Sphere(1e-3)
 
     def gap(obstacles):
