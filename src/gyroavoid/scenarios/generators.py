@@ -212,7 +212,7 @@ class _Builder:
         self.attitude = np.eye(3)
         self.goal_attitude = np.eye(3) if ms.attitude_goal else None
         self.obstacles: list[ObstacleSpec] = []
-        self._placed: list[tuple[Shape, Pose]] = []   # (shape, pose) of each of self.obstacles, for fits()
+        self._placed: list[tuple[Shape, Pose]] = []   # (shape, pose) of self.obstacles so far, kept by fits()
         self.reference: Reference | None = None
         self.stop_on_collision = False
         if corridor:
@@ -297,8 +297,8 @@ class _Builder:
             return False
         if _closer_than(self.vshape, Pose(self.goal), shape, pose, self.free_margin):
             return False
-        if len(self._placed) != len(self.obstacles):
-            self._placed = [(o.shape, Pose(o.position, o.attitude)) for o in self.obstacles]
+        for o in self.obstacles[len(self._placed):]:   # poses of obstacles placed since (by place() or directly)
+            self._placed.append((o.shape, Pose(o.position, o.attitude)))
         return not any(_closer_than(s, p, shape, pose, self.separation) for s, p in self._placed)
 
     def place(self, make: Callable[..., tuple[Shape, np.ndarray, np.ndarray]], appears_at: float = 0.0,
@@ -307,7 +307,6 @@ class _Builder:
             shape, pos, R = make()
             if self.fits(shape, Pose(pos, R)):
                 self.obstacles.append(ObstacleSpec(shape, pos, R, appears_at=appears_at, name=name))
-                self._placed.append((shape, Pose(pos, R)))
                 return True
         return False
 

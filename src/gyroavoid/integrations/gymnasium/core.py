@@ -87,13 +87,7 @@ class TaskSettings:
             raise ValueError(f"controller: must be a mapping of ControllerConfig fields, got {self.controller!r}")
         if not isinstance(self.vehicle_params, Mapping):
             raise ValueError(f"vehicle_params: must be a mapping of the model's parameters, got {self.vehicle_params!r}")
-        if self.vehicle_params:
-            from ...scenarios.loader import _params
-            try:
-                _params(MODEL_SETTINGS[self.model].params, dict(self.vehicle_params), "")
-            except ValueError as err:   # "params.mass: ..." of the scenario table → this setting's name
-                msg = str(err)
-                raise ValueError("vehicle_" + msg if msg.startswith("params") else f"vehicle_params: {msg}") from None
+        self.vehicle()
         if self.controller.get("type", "gyroscopic") != "gyroscopic":
             raise ValueError("controller.type: the environments run the gyroscopic controller (the safety layer "
                              f"switches its obstacle term), got {self.controller['type']!r}")
@@ -130,13 +124,22 @@ class TaskSettings:
             out = replace(out, controller={**out.controller, "profile": "safe"}).validated()
         return out
 
-    def other_vehicle(self) -> bool:
-        """Whether ``vehicle_params`` gives the vehicle another mass or inertia than the model's."""
-        if not self.vehicle_params:
-            return False
+    def vehicle(self):
+        """The model's parameter set with ``vehicle_params`` applied (the loader's checks; an error
+        names ``vehicle_params.FIELD``)."""
         from ...scenarios.loader import _params
         cls = MODEL_SETTINGS[self.model].params
-        mine, base = _params(cls, dict(self.vehicle_params), ""), cls()
+        if not self.vehicle_params:
+            return cls()
+        try:
+            return _params(cls, dict(self.vehicle_params), "")
+        except ValueError as err:   # "params.mass: ..." of the scenario table → this setting's name
+            msg = str(err)
+            raise ValueError("vehicle_" + msg if msg.startswith("params") else f"vehicle_params: {msg}") from None
+
+    def other_vehicle(self) -> bool:
+        """Whether ``vehicle_params`` gives the vehicle another mass or inertia than the model's."""
+        mine, base = self.vehicle(), MODEL_SETTINGS[self.model].params()
         return mine.mass != base.mass or tuple(mine.inertia) != tuple(base.inertia)
 
 
