@@ -3,6 +3,7 @@
     python examples/gym_safety_layer.py                      # quadrotor, 1,024 episodes per row
     python examples/gym_safety_layer.py --episodes 10000 --envs 4096
     python examples/gym_safety_layer.py --model satellite --episodes 512
+    python examples/gym_safety_layer.py --preset crazyflie --policies goal --episodes 512 --envs 256 --pool 256
 
 Policies (both ignore the obstacles):
 - ``random``: a uniformly random action in [-1, 1]³, held for ``--hold`` steps (default 50 = 0.5 s
@@ -24,10 +25,12 @@ import numpy as np
 import gyroavoid.integrations.gymnasium as ga
 
 
-def make(model: str, envs: int, pool: int):
-    """The vector environment (its scene pool is shared by every row that uses it)."""
+def make(model: str, envs: int, pool: int, preset: str | None = None):
+    """The vector environment (its scene pool is shared by every row that uses it); ``preset``:
+    another multirotor (vehicles/multirotors.py), flown with its own gains."""
     cls = ga.QuadrotorAvoidVectorEnv if model == "quadrotor" else ga.SatelliteAvoidVectorEnv
-    return cls(num_envs=envs, scene_pool=pool)
+    extra = {"vehicle_params": {"preset": preset}} if preset else {}
+    return cls(num_envs=envs, scene_pool=pool, **extra)
 
 
 def run(base, policy: str, safety: bool, episodes: int, seed: int, hold: int) -> dict:
@@ -80,11 +83,12 @@ def main(argv=None) -> int:
     ap.add_argument("--hold", type=int, default=50, help="steps a random action is held")
     ap.add_argument("--pool", type=int, default=1024, help="scenes in the pool (generated on first use)")
     ap.add_argument("--policies", default="random,goal")
+    ap.add_argument("--preset", default=None, help="a multirotor preset (quadrotor task), e.g. crazyflie")
     a = ap.parse_args(argv)
-    print(f"{a.model}: {a.envs} worlds, seed {a.seed}, scene pool {a.pool}")
+    print(f"{a.model}{' ' + a.preset if a.preset else ''}: {a.envs} worlds, seed {a.seed}, scene pool {a.pool}")
     print(f"{'policy':<7} {'layer':<5} {'episodes':>8} {'collided':>9} {'rate':>7} {'success':>8} {'left':>6} "
           f"{'truncated':>9} {'layer acted':>11} {'wall s':>7}")
-    base = make(a.model, a.envs, a.pool)
+    base = make(a.model, a.envs, a.pool, a.preset)
     for policy in a.policies.split(","):
         for safety in (False, True):
             c = run(base, policy, safety, a.episodes, a.seed, a.hold)
