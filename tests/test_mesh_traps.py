@@ -81,13 +81,14 @@ def test_bad_parameters_name_the_parameter():
         generate("mesh-trap", 0, "quadrotor", length=8.0)
 
 
-@pytest.mark.xfail(strict=True, reason="open defect (issue 15, docs/meshes.md): in a deep U the quadrotor comes "
-                                       "to rest against a side wall and creeps into it; remove the mark when fixed")
-def test_deep_u_trap_is_left_without_collision():
-    """Seed 1 of the deep U (walls 2.0–2.5 m, exact pieces): the traced collision at 57.9 s
-    (clearance −0.375 m). Strict: the day the law keeps off, this test fails until the mark goes."""
+@pytest.mark.parametrize("seed, pieces", [(1, "exact"), (4, "exact"), (8, "exact"), (4, "mesh"), (8, "mesh")])
+def test_deep_u_trap_is_left_without_collision(seed, pieces):
+    """Deep U-traps (walls 2.0–2.5 m) that collided before the contact guard (control/boundary_follow.py):
+    seed 1 (exact pieces) came to rest against a side wall, crept in and broke into it at 57.9 s
+    (clearance −0.375 m). With the guard the vehicle keeps more than 0.1 m off and climbs out to its goal."""
     from gyroavoid.simulation import simulate
-    sc = generate("mesh-trap", 1, "quadrotor", trap="u", pieces="exact", wall_height=[2.0, 2.5], duration=90.0,
+    sc = generate("mesh-trap", seed, "quadrotor", trap="u", pieces=pieces, wall_height=[2.0, 2.5], duration=90.0,
                   dt=0.004).scenario
     m = simulate(sc).metrics["vehicles"][0]
-    assert not m["collided"]
+    assert not m["collided"] and m["min_clearance_m"] > 0.1
+    assert m["time_to_goal_s"] is not None and m["final_position_error_m"] < 0.05

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 from conftest import quad_scenario, satellite_scenario
 from gyroavoid.control.activation import ACTIVATION_ON_OFF, ACTIVATION_TANGENT, activation_weight
@@ -96,6 +96,47 @@ def _follow(x, goal, n, d, vertical, cst=None, R=2.0, F=1.5, k_x=1.0, v=(0.0, 0.
     return fb, fg, lam, np.array(a), cst
 
 
+def _guard(x, goal, n, d, v, R=2.0, F=1.5, k_x=1.0, v_c=1.0):
+    """The goal force the contact guard leaves (no following: a fresh memory and a goal in front
+    of the obstacle's supporting plane, or the vehicle moving fast)."""
+    return _follow(x, goal, n, d, vertical=False, v=v, R=R, F=F, k_x=k_x, v_c=v_c)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.floats(-1, 1), min_size=3, max_size=3), st.lists(st.floats(-4, 4), min_size=3, max_size=3),
+       st.lists(st.floats(-2, 2), min_size=3, max_size=3), st.floats(-0.05, 0.2))
+def test_contact_guard_leaves_no_goal_force_into_a_near_obstacle(n, g, v, d):
+    """Within G R / 2 of an obstacle (R = 2 m, G = 0.2: 0.2 m) the goal force the vehicle is given
+    (following or not) has no component into it, and it is never larger than the bounded goal pull."""
+    n = np.array(n)
+    assume(np.linalg.norm(n) > 0.1 and np.linalg.norm(g) > 1e-3)
+    n = n / np.linalg.norm(n)
+    fb, fg, _, _, _ = _follow((0, 0, 0), g, n, d, vertical=False, v=v)
+    assert n @ fb <= 1e-9 * (1.0 + np.linalg.norm(fg))
+    assert np.linalg.norm(fb) <= np.linalg.norm(fg) * (1 + 1e-9) + 1e-12
+
+
+def test_contact_guard_turns_the_pressing_pull_along_the_slide():
+    # a wall 0.1 m ahead (normal +x), the goal behind it and to the side, so it presses in
+    n, goal = (1.0, 0.0, 0.0), (3.0, 0.5, 0.0)
+    # at rest (following engages): nothing presses in
+    fb, fg, lam, _, _ = _guard((0, 0, 0), goal, n, 0.1, (0.0, 0.0, 0.0))
+    assert lam == 1.0 and fb[0] <= 1e-12
+    # sliding up at 0.5 m/s (fast enough that following is not engaged): the pressing part turns along +z
+    fb, fg, lam, _, cst = _guard((0, 0, 0), goal, n, 0.1, (0.0, 0.0, 0.5), v_c=0.5)
+    assert lam == 0.0 and cst[CS_ENGAGED] == 0.0
+    assert abs(fb[0]) < 1e-12 and fb[1] == pytest.approx(fg[1], rel=1e-9)
+    assert fb[2] == pytest.approx(fg[0], rel=1e-9)     # ‖f′‖ = ‖f_g‖ here: no scaling
+    # beyond G R = 0.4 m the goal itself is the target (the paper's pull, bitwise)
+    xs, _, _ = follow_subgoal(np.zeros(3), np.array([0.0, 0.0, 0.5]), np.array(goal), np.array([n]), np.array([0.45]),
+                              np.array([True]), 1, 2.0, 0.5, 0.2, 1.0, 1.5, False, 0.5, np.zeros(CSTATE_SIZE))
+    assert xs == goal
+    # between G R / 2 and G R a part, continuously: 0 at 0.4 m, whole at 0.2 m
+    parts = [_guard((0, 0, 0), goal, n, d, (0.0, 0.0, 0.5), v_c=0.5)[0][0] for d in (0.4 - 1e-9, 0.3, 0.2)]
+    assert parts[0] == pytest.approx(_guard((0, 0, 0), goal, n, 0.45, (0, 0, 0.5), v_c=0.5)[1][0], rel=1e-6)
+    assert parts[0] > parts[1] > parts[2] == pytest.approx(0.0, abs=1e-12)
+
+
 def test_boundary_following_gives_a_tangent_force_of_the_goal_force_size():
     # goal straight behind a wall at the follow distance R/2: λ = 1, the force is tangent and as large as the pull
     fb, fg, lam, a, cst = _follow((0, 0, 1), (3, 0, 1), (1, 0, 0), 1.0, vertical=True)
@@ -176,10 +217,11 @@ def test_boundary_following_keeps_the_altitude_hold_of_a_multirotor():
 
 
 def test_boundary_following_is_continuous_where_it_fades_in():
-    """f_b → f_g as the goal approaches the supporting plane (h → 0⁺) and at the detection range."""
+    """f_b → f_g as the goal approaches the supporting plane (h → 0⁺) and at the detection range
+    (at 0.5 m, beyond the contact guard's 0.4 m)."""
     x, n = np.zeros(3), (1.0, 0.0, 0.0)
-    for goal in [(0.3 + 1e-7, 3.0, 0.0), (0.3 + 1e-4, 3.0, 0.0)]:
-        fb, fg, lam, _, _ = _follow(x, goal, n, 0.3, vertical=False)
+    for goal in [(0.5 + 1e-7, 3.0, 0.0), (0.5 + 1e-4, 3.0, 0.0)]:
+        fb, fg, lam, _, _ = _follow(x, goal, n, 0.5, vertical=False)
         assert lam < 1e-9 and np.allclose(fb, fg, atol=1e-8)
     fb, fg, lam, _, _ = _follow(x, (3, 0, 0), n, 2.0 - 1e-6, vertical=False)
     assert lam < 1e-12 and np.allclose(fb, fg, atol=1e-9)

@@ -63,6 +63,26 @@ direction p = ĝ − (nᵀĝ)n.
 f_b is delivered through a sub-goal x_s = x + y / k_x, y = f_b / √(1 − ‖f_b‖²/F²) (the inverse of
 φ_F; ‖f_b‖ ≤ ‖f_g‖ < F), so Algorithms 1 and 2 run unchanged with x_d = x_s.
 
+The contact guard (every period, followed obstacle or not). Γẋ holds a vehicle off a wall only
+while it slides: pressed by the goal pull and nearly at rest, it creeps in (a deep concave U-trap,
+docs/meshes.md: the vehicle slid up and down a side wall for 40 s at 3–6 cm/s, the goal pull of
+1.42 N balanced by Γẋ at its bound of 1.47 N, then broke in; 82 of 500 deep-U runs collided). So,
+for each static obstacle j nearer than G R (G = CONTACT_GUARD = 0.2), the part c_j = n_jᵀf_b > 0
+of the goal force that presses into it is taken out, by μ_j = S((G R − d_j)/(G R/2)) (whole
+from G R/2 inwards), and turned along the vehicle's sliding velocity v_t = ẋ − (n_jᵀẋ) n_j,
+weighted by S(‖v_t‖/(0.1 v_c)) (zero at rest, so the direction is never chosen from noise):
+
+    f′ = f_b − μ_j c_j n_j + μ_j c_j S(‖v_t‖/(0.1 v_c)) v_t/‖v_t‖,
+
+then the same for what presses into any of them after that (a second round: concave corners),
+and f′ scaled to at most ‖f_b‖ (so ‖f′‖ < F and the speed bound of the bounded goal term holds).
+Taking the pressing part out alone made the deep U safe but left a quarter of its runs at rest
+in a corner (success 64 %, 0 collisions); turning it along the slide keeps the motion that
+carries the vehicle over the wall (success 99.6 %, 0 collisions; 3,000 scenes of the 10k
+campaign: 99.80 % as before, nearest approach 0.159 m instead of 0.132 m). Within G R/2 of a
+single obstacle the guarded goal force has no component into it (test_contact_guard_*); what
+is left near it is the damping −k_v ẋ, which opposes the motion, and the workless Γẋ.
+
 What it guarantees, and what not (the argument is in docs/paper-notes.md): with λ = 1 the goal
 force is tangent to the supporting plane, so it never presses into the followed obstacle, and
 its constant size keeps the vehicle moving at the cruise speed, which keeps Γẋ, and its
@@ -82,7 +102,7 @@ from .._jit import jit
 from .activation import smoothstep5
 from .gyroscopic import _head_on_axis
 
-__all__ = ["CS_FOLLOW", "CS_AXIS", "CS_ENGAGED", "FOLLOW_DISTANCE_BAND", "follow_subgoal"]
+__all__ = ["CS_FOLLOW", "CS_AXIS", "CS_ENGAGED", "FOLLOW_DISTANCE_BAND", "CONTACT_GUARD", "follow_subgoal"]
 
 # controller-memory slots (cst) of this law
 CS_FOLLOW = 18   # 1 + index of the static obstacle being followed; 0: none
@@ -91,10 +111,12 @@ CS_ENGAGED = 48  # the stall latch ε in [0, 1] (module docstring)
 CS_PEAK = 49     # the highest speed of the encounter, m/s (the latch's reference)
 
 FOLLOW_DISTANCE_BAND = 0.1    # λ's distance factor rises over the outer tenth of the range
+CONTACT_GUARD = 0.2           # the contact guard acts within this fraction of the range (whole within half of it)
 _P_MIN = 0.05    # ‖p‖ below this: the goal is almost straight behind, use the head-on axis
 _T_MIN = 0.3     # ‖a × n‖ below this (a within 17° of n): choose the axis again
 _STALL_HI = 0.5  # the stall latch starts rising below this fraction of the reference speed v_r ...
 _STALL_LO = 0.25  # ... and is whole below this one
+_SLIDE_SPEED = 0.1   # the guard turns the pressing part along the sliding velocity, whole above this fraction of v_c
 
 
 @jit(inline="always")
@@ -162,11 +184,15 @@ def follow_subgoal(x, v, goal, normals, dists, visible, count, detection_range, 
                 score = sc
                 best = lam
                 jb = j
+    # the bounded goal force φ_F(k_x g) and its size
+    q = k_x / math.sqrt(1.0 + (k_x * gn / F) ** 2)
+    fgx, fgy, fgz = q * gx, q * gy, q * gz
     if jb < 0:
         cst[CS_FOLLOW] = 0.0
         cst[CS_ENGAGED] = 0.0
         cst[CS_PEAK] = 0.0
-        return (goal[0], goal[1], goal[2]), 0.0, (0.0, 0.0, 0.0)
+        return _guarded(x, v, goal, fgx, fgy, fgz, cruise_speed, normals, dists, visible, count, detection_range, k_x, F), \
+            0.0, (0.0, 0.0, 0.0)
     # the stall latch: following engages only once the vehicle slows down (a constrained minimum
     # ahead), and stays engaged until no obstacle is followed
     speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
@@ -178,7 +204,8 @@ def follow_subgoal(x, v, goal, normals, dists, visible, count, detection_range, 
     best *= eps
     if best <= 0.0:
         cst[CS_FOLLOW] = 0.0
-        return (goal[0], goal[1], goal[2]), 0.0, (0.0, 0.0, 0.0)
+        return _guarded(x, v, goal, fgx, fgy, fgz, cruise_speed, normals, dists, visible, count, detection_range, k_x, F), \
+            0.0, (0.0, 0.0, 0.0)
     n = normals[jb]
     if cst[CS_FOLLOW] != jb + 1.0:
         a = _choose_axis(n, gx / gn, gy / gn, gz / gn, vertical, v)
@@ -197,9 +224,6 @@ def follow_subgoal(x, v, goal, normals, dists, visible, count, detection_range, 
         cst[CS_AXIS], cst[CS_AXIS + 1], cst[CS_AXIS + 2] = ax, ay, az
         tx, ty, tz = ay * n[2] - az * n[1], az * n[0] - ax * n[2], ax * n[1] - ay * n[0]
         tm = math.sqrt(tx * tx + ty * ty + tz * tz)
-    # the bounded goal force φ_F(k_x g) and its size
-    q = k_x / math.sqrt(1.0 + (k_x * gn / F) ** 2)
-    fgx, fgy, fgz = q * gx, q * gy, q * gz
     fg = q * gn
     # its part along the axis made normal to n, â⊥ = t × n (unit, ⟂ n and ⟂ t), is kept: it never
     # presses into the obstacle and, about ±e_z, it is the altitude hold of a multirotor
@@ -211,6 +235,61 @@ def follow_subgoal(x, v, goal, normals, dists, visible, count, detection_range, 
     bx = (1.0 - best) * fgx + best * fa * ux + s * (tx / tm + sig * n[0])
     by = (1.0 - best) * fgy + best * fa * uy + s * (ty / tm + sig * n[1])
     bz = (1.0 - best) * fgz + best * fa * uz + s * (tz / tm + sig * n[2])
-    # x_s with φ_F(k_x (x_s − x)) = f_b
+    bx, by, bz, _ = _contact_guard(bx, by, bz, v, cruise_speed, normals, dists, visible, count, detection_range)
+    return _subgoal(x, bx, by, bz, k_x, F), best, (ax, ay, az)
+
+
+@jit(inline="always")
+def _subgoal(x, bx, by, bz, k_x, F):
+    """x_s with φ_F(k_x (x_s − x)) = f_b = (bx, by, bz) N (‖f_b‖ < F), m."""
     r = 1.0 / (k_x * math.sqrt(max(1.0 - (bx * bx + by * by + bz * bz) / (F * F), 1e-12)))
-    return (x[0] + r * bx, x[1] + r * by, x[2] + r * bz), best, (ax, ay, az)
+    return (x[0] + r * bx, x[1] + r * by, x[2] + r * bz)
+
+
+@jit(inline="always")
+def _guarded(x, v, goal, fgx, fgy, fgz, cruise_speed, normals, dists, visible, count, detection_range, k_x, F):
+    """The goal itself when the contact guard leaves the goal force f_g alone, else the
+    sub-goal of the guarded force (no following)."""
+    bx, by, bz, acted = _contact_guard(fgx, fgy, fgz, v, cruise_speed, normals, dists, visible, count, detection_range)
+    if not acted:
+        return (goal[0], goal[1], goal[2])
+    return _subgoal(x, bx, by, bz, k_x, F)
+
+
+@jit(inline="always")
+def _contact_guard(bx, by, bz, v, cruise_speed, normals, dists, visible, count, detection_range):
+    """The contact guard (module docstring): the part c_j = n_jᵀf > 0 of the goal force
+    f = (bx, by, bz) N that presses into a static obstacle j nearer than G R (G = CONTACT_GUARD)
+    is taken out by μ_j = S((G R − d_j) / (G R / 2)) (whole from G R / 2 inwards) and turned
+    along the vehicle's sliding velocity v_t = v − (n_jᵀv) n_j, weighted by S(‖v_t‖ / (0.1 v_c));
+    a second round does the same for what presses into any of them after that (concave corners:
+    two or three pieces near at once), and the result is scaled to at most ‖f‖.
+    v (3,) m/s; cruise_speed v_c m/s (> 0). Returns (f′ (3 floats) N, whether f was changed)."""
+    g = CONTACT_GUARD * detection_range
+    f0 = math.sqrt(bx * bx + by * by + bz * bz)
+    acted = False
+    for _ in range(2):
+        for j in range(count):
+            if not visible[j] or dists[j] >= g:
+                continue
+            n = normals[j]
+            c = n[0] * bx + n[1] * by + n[2] * bz
+            if c <= 0.0:
+                continue
+            mu = smoothstep5((g - dists[j]) / (0.5 * g)) * c
+            nv = n[0] * v[0] + n[1] * v[1] + n[2] * v[2]
+            px, py, pz = v[0] - nv * n[0], v[1] - nv * n[1], v[2] - nv * n[2]
+            pm = math.sqrt(px * px + py * py + pz * pz)
+            r = mu * smoothstep5(pm / (_SLIDE_SPEED * cruise_speed)) / pm if pm > 1e-9 else 0.0
+            bx += r * px - mu * n[0]
+            by += r * py - mu * n[1]
+            bz += r * pz - mu * n[2]
+            acted = True
+    if acted:
+        fm = math.sqrt(bx * bx + by * by + bz * bz)
+        if fm > f0:
+            r = f0 / fm
+            bx *= r
+            by *= r
+            bz *= r
+    return bx, by, bz, acted
