@@ -63,7 +63,8 @@ direction p = ĝ − (nᵀĝ)n.
 f_b is delivered through a sub-goal x_s = x + y / k_x, y = f_b / √(1 − ‖f_b‖²/F²) (the inverse of
 φ_F; ‖f_b‖ ≤ ‖f_g‖ < F), so Algorithms 1 and 2 run unchanged with x_d = x_s.
 
-The contact guard (every period, followed obstacle or not). Γẋ holds a vehicle off a wall only
+The contact guard (every period this module runs — safe profile, ``boundary_follow`` on, a fixed goal —
+whether an obstacle is followed or not). Γẋ holds a vehicle off a wall only
 while it slides: pressed by the goal pull and nearly at rest, it creeps in (a deep concave U-trap,
 docs/meshes.md: the vehicle slid up and down a side wall for 40 s at 3–6 cm/s, the goal pull of
 1.42 N balanced by Γẋ at its bound of 1.47 N, then broke in; 82 of 500 deep-U runs collided). So,
@@ -76,12 +77,14 @@ weighted by S(‖v_t‖/(0.1 v_c)) (zero at rest, so the direction is never chos
 
 then the same for what presses into any of them after that (a second round: concave corners),
 and f′ scaled to at most ‖f_b‖ (so ‖f′‖ < F and the speed bound of the bounded goal term holds).
-Taking the pressing part out alone made the deep U safe but left a quarter of its runs at rest
+Taking the pressing part out alone made the deep U safe but left a third of its runs at rest
 in a corner (success 64 %, 0 collisions); turning it along the slide keeps the motion that
-carries the vehicle over the wall (success 99.6 %, 0 collisions; 3,000 scenes of the 10k
-campaign: 99.80 % as before, nearest approach 0.159 m instead of 0.132 m). Within G R/2 of a
-single obstacle the guarded goal force has no component into it (test_contact_guard_*); what
-is left near it is the damping −k_v ẋ, which opposes the motion, and the workless Γẋ.
+carries the vehicle over the wall (`gyroavoid campaign mesh-traps-quadrotor`: deep U 99.2 % /
+100 % success with exact / mesh pieces, 0 collisions; safe-quadrotor-10k: 99.65 % success as
+before or better, nearest approach 0.159 m instead of 0.052 m). Within G R/2 of a single
+obstacle the guarded goal force has no component into it (tests/test_safe_profile.py,
+test_contact_guard_*); what is left near it is the damping −k_v ẋ, which opposes the motion,
+and the workless Γẋ. Beyond G R the goal is returned unchanged (bitwise the previous law).
 
 What it guarantees, and what not (the argument is in docs/paper-notes.md): with λ = 1 the goal
 force is tangent to the supporting plane, so it never presses into the followed obstacle, and

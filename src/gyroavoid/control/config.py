@@ -13,7 +13,8 @@ Profiles (``profile``):
   speed (``cruise_speed``, default v_max: what the detection range and k_g are sized for),
   see :meth:`ControllerConfig.goal_force_limits`; the turn axis is biased near head-on
   (``head_on_band``); and the goal pull follows the boundary of an obstacle it presses into
-  (``boundary_follow``, control/boundary_follow.py); and obstacles that the goal's energy ball
+  (``boundary_follow``, control/boundary_follow.py, with its contact guard: no goal pull into an
+  obstacle within 0.2 of the range, turned along the slide instead); and obstacles that the goal's energy ball
   cannot reach are let go, so the vehicle arrives at a goal just in front of an obstacle at its
   free-space pace (``goal_release``, control/goal_release.py); and a tracked reference never
   commands a velocity towards an obstacle in range (``approach_free_velocity``,
@@ -85,7 +86,7 @@ class ControllerConfig(ValidatedOnce):
     profile: str = DEFAULT_PROFILE
     cruise_speed: float = 0.0                 # safe: speed the bounded goal terms settle at, m/s (0: v_max)
     head_on_band: float = 0.1                 # safe: sin β below which the turn axis is biased (control/gyroscopic.py)
-    boundary_follow: bool = True              # safe: follow the boundary of an obstacle the goal lies behind
+    boundary_follow: bool = True              # safe: follow the boundary of an obstacle the goal lies behind (+ contact guard)
     follow_band: float = 0.2                  # safe: band of h (goal beyond the plane), in detection ranges (boundary_follow.py)
     goal_release: bool = True                 # safe: let go of obstacles the goal's energy ball cannot reach (goal_release.py)
     release_margin: float = 0.1               # safe: clearance margin (and band) of the release, in detection ranges
