@@ -1,14 +1,15 @@
 """Fly RotorPy's Crazyflie past a 0.5 × 0.5 × 3 m block with gyroavoid, in RotorPy's own loop.
 
     pip install "gyroavoid[rotorpy]"
-    python examples/rotorpy_crazyflie.py [--aero] [--no-compensation] [--t-final 30]
+    python examples/rotorpy_crazyflie.py [--aero] [--no-compensation] [--t-final 30] [--k-g-scale S] [--distance-band B]
 
 RotorPy's ``Multirotor(crazyflie_params)`` (its 72 ms motors; aerodynamics with ``--aero``)
 is simulated by RotorPy's ``Environment`` at 100 Hz; gyroavoid's
 :class:`~gyroavoid.integrations.rotorpy.GyroavoidController` (the Crazyflie's default gains,
 derived from its parameters) steers it from (−3, 0.05, 1) to the goal (3, 0, 1) around the
 block at the origin. Prints collision, distance to the goal, smallest clearance, the largest
-altitude loss and the rotor command range.
+altitude loss and the rotor command range. ``--k-g-scale 0.25 --distance-band 0.8``: the gentler
+turn of README's time-to-goal study (docs/studies/gentle-turn-quadrotor.toml) on the Crazyflie.
 """
 from __future__ import annotations
 
@@ -19,9 +20,11 @@ import numpy as np
 
 
 def fly(t_final: float = 30.0, aero: bool = False, start=(-3.0, 0.05, 1.0), goal=(3.0, 0.0, 1.0),
-        sim_rate: int = 100, motor_compensation: bool = True) -> dict:
+        sim_rate: int = 100, motor_compensation: bool = True, k_g_scale: float = 1.0,
+        distance_band: float | None = None) -> dict:
     """Run the flight; returns a dict of the measured numbers and RotorPy's result.
-    ``motor_compensation=False``: the controller ignores the 72 ms motor lag (for comparison)."""
+    ``motor_compensation=False``: the controller ignores the 72 ms motor lag (for comparison);
+    ``k_g_scale`` multiplies the default gyroscopic gain; ``distance_band`` replaces the default."""
     from rotorpy.environments import Environment
     from rotorpy.trajectories.hover_traj import HoverTraj
     from rotorpy.vehicles.crazyflie_params import quad_params
@@ -34,7 +37,9 @@ def fly(t_final: float = 30.0, aero: bool = False, start=(-3.0, 0.05, 1.0), goal
                    "blocks": [{"extents": [-0.25, 0.25, -0.25, 0.25, 0.0, 3.0], "color": [1, 0, 0]}]})
     params = copy.deepcopy(quad_params)
     from gyroavoid.vehicles import from_rotorpy
-    gains = from_rotorpy(params).default_controller().with_overrides(motor_compensation=motor_compensation)
+    gains = from_rotorpy(params).default_controller()
+    gains = gains.with_overrides(motor_compensation=motor_compensation, k_g=k_g_scale * gains.k_g,
+                                 distance_band=gains.distance_band if distance_band is None else distance_band)
     ctrl = GyroavoidController(params, goal=goal, world=world, dt=1.0 / sim_rate, controller=gains, ground=0.0)
     hover = ctrl.params.hover_rotor_speed
     x0 = {"x": np.array(start, float), "v": np.zeros(3), "q": np.array([0.0, 0.0, 0.0, 1.0]), "w": np.zeros(3),
@@ -58,8 +63,11 @@ def main() -> None:
     ap.add_argument("--aero", action="store_true", help="RotorPy's aerodynamics on (rotor drag, induced inflow)")
     ap.add_argument("--no-compensation", action="store_true", help="controller ignores the motor lag")
     ap.add_argument("--t-final", type=float, default=30.0, help="flight time, s")
+    ap.add_argument("--k-g-scale", type=float, default=1.0, help="multiply the default gyroscopic gain k_g")
+    ap.add_argument("--distance-band", type=float, default=None, help="the activation's distance band (default 0.5)")
     a = ap.parse_args()
-    out = fly(a.t_final, a.aero, motor_compensation=not a.no_compensation)
+    out = fly(a.t_final, a.aero, motor_compensation=not a.no_compensation, k_g_scale=a.k_g_scale,
+              distance_band=a.distance_band)
     for k, v in out.items():
         if k != "result":
             print(f"{k}: {v}")
