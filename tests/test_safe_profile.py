@@ -106,14 +106,16 @@ def _guard(x, goal, n, d, v, R=2.0, F=1.5, k_x=1.0, v_c=1.0):
 @given(st.lists(st.floats(-1, 1), min_size=3, max_size=3), st.lists(st.floats(-4, 4), min_size=3, max_size=3),
        st.lists(st.floats(-2, 2), min_size=3, max_size=3), st.floats(-0.05, 0.2))
 def test_contact_guard_leaves_no_goal_force_into_a_near_obstacle(n, g, v, d):
-    """Within G R / 2 of an obstacle (R = 2 m, G = 0.2: 0.2 m) the goal force the vehicle is given
-    (following or not) has no component into it, and it is never larger than the bounded goal pull."""
+    """Within G R / 2 of an obstacle (R = 2 m, G = 0.2: 0.2 m) whose supporting plane the goal lies
+    G R / 2 or more beyond, the goal force the vehicle is given (following or not) has no component
+    into it; whatever the goal, it is never larger than the bounded goal pull."""
     n = np.array(n)
     assume(np.linalg.norm(n) > 0.1 and np.linalg.norm(g) > 1e-3)
     n = n / np.linalg.norm(n)
     fb, fg, _, _, _ = _follow((0, 0, 0), g, n, d, vertical=False, v=v)
-    assert n @ fb <= 1e-9 * (1.0 + np.linalg.norm(fg))
     assert np.linalg.norm(fb) <= np.linalg.norm(fg) * (1 + 1e-9) + 1e-12
+    if n @ np.array(g) - max(d, 0.0) >= 0.2:
+        assert n @ fb <= 1e-9 * (1.0 + np.linalg.norm(fg))
 
 
 def test_contact_guard_turns_the_pressing_pull_along_the_slide():
@@ -135,6 +137,22 @@ def test_contact_guard_turns_the_pressing_pull_along_the_slide():
     parts = [_guard((0, 0, 0), goal, n, d, (0.0, 0.0, 0.5), v_c=0.5)[0][0] for d in (0.4 - 1e-9, 0.3, 0.2)]
     assert parts[0] == pytest.approx(_guard((0, 0, 0), goal, n, 0.45, (0, 0, 0.5), v_c=0.5)[1][0], rel=1e-6)
     assert parts[0] > parts[1] > parts[2] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_contact_guard_takes_the_pressing_part_out_and_leaves_a_goal_in_front_alone():
+    n = (1.0, 0.0, 0.0)
+    # moving straight at the wall (no slide) at 0.15 v_c, too fast for the stall latch: following is
+    # off, and the guard takes the pressing part out and turns nothing (f′ = f_g − (n·f_g) n)
+    fb, fg, lam, _, cst = _guard((0, 0, 0), (3.0, 0.5, 0.0), n, 0.1, (0.15, 0.0, 0.0), v_c=1.0)
+    assert lam == 0.0 and cst[CS_ENGAGED] == 0.0
+    assert abs(fb[0]) < 1e-12 and fb[1] == pytest.approx(fg[1], rel=1e-9) and abs(fb[2]) < 1e-12
+    # a goal in front of the wall (between the vehicle and it, h = n·g − d < 0) keeps its whole pull:
+    # the goal itself is the target, bitwise, however near the wall
+    for d in (0.15, 0.08, 0.0):
+        goal = (0.5 * d, 0.1, 0.0)
+        xs, _, _ = follow_subgoal(np.zeros(3), np.zeros(3), np.array(goal), np.array([n]), np.array([d]),
+                                  np.array([True]), 1, 2.0, 0.5, 0.2, 1.0, 1.5, False, 1.0, np.zeros(CSTATE_SIZE))
+        assert xs == goal
 
 
 def test_boundary_following_gives_a_tangent_force_of_the_goal_force_size():

@@ -69,9 +69,13 @@ while it slides: pressed by the goal pull and nearly at rest, it creeps in (a de
 docs/meshes.md: the vehicle slid up and down a side wall for 40 s at 3–6 cm/s, the goal pull of
 1.42 N balanced by Γẋ at its bound of 1.47 N, then broke in; 82 of 500 deep-U runs collided). So,
 for each static obstacle j nearer than G R (G = CONTACT_GUARD = 0.2), the part c_j = n_jᵀf_b > 0
-of the goal force that presses into it is taken out, by μ_j = S((G R − d_j)/(G R/2)) (whole
-from G R/2 inwards), and turned along the vehicle's sliding velocity v_t = ẋ − (n_jᵀẋ) n_j,
-weighted by S(‖v_t‖/(0.1 v_c)) (zero at rest, so the direction is never chosen from noise):
+of the goal force that presses into it is taken out, by μ_j = S((G R − d_j)/(G R/2)) κ_j (whole
+from G R/2 inwards), κ_j = λ + (1 − λ) S(h_j/(G R/2)): the plain pull (λ = 0) only where the goal
+lies beyond j's supporting plane (h_j = n_jᵀg − d_j > 0, as above; a goal in front of it is
+reached without entering it, and its pull is left whole), the circulation of following (λ = 1,
+whose tangent may run into another piece at a concave corner) wherever it presses; and turned along the vehicle's sliding
+velocity v_t = ẋ − (n_jᵀẋ) n_j, weighted by S(‖v_t‖/(0.1 v_c)) (zero at rest, so the direction is
+never chosen from noise):
 
     f′ = f_b − μ_j c_j n_j + μ_j c_j S(‖v_t‖/(0.1 v_c)) v_t/‖v_t‖,
 
@@ -81,10 +85,14 @@ Taking the pressing part out alone made the deep U safe but left a third of its 
 in a corner (success 64 %, 0 collisions); turning it along the slide keeps the motion that
 carries the vehicle over the wall (`gyroavoid campaign mesh-traps-quadrotor`: deep U 99.2 % /
 100 % success with exact / mesh pieces, 0 collisions; safe-quadrotor-10k: 99.65 % success as
-before or better, nearest approach 0.159 m instead of 0.052 m). Within G R/2 of a single
-obstacle the guarded goal force has no component into it (tests/test_safe_profile.py,
-test_contact_guard_*); what is left near it is the damping −k_v ẋ, which opposes the motion,
-and the workless Γẋ. Beyond G R the goal is returned unchanged (bitwise the previous law).
+before or better, nearest approach 0.159 m instead of 0.052 m). What it gives, and what not:
+within G R/2 of a single obstacle, while following or with the goal G R/2 or more behind its
+plane, the commanded goal force has no component into it (tests/test_safe_profile.py, test_contact_guard_*); the
+part turned along the slide is tangent to it but does work (it pushes the vehicle along), so
+V = P + ½m‖ẋ‖² is not monotone where the guard acts, and the inward momentum the vehicle
+brings, and a multirotor's attitude lag, are left to Γẋ as before: a measured remedy (0
+collisions in the campaigns above), not a proof. Beyond G R, or with the goal in front of every
+near obstacle, the goal is returned unchanged (bitwise the previous law).
 
 What it guarantees, and what not (the argument is in docs/paper-notes.md): with λ = 1 the goal
 force is tangent to the supporting plane, so it never presses into the followed obstacle, and
@@ -238,7 +246,8 @@ def follow_subgoal(x, v, goal, normals, dists, visible, count, detection_range, 
     bx = (1.0 - best) * fgx + best * fa * ux + s * (tx / tm + sig * n[0])
     by = (1.0 - best) * fgy + best * fa * uy + s * (ty / tm + sig * n[1])
     bz = (1.0 - best) * fgz + best * fa * uz + s * (tz / tm + sig * n[2])
-    bx, by, bz, _ = _contact_guard(bx, by, bz, v, cruise_speed, normals, dists, visible, count, detection_range)
+    bx, by, bz, _ = _contact_guard(bx, by, bz, best, v, gx, gy, gz, cruise_speed, normals, dists, visible, count,
+                                   detection_range)
     return _subgoal(x, bx, by, bz, k_x, F), best, (ax, ay, az)
 
 
@@ -253,17 +262,21 @@ def _subgoal(x, bx, by, bz, k_x, F):
 def _guarded(x, v, goal, fgx, fgy, fgz, cruise_speed, normals, dists, visible, count, detection_range, k_x, F):
     """The goal itself when the contact guard leaves the goal force f_g alone, else the
     sub-goal of the guarded force (no following)."""
-    bx, by, bz, acted = _contact_guard(fgx, fgy, fgz, v, cruise_speed, normals, dists, visible, count, detection_range)
+    bx, by, bz, acted = _contact_guard(fgx, fgy, fgz, 0.0, v, goal[0] - x[0], goal[1] - x[1], goal[2] - x[2],
+                                       cruise_speed, normals, dists, visible, count, detection_range)
     if not acted:
         return (goal[0], goal[1], goal[2])
     return _subgoal(x, bx, by, bz, k_x, F)
 
 
 @jit(inline="always")
-def _contact_guard(bx, by, bz, v, cruise_speed, normals, dists, visible, count, detection_range):
+def _contact_guard(bx, by, bz, lam, v, gx, gy, gz, cruise_speed, normals, dists, visible, count, detection_range):
     """The contact guard (module docstring): the part c_j = n_jᵀf > 0 of the goal force
     f = (bx, by, bz) N that presses into a static obstacle j nearer than G R (G = CONTACT_GUARD)
-    is taken out by μ_j = S((G R − d_j) / (G R / 2)) (whole from G R / 2 inwards) and turned
+    is taken out by μ_j = S((G R − d_j) / (G R / 2)) κ_j, κ_j = λ + (1 − λ) S(h_j / (G R / 2)), λ the
+    boundary-following weight of f and h_j = n_jᵀg − d_j how far the goal g = (gx, gy, gz) m
+    (offset from the vehicle) lies beyond j's supporting plane (whole from G R / 2 inwards; for the
+    plain pull, λ = 0, only where the goal is G R / 2 or more behind the plane), and turned
     along the vehicle's sliding velocity v_t = v − (n_jᵀv) n_j, weighted by S(‖v_t‖ / (0.1 v_c));
     a second round does the same for what presses into any of them after that (concave corners:
     two or three pieces near at once), and the result is scaled to at most ‖f‖.
@@ -279,7 +292,14 @@ def _contact_guard(bx, by, bz, v, cruise_speed, normals, dists, visible, count, 
             c = n[0] * bx + n[1] * by + n[2] * bz
             if c <= 0.0:
                 continue
-            mu = smoothstep5((g - dists[j]) / (0.5 * g)) * c
+            # the goal pull ((1 − λ) of f) only where the goal lies beyond the obstacle's supporting
+            # plane (h_j > 0): a goal in front of it is reached without entering it, and its pull
+            # stays whole; the circulation of boundary following (λ of f) has no such end point
+            h = n[0] * gx + n[1] * gy + n[2] * gz - max(dists[j], 0.0)
+            k = lam + (1.0 - lam) * (smoothstep5(h / (0.5 * g)) if h > 0.0 else 0.0)
+            if k <= 0.0:
+                continue
+            mu = smoothstep5((g - dists[j]) / (0.5 * g)) * k * c
             nv = n[0] * v[0] + n[1] * v[1] + n[2] * v[2]
             px, py, pz = v[0] - nv * n[0], v[1] - nv * n[1], v[2] - nv * n[2]
             pm = math.sqrt(px * px + py * py + pz * pz)

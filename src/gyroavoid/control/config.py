@@ -13,8 +13,9 @@ Profiles (``profile``):
   speed (``cruise_speed``, default v_max: what the detection range and k_g are sized for),
   see :meth:`ControllerConfig.goal_force_limits`; the turn axis is biased near head-on
   (``head_on_band``); and the goal pull follows the boundary of an obstacle it presses into
-  (``boundary_follow``, control/boundary_follow.py, with its contact guard: no goal pull into an
-  obstacle within 0.2 of the range, turned along the slide instead); and obstacles that the goal's energy ball
+  (``boundary_follow``, control/boundary_follow.py, with its contact guard: within 0.2 of the range
+  the part of the goal pull that presses into an obstacle the goal lies behind is turned along the
+  slide); and obstacles that the goal's energy ball
   cannot reach are let go, so the vehicle arrives at a goal just in front of an obstacle at its
   free-space pace (``goal_release``, control/goal_release.py); and a tracked reference never
   commands a velocity towards an obstacle in range (``approach_free_velocity``,
