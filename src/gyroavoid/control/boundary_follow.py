@@ -85,7 +85,7 @@ Taking the pressing part out alone made the deep U safe but left a third of its 
 in a corner (success 64 %, 0 collisions); turning it along the slide keeps the motion that
 carries the vehicle over the wall (`gyroavoid campaign mesh-traps-quadrotor`: deep U 99.2 % /
 100 % success with exact / mesh pieces, 0 collisions; safe-quadrotor-10k: 99.65 % success as
-before or better, nearest approach 0.159 m instead of 0.052 m). What it gives, and what not:
+before or better, nearest approach 0.158 m instead of 0.052 m). What it gives, and what not:
 within G R/2 of a single obstacle, while following or with the goal G R/2 or more behind its
 plane, the commanded goal force has no component into it (tests/test_safe_profile.py, test_contact_guard_*); the
 part turned along the slide is tangent to it but does work (it pushes the vehicle along), so
