@@ -346,7 +346,7 @@ def point_mass_run(scene, method, dt=0.01, duration=None):
                                            ACTIVATION_SMOOTH if smooth else ACTIVATION_ON_OFF,
                                            cfg.distance_band, cfg.heading_band, cfg.gyro_force_limit)
         elif method == "apf":
-            fa, _ = apf_force(N, D, vis, K, cfg.apf_gain, cfg.apf_range, cfg.distance_band if smooth else 0.0)
+            fa, _ = apf_force(N, D, vis, K, cfg.apf_gain, cfg.apf_range, cfg.apf_band if smooth else 0.0)
         else:
             fa, bad, _ = cbf_filter(m, f_nom, np.zeros(3), v, N, D, vis, K, cfg.cbf_alpha0, cfg.cbf_alpha1,
                                     cfg.cbf_margin, cfg.cbf_force_limit)

@@ -48,7 +48,7 @@ CRUISE_DAMPING_RATIO = 3.0   # safe profile: F_v = 3 k_v v_c when force_limit_ve
 _ZERO_ALLOWED = ("k_g", "gyro_force_limit", "cbf_margin", "cbf_force_limit", "force_limit_position",
                  "force_limit_velocity", "torque_reserve", "cruise_speed", "head_on_band")
 #: fractions in (0, 1] (head_on_band also 0)
-_BANDS = ("distance_band", "heading_band", "follow_band", "head_on_band", "release_margin")
+_BANDS = ("distance_band", "heading_band", "follow_band", "head_on_band", "release_margin", "apf_band")
 
 
 @dataclass(frozen=True)
@@ -74,6 +74,7 @@ class ControllerConfig(ValidatedOnce):
     # Baselines (docs/baselines.md); they replace Γẋ in f_d. Vehicle models set their own defaults.
     apf_gain: float = 0.5                     # APF: k_rep of the FIRAS repulsion (control/apf.py, A1), N m³
     apf_range: float = 1.5                    # APF: influence distance d₀, m (≤ detection_range)
+    apf_band: float = 0.5                     # APF, smooth activation: band b of S((d₀ − d)/(b d₀)), in (0, 1]
     cbf_alpha0: float = 0.25                  # CBF: α₀ of ḧ + α₁ḣ + α₀h ≥ 0 (control/cbf.py, C1), 1/s²
     cbf_alpha1: float = 1.0                   # CBF: α₁, 1/s
     cbf_margin: float = 0.1                   # CBF: d_safe of the barrier h = d − d_safe, m (≥ 0)

@@ -384,7 +384,7 @@ def _baseline_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, coun
     f_ext = external_force(env_kind, gravity, orbit_rate, rec.mass, x, v)
     xd, vd, ad, jd, sd = desired_state(rec, t, 0.0)
     if rec.controller == CTRL_APF:
-        band = rec.distance_band if rec.activation != ACTIVATION_ON_OFF else 0.0
+        band = rec.apf_band if rec.activation != ACTIVATION_ON_OFF else 0.0
         f_avoid, weight = apf_force(normals, dists, visible, count, rec.apf_gain, rec.apf_range, band)
     else:
         f_nom = np.empty(3)

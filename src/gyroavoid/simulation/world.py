@@ -76,7 +76,7 @@ VEHICLE_DTYPE = np.dtype([
     ("head_on_band", np.float64), ("follow", np.int64), ("follow_band", np.float64), ("follow_speed", np.float64),
     # goal release (release = 0: off; control/goal_release.py): margin m, r_v − r_in m
     ("release", np.int64), ("release_margin", np.float64), ("release_slack", np.float64),
-    ("apf_gain", np.float64), ("apf_range", np.float64), ("cbf_alpha0", np.float64), ("cbf_alpha1", np.float64),
+    ("apf_gain", np.float64), ("apf_range", np.float64), ("apf_band", np.float64), ("cbf_alpha0", np.float64), ("cbf_alpha1", np.float64),
     ("cbf_margin", np.float64), ("cbf_force_limit", np.float64),
     ("vd_rule", np.int64), ("derivatives", np.int64),
     ("goal_pos", np.float64, 3), ("goal_R", np.float64, (3, 3)), ("has_goal_att", np.int64),
@@ -237,7 +237,7 @@ def _pack_vehicle(rec, spec, dt: float, index: int) -> None:
         except ValueError as err:
             raise ValueError(f"vehicles[{index}] ({spec.name!r}): {err}") from None
     rec["controller"] = _CTRL_CODES[c.type]
-    rec["apf_gain"], rec["apf_range"] = c.apf_gain, c.apf_range
+    rec["apf_gain"], rec["apf_range"], rec["apf_band"] = c.apf_gain, c.apf_range, c.apf_band
     rec["cbf_alpha0"], rec["cbf_alpha1"] = c.cbf_alpha0, c.cbf_alpha1
     rec["cbf_margin"], rec["cbf_force_limit"] = c.cbf_margin, c.cbf_force_limit
     rec["k_x"], rec["k_v"] = c.k_x, c.k_v

@@ -242,8 +242,15 @@ class QuadrotorParams(ValidatedOnce):
         a stated bandwidth, k_x = m ω², k_v = 2ζ m ω with ω = 1.5 rad/s, ζ = 1 (1.125 N/m and
         1.5 N s/m for 0.5 kg), four times below the backstepping chain (k_η = 6 1/s; chosen in the
         head-on cylinder scene: ω = 1.2 reached 2 cm at 16.5 s, 1.5 at 14.4 s, 1.8 at 13.0 s); the
-        avoidance gain k_g = 10 m (k_g v_max = 10 m‖ẋ‖ at cruise, as in Fig. 4) with the bound
-        gyro_force_limit = 0.3 m g. The CBF baseline uses a double root p = 1.5 1/s (α₀ = 2.25 1/s²,
+        avoidance term a gentle turn: k_g = 2.5 m (k_g v_max = 2.5 m‖ẋ‖ at cruise; the turn radius
+        m‖ẋ‖d/(k_g v_max) is 0.4 d) rising over the outer 80 % of the range (distance_band 0.8),
+        with the bound gyro_force_limit = 0.3 m g. Until version 0.3 it was k_g = 10 m (as in
+        Fig. 4) over the outer half: a hard turn at first detection and longer paths, 15.4 s
+        median time to goal on the comparison campaign's common scenes against APF's 13.5 s; the
+        gentle turn takes 13.2 s, with the same success and no collision (0 also over the 10,000
+        scenes of ``safe-quadrotor-10k``), at a smaller least clearance (README, "Time to goal";
+        docs/studies/gentle-turn-quadrotor.toml was the study). The APF baseline keeps its own
+        band (``apf_band`` 0.5). The CBF baseline uses a double root p = 1.5 1/s (α₀ = 2.25 1/s²,
         α₁ = 3 1/s) so that its own assumption ψ₁ = ḣ + p h ≥ 0 holds at first detection
         (h = R − d_safe = 0.9 m) up to 1.35 m/s, above the cruise speed (the paper profile's p = 1
         fails it from 0.9 m/s); its force bound is 2 m g.
@@ -261,8 +268,8 @@ class QuadrotorParams(ValidatedOnce):
         zeta = 1.0
         return ControllerConfig(
             type="gyroscopic", k_x=m * w * w, k_v=2.0 * zeta * m * w, k_eta=k_eta, k_zeta=k_zeta,
-            k_g=10.0 * m, v_max=1.0, gyro_force_limit=0.3 * m * 9.81, detection_range=1.0, activation="smooth",
-            apf_gain=0.04 * m, apf_range=0.8, cbf_alpha0=2.25, cbf_alpha1=3.0, cbf_margin=0.1,
+            k_g=2.5 * m, v_max=1.0, gyro_force_limit=0.3 * m * 9.81, detection_range=1.0, activation="smooth",
+            distance_band=0.8, apf_gain=0.04 * m, apf_range=0.8, apf_band=0.5, cbf_alpha0=2.25, cbf_alpha1=3.0, cbf_margin=0.1,
             cbf_force_limit=2.0 * m * 9.81, chain_coupling=2.0 * m, profile="safe")
 
     def chain_bandwidths(self) -> tuple[float, float, float]:
