@@ -8,8 +8,9 @@ is simulated by RotorPy's ``Environment`` at 100 Hz; gyroavoid's
 :class:`~gyroavoid.integrations.rotorpy.GyroavoidController` (the Crazyflie's default gains,
 derived from its parameters) steers it from (−3, 0.05, 1) to the goal (3, 0, 1) around the
 block at the origin. Prints collision, distance to the goal, smallest clearance, the largest
-altitude loss and the rotor command range. ``--k-g-scale 0.25 --distance-band 0.8``: the gentler
-turn of README's time-to-goal study (docs/studies/gentle-turn-quadrotor.toml) on the Crazyflie.
+altitude loss and the rotor command range. The default gains are the gentle turn (k_g = 2.5 m,
+distance_band 0.8, since version 0.3); ``--k-g-scale 4 --distance-band 0.5`` flies the previous
+default (k_g = 10 m), the hard turn of README's time-to-goal study.
 """
 from __future__ import annotations
 
@@ -64,7 +65,7 @@ def main() -> None:
     ap.add_argument("--no-compensation", action="store_true", help="controller ignores the motor lag")
     ap.add_argument("--t-final", type=float, default=30.0, help="flight time, s")
     ap.add_argument("--k-g-scale", type=float, default=1.0, help="multiply the default gyroscopic gain k_g")
-    ap.add_argument("--distance-band", type=float, default=None, help="the activation's distance band (default 0.5)")
+    ap.add_argument("--distance-band", type=float, default=None, help="the activation's distance band (default: the gains' own, 0.8)")
     a = ap.parse_args()
     out = fly(a.t_final, a.aero, motor_compensation=not a.no_compensation, k_g_scale=a.k_g_scale,
               distance_band=a.distance_band)

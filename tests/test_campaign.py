@@ -233,6 +233,45 @@ def test_report_tables_plots_and_csv(tmp_path, capsys):
     assert abs(sum(g[f"{s}_rate"] for s in ("success", "collision", "stuck", "timeout", "error")) - 1) < 1e-12
 
 
+def _fake_row(method, seed, status, t, path, axes=None, kind="boxes", model="quadrotor"):
+    return {"method": method, "model": model, "scene_kind": kind, "seed": seed, "label": None,
+            "scene_params": '{"count": 3}', "axes": axes or {}, "status": status,
+            "time_to_goal_s": t if status == "success" else None, "path_length_m": path}
+
+
+def test_common_scenes_takes_medians_only_where_every_method_arrives():
+    from gyroavoid.campaign.statistics import common_scenes
+    rows = [_fake_row("gyroscopic", s, "success", 10.0 + s, 5.0 + s) for s in range(5)]
+    rows += [_fake_row("apf", s, "success" if s != 1 else "stuck", 1.0 + s, 4.0) for s in range(5)]
+    rows += [_fake_row("cbf", s, "success" if s != 3 else "timeout", 20.0, 9.0) for s in range(5)]
+    rows += [_fake_row("gyroscopic", 0, "success", 99.0, 99.0, model="satellite")]   # one method: no table
+    stats = {s["competitor"]: s for s in common_scenes(rows)}
+    assert set(stats) == {"gyroscopic", "apf", "cbf"}
+    # seeds 0, 2, 4 are solved by all three
+    assert [stats[m]["common"] for m in ("gyroscopic", "apf", "cbf")] == [3, 3, 3]
+    assert stats["gyroscopic"]["solved"] == 5 and stats["apf"]["solved"] == 4
+    assert stats["gyroscopic"]["time_to_goal_median_s"] == 12.0 and stats["gyroscopic"]["path_length_median_m"] == 7.0
+    assert stats["apf"]["time_to_goal_median_s"] == 3.0 and stats["cbf"]["time_to_goal_median_s"] == 20.0
+    # a grid axis makes a competitor of its own; another database's same method is tagged with its name
+    grid = [_fake_row("gyroscopic", s, "success", 5.0, 1.0, axes={"controller.k_g": 1.25}) for s in range(5)]
+    other = [_fake_row("gyroscopic", s, "success" if s != 4 else "stuck", 7.0, 2.0) for s in range(5)]
+    stats = {s["competitor"]: s for s in common_scenes(rows + grid, (("old", other),))}
+    assert "gyroscopic (controller.k_g=1.25)" in stats and "gyroscopic [old]" in stats
+    assert stats["apf"]["common"] == 2 and stats["gyroscopic [old]"]["time_to_goal_median_s"] == 7.0
+
+
+def test_report_with_another_database_adds_its_methods_to_the_common_scene_table(tmp_path, capsys):
+    spec = load_campaign(_spec_file(tmp_path))
+    db = tmp_path / "r.sqlite"
+    run_campaign(spec, db, progress=False)
+    assert main(["report", str(db), "--with", str(db), "--out", str(tmp_path / "rep")]) == 0
+    printed = capsys.readouterr().out
+    assert "| satellite | gyroscopic (controller.k_g=5.0) [r] |" in printed and "scenes every method solves" in printed
+    assert "| satellite | none | 0 | 0 | n/a | n/a |" in printed   # a method that never arrives leaves no common scene
+    assert main(["report", str(db), "--with", str(tmp_path / "absent.sqlite")]) == 2
+    assert "absent.sqlite: no such database" in capsys.readouterr().err
+
+
 # ----------------------------------------------------------------------------- baselines (once wired)
 
 @pytest.mark.parametrize("model", ["quadrotor", "satellite"])

@@ -8,7 +8,7 @@
     gyroavoid compare SCENARIO --vary KEY=V1,V2[,...] [--vary ...] [--markdown FILE] [--out DIR]
     gyroavoid list                                       # built-in scenarios
     gyroavoid campaign SPEC [--workers N | --scheduler tcp://HOST:PORT] [--db FILE]
-    gyroavoid report DB [--out DIR]                      # report.html, tables, plots, CSV of a campaign
+    gyroavoid report DB [--out DIR] [--with OTHER_DB]    # report.html, tables, plots, CSV of a campaign
     gyroavoid report DB --rerun HASH [--out DIR]         # simulate and draw one run of the database again
     gyroavoid --version
 
@@ -571,12 +571,15 @@ def _cmd_report(args) -> int:
 
     db = Path(args.db)
     _check_db(db, "DB", must_exist=True)
+    for w in args.with_db:
+        _check_db(Path(w), "--with", must_exist=True)
     if args.rerun is not None:
         return _rerun(db, args)
     out = _output_target(args.out if args.out is not None else db.with_name(db.stem + "-report"), "report")
     try:
         with staged_folder(out, "report", {"database": str(db)}) as stage:
-            md, files = write_report(Path(db).resolve(), stage, final_dir=out)   # commands work from anywhere
+            md, files = write_report(Path(db).resolve(), stage, final_dir=out,   # commands work from anywhere
+                                     compare_with=tuple(Path(w).resolve() for w in args.with_db))
     except sqlite3.DatabaseError as err:
         raise UsageError(f"{db}: cannot read the database ({_one_line(err)})") from None
     except OSError as err:
@@ -736,6 +739,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("db", metavar="DB", help="a database written by 'gyroavoid campaign'")
     p.add_argument("--out", metavar="DIR", default=None,
                    help="output directory (default <DB stem>-report beside DB; with --rerun: runs/<hash>)")
+    p.add_argument("--with", dest="with_db", metavar="OTHER_DB", action="append", default=[],
+                   help="another campaign database whose methods join the table of the scenes every method "
+                        "solves (repeatable)")
     p.add_argument("--rerun", metavar="HASH", default=None,
                    help="simulate the run whose hash starts with HASH again and write its run directory "
                         "(figure.png, replay.html), as report.html's commands do")

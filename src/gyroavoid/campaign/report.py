@@ -16,6 +16,9 @@
   ``summary.md`` and
   ``DIR/summary_axes.csv`` (:func:`axes_summary`; every axis of any row is a column, a row
   that does not vary it shows its fixed value, "–" where it has none);
+- the median time to goal and path length over the scenes that every method (with its grid
+  axes) solves, the fair speed comparison; ``--with OTHER_DB`` adds another database's methods
+  to this table only (a study of one method against a campaign's baselines);
 - ``DIR/summary.csv``: the first table; ``DIR/runs.csv``: every row of the database;
 - ``DIR/success_vs_density.png``: success rate against obstacle volume fraction, one panel
   per (model, scene kind) with its own density-quantile bins, per method side by side with
@@ -40,10 +43,11 @@ import numpy as np
 
 from .runner import STATUSES
 from .statistics import GROUP_ORDER as _GROUP_ORDER
-from .statistics import _f, flat_config, summarize, wilson_interval
+from .statistics import _f, common_scenes, flat_config, summarize, wilson_interval
 from .storage import COLUMNS, read_rows
 
-__all__ = ["summarize", "summary_markdown", "axes_summary", "axes_markdown", "flat_config", "write_report",
+__all__ = ["summarize", "summary_markdown", "axes_summary", "axes_markdown", "common_markdown", "flat_config",
+           "write_report",
            "md_escape", "csv_safe", "wilson_interval"]
 
 
@@ -125,7 +129,23 @@ def axes_markdown(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def summary_markdown(rows: list[dict]) -> str:
+def common_markdown(rows: list[dict], extra=()) -> str:
+    """The table of :func:`~gyroavoid.campaign.statistics.common_scenes` ("" when no model has
+    two competitors)."""
+    stats = common_scenes(rows, extra)
+    if not stats:
+        return ""
+    lines = ["| model | method | solved | scenes every method solves | time to goal median there [s] | "
+             "path length median there [m] |", "|" + "---|" * 6]
+    for s in stats:
+        lines.append(f"| {md_escape(s['model'])} | {md_escape(s['competitor'])} | {s['solved']} | {s['common']} | "
+                     f"{_f(s['time_to_goal_median_s'], '.2f')} | {_f(s['path_length_median_m'], '.2f')} |")
+    return "\n".join(lines)
+
+
+def summary_markdown(rows: list[dict], extra=()) -> str:
+    """The report's tables: per (model, method), per scene kind, per grid axes, and over the
+    scenes every method solves (with the competitors of ``extra``, see :func:`common_markdown`)."""
     lines = ["| model | method | runs | success | collision | stuck | timeout | error | time to goal median [s] | "
              "p95 [s] | clearance min [m] | p5 [m] | median [m] | effort median [N s] | "
              "net force impulse median [N s] | CBF infeasible |",
@@ -148,6 +168,9 @@ def summary_markdown(rows: list[dict]) -> str:
     axes = axes_markdown(rows)
     if axes:
         lines += ["", axes]
+    common = common_markdown(rows, extra)
+    if common:
+        lines += ["", common]
     return "\n".join(lines)
 
 
@@ -247,14 +270,17 @@ def _plots(rows: list[dict], out: Path) -> list[Path]:
 
 
 def write_report(db_path: str | os.PathLike, out_dir: str | os.PathLike,
-                 final_dir: str | os.PathLike | None = None) -> tuple[str, list[Path]]:
+                 final_dir: str | os.PathLike | None = None,
+                 compare_with: tuple[str | os.PathLike, ...] = ()) -> tuple[str, list[Path]]:
     """Write the report files into ``out_dir``; returns (the Markdown tables, the files written).
     ``final_dir``: where the folder is moved afterwards, if it is a staging folder (report.html's
-    re-run commands name it)."""
+    re-run commands name it). ``compare_with``: other databases whose methods join the table of
+    the scenes every method solves (only that table)."""
     rows = read_rows(db_path)
+    extra = tuple((Path(p).stem, read_rows(p)) for p in compare_with)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    md = summary_markdown(rows) if rows else "(no runs in the database)"
+    md = summary_markdown(rows, extra) if rows else "(no runs in the database)"
     (out / "summary.md").write_text(f"# Campaign report: {Path(db_path).name}\n\n{md}\n")
     files = [out / "summary.md"]
     stats = summarize(rows)

@@ -11,7 +11,7 @@ import numpy as np
 
 from .runner import STATUSES
 
-__all__ = ["wilson_interval", "flat_config", "summarize", "GROUP_ORDER"]
+__all__ = ["wilson_interval", "flat_config", "summarize", "common_scenes", "competitor", "GROUP_ORDER"]
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -115,6 +115,59 @@ def summarize(rows: list[dict], keys=("model", "method")) -> list[dict]:
                   "detection_range_median_m": _pct([r.get("detection_range_m") for r in ok], 50),
                   "start_speed_median_m_s": _pct([r.get("start_speed_m_s") for r in ok], 50)})
         out.append(d)
+    return out
+
+
+def competitor(row: dict) -> str:
+    """The name a run competes under in :func:`common_scenes`: its method, with its grid axes
+    when it has any (``gyroscopic (controller.k_g=1.25)``)."""
+    axes = row.get("axes") or {}
+    if isinstance(axes, str):
+        axes = json.loads(axes) if axes else {}
+    if not axes:
+        return str(row["method"])
+    return f"{row['method']} (" + ", ".join(f"{k}={axes[k]}" for k in sorted(axes)) + ")"
+
+
+def _scene_key(row: dict) -> tuple:
+    sp = row.get("scene_params")
+    if not isinstance(sp, str):
+        sp = json.dumps(sp, sort_keys=True)
+    return row["model"], row["scene_kind"], row["seed"], row.get("label"), sp
+
+
+def common_scenes(rows: list[dict], extra: tuple[tuple[str, list[dict]], ...] = ()) -> list[dict]:
+    """Time to goal over the scenes that every competitor solves, per model: the fair speed
+    comparison (a method that fails the hard scenes would otherwise look fast).
+
+    A competitor is :func:`competitor` of a row; a scene is (model, scene kind, seed, label,
+    generator parameters), so runs of grids over generator parameters are different scenes.
+    ``extra``: (name, rows) of other databases whose competitors join the comparison (a study
+    of one method against a campaign's baselines); a competitor name that ``rows`` already has
+    is shown as ``NAME [name]``. Returns one dictionary per (model, competitor): ``model``,
+    ``competitor``, ``solved`` (its successes), ``common`` (the scenes every competitor of the
+    model solves), ``time_to_goal_median_s`` and ``path_length_median_m`` over those (None
+    when there are none). Empty when a model has fewer than two competitors.
+    """
+    own = {competitor(r) for r in rows}
+    tagged = [(competitor(r), r) for r in rows]
+    for name, rs in extra:
+        tagged += [((c if c not in own else f"{c} [{name}]"), r) for r in rs for c in (competitor(r),)]
+    by_model: dict[str, dict[str, dict[tuple, dict]]] = {}
+    for c, r in tagged:
+        by_model.setdefault(r["model"], {}).setdefault(c, {})[_scene_key(r)] = r
+    out = []
+    for model in sorted(by_model):
+        comps = by_model[model]
+        if len(comps) < 2:
+            continue
+        solved = {c: {k for k, r in runs.items() if r["status"] == "success"} for c, runs in comps.items()}
+        common = set.intersection(*solved.values())
+        for c in sorted(comps):
+            runs = comps[c]
+            out.append({"model": model, "competitor": c, "solved": len(solved[c]), "common": len(common),
+                        "time_to_goal_median_s": _pct([runs[k]["time_to_goal_s"] for k in common], 50),
+                        "path_length_median_m": _pct([runs[k].get("path_length_m") for k in common], 50)})
     return out
 
 

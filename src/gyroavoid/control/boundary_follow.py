@@ -182,7 +182,7 @@ def follow_subgoal(x, v, goal, normals, dists, visible, count, detection_range, 
             if not visible[j]:
                 continue
             n = normals[j]
-            h = n[0] * gx + n[1] * gy + n[2] * gz - max(dists[j], 0.0)
+            h = _beyond_plane(n, gx, gy, gz, dists[j])
             if h <= 0.0:
                 continue
             lam = smoothstep5((detection_range - dists[j]) / (FOLLOW_DISTANCE_BAND * detection_range)) * \
@@ -202,8 +202,8 @@ def follow_subgoal(x, v, goal, normals, dists, visible, count, detection_range, 
         cst[CS_FOLLOW] = 0.0
         cst[CS_ENGAGED] = 0.0
         cst[CS_PEAK] = 0.0
-        return _guarded(x, v, goal, fgx, fgy, fgz, cruise_speed, normals, dists, visible, count, detection_range, k_x, F), \
-            0.0, (0.0, 0.0, 0.0)
+        return _guarded(x, v, goal, gx, gy, gz, fgx, fgy, fgz, cruise_speed, normals, dists, visible, count,
+                        detection_range, k_x, F), 0.0, (0.0, 0.0, 0.0)
     # the stall latch: following engages only once the vehicle slows down (a constrained minimum
     # ahead), and stays engaged until no obstacle is followed
     speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
@@ -215,8 +215,8 @@ def follow_subgoal(x, v, goal, normals, dists, visible, count, detection_range, 
     best *= eps
     if best <= 0.0:
         cst[CS_FOLLOW] = 0.0
-        return _guarded(x, v, goal, fgx, fgy, fgz, cruise_speed, normals, dists, visible, count, detection_range, k_x, F), \
-            0.0, (0.0, 0.0, 0.0)
+        return _guarded(x, v, goal, gx, gy, gz, fgx, fgy, fgz, cruise_speed, normals, dists, visible, count,
+                        detection_range, k_x, F), 0.0, (0.0, 0.0, 0.0)
     n = normals[jb]
     if cst[CS_FOLLOW] != jb + 1.0:
         a = _choose_axis(n, gx / gn, gy / gn, gz / gn, vertical, v)
@@ -259,10 +259,18 @@ def _subgoal(x, bx, by, bz, k_x, F):
 
 
 @jit(inline="always")
-def _guarded(x, v, goal, fgx, fgy, fgz, cruise_speed, normals, dists, visible, count, detection_range, k_x, F):
+def _beyond_plane(n, gx, gy, gz, d):
+    """h = nᵀg − max(d, 0), m: how far the goal (offset g from the vehicle) lies beyond the
+    supporting plane of an obstacle at distance d with normal n (> 0: behind it)."""
+    return n[0] * gx + n[1] * gy + n[2] * gz - max(d, 0.0)
+
+
+@jit(inline="always")
+def _guarded(x, v, goal, gx, gy, gz, fgx, fgy, fgz, cruise_speed, normals, dists, visible, count, detection_range,
+             k_x, F):
     """The goal itself when the contact guard leaves the goal force f_g alone, else the
-    sub-goal of the guarded force (no following)."""
-    bx, by, bz, acted = _contact_guard(fgx, fgy, fgz, 0.0, v, goal[0] - x[0], goal[1] - x[1], goal[2] - x[2],
+    sub-goal of the guarded force (no following). (gx, gy, gz) = goal − x, m."""
+    bx, by, bz, acted = _contact_guard(fgx, fgy, fgz, 0.0, v, gx, gy, gz,
                                        cruise_speed, normals, dists, visible, count, detection_range)
     if not acted:
         return (goal[0], goal[1], goal[2])
@@ -295,7 +303,7 @@ def _contact_guard(bx, by, bz, lam, v, gx, gy, gz, cruise_speed, normals, dists,
             # the goal pull ((1 − λ) of f) only where the goal lies beyond the obstacle's supporting
             # plane (h_j > 0): a goal in front of it is reached without entering it, and its pull
             # stays whole; the circulation of boundary following (λ of f) has no such end point
-            h = n[0] * gx + n[1] * gy + n[2] * gz - max(dists[j], 0.0)
+            h = _beyond_plane(n, gx, gy, gz, dists[j])
             k = lam + (1.0 - lam) * (smoothstep5(h / (0.5 * g)) if h > 0.0 else 0.0)
             if k <= 0.0:
                 continue

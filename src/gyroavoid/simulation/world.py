@@ -76,7 +76,8 @@ VEHICLE_DTYPE = np.dtype([
     ("head_on_band", np.float64), ("follow", np.int64), ("follow_band", np.float64), ("follow_speed", np.float64),
     # goal release (release = 0: off; control/goal_release.py): margin m, r_v − r_in m
     ("release", np.int64), ("release_margin", np.float64), ("release_slack", np.float64),
-    ("apf_gain", np.float64), ("apf_range", np.float64), ("apf_band", np.float64), ("cbf_alpha0", np.float64), ("cbf_alpha1", np.float64),
+    ("apf_gain", np.float64), ("apf_range", np.float64), ("apf_band", np.float64),
+    ("cbf_alpha0", np.float64), ("cbf_alpha1", np.float64),
     ("cbf_margin", np.float64), ("cbf_force_limit", np.float64),
     ("vd_rule", np.int64), ("derivatives", np.int64),
     ("goal_pos", np.float64, 3), ("goal_R", np.float64, (3, 3)), ("has_goal_att", np.int64),
