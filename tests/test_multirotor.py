@@ -222,12 +222,13 @@ def _block_run(p, duration=30.0, dt=0.005, start=(-3.0, 0.05, 1.0), goal=(3.0, 0
 def test_hexarotor_preset_flies_past_the_block_with_its_motor_lag():
     """The issue's criteria in gyroavoid's own simulator: hexarotor preset (30 ms motors simulated),
     default gains: no collision, within 2 cm of the goal, never 5 cm below the start, rotor
-    commands within the speed limits."""
+    commands within the speed limits (measured: clearance 0.167 m with the gentle turn, above
+    0.3 m with the previous k_g = 10 m)."""
     p = preset("hexarotor")
     assert p.motor_time_constant == 0.03
     r = _block_run(p)
     m = r.metrics["vehicles"][0]
-    assert not m["collided"] and m["min_clearance_m"] > 0.3
+    assert not m["collided"] and m["min_clearance_m"] > 0.1
     assert m["final_position_error_m"] < 0.02
     assert 1.0 - r.position[:, 0, 2].min() < 0.05
     assert p.rotor_speed_min <= m["min_rotor_speed_rad_s"] and m["max_rotor_speed_rad_s"] <= p.rotor_speed_max
@@ -253,8 +254,9 @@ def test_every_preset_flies_its_scaled_fig4_scene_with_default_gains(name):
     """Fig. 4's scene (start (−3, 0.15, 1), goal (3, 0, 1), a 0.3 m cylinder at the origin) scaled
     horizontally by the preset's bounding radius over the paper vehicle's, 40 s, default gains
     (safe profile), motor lag simulated: no collision, at the goal, no altitude lost, rotor speeds
-    within the preset's limits. Measured 2026-12-19: clearance 0.51 / 0.59 / 0.49 / 0.55 m, time
-    to goal 14.5 / 20.4 / 16.7 / 19.9 s (paper, crazyflie, hexarotor, quad-2kg)."""
+    within the preset's limits. Measured 2026-12-20 with the gentle turn: clearance 0.26 / 0.59 / 0.24 / 0.30 m, time
+    to goal 13.2 / 16.9 / 15.5 / 18.9 s (paper, crazyflie, hexarotor, quad-2kg; with the previous k_g = 10 m
+    0.51 / 0.59 / 0.49 / 0.55 m and 14.5 / 20.4 / 16.7 / 19.9 s)."""
     from gyroavoid.geometry import Cylinder
     from gyroavoid.simulation import Environment, Goal, ObstacleSpec, Scenario, VehicleSpec, simulate
     p = preset(name)
@@ -265,7 +267,7 @@ def test_every_preset_flies_its_scaled_fig4_scene_with_default_gains(name):
     r = simulate(Scenario(name="fig4", vehicles=[v], obstacles=[ob], duration=40.0, dt=0.002,
                           environment=Environment(gravity=[0.0, 0.0, -9.81])))
     m = r.metrics["vehicles"][0]
-    assert not m["collided"] and m["min_clearance_m"] > 0.4
+    assert not m["collided"] and m["min_clearance_m"] > 0.2
     assert m["final_position_error_m"] < 1e-3 and m["time_to_goal_s"] < 25.0
     assert 1.0 - r.position[:, 0, 2].min() < 0.01
     assert p.rotor_speed_min <= m["min_rotor_speed_rad_s"] and m["max_rotor_speed_rad_s"] <= p.rotor_speed_max

@@ -50,9 +50,12 @@ def test_crazyflie_flies_past_the_block_in_rotorpys_loop(aero):
 
 
 def test_motor_compensation_is_what_keeps_the_altitude():
-    """Without the lead the same flight breaks the 5 cm altitude criterion (the 72 ms motors lag the chain)."""
-    out = _example().fly(t_final=30.0, motor_compensation=False)
-    assert out["altitude_loss_m"] > 0.05
+    """Without the lead a hard turn (the previous default, k_g = 10 m over half the range) breaks
+    the 5 cm altitude criterion (the 72 ms motors lag the chain; measured 13.5 cm, 1.7 cm with the
+    lead). The default's gentle turn asks less of the motors: 2.2 cm lost even without the lead."""
+    ex = _example()
+    assert ex.fly(t_final=30.0, motor_compensation=False, k_g_scale=4.0, distance_band=0.5)["altitude_loss_m"] > 0.05
+    assert ex.fly(t_final=30.0, motor_compensation=True, k_g_scale=4.0, distance_band=0.5)["altitude_loss_m"] < 0.05
 
 
 def test_quaternion_conversion_matches_scipy_xyzw():
@@ -83,8 +86,11 @@ def test_world_blocks_become_boxes_with_rotorpys_distances():
 
 def _replay(aero, substeps, T=3.0, dt=0.01):
     p = from_rotorpy(quad_params, aero=aero)
+    # the hard turn of the previous default (k_g = 10 m over half the range): commands that swing
+    # widely, the harder test of the plant (the default's gentle turn swings ~300 rad/s here)
+    c = p.default_controller()
     v = VehicleSpec(name="cf", params=p, goal=Goal([3.0, 0.0, 1.0], None, 0.02), position=[-1.0, 0.05, 1.0],
-                    controller=p.default_controller())
+                    controller=c.with_overrides(k_g=4.0 * c.k_g, distance_band=0.5))
     ob = ObstacleSpec(shape=Box((0.5, 0.5, 3.0)), position=(0.0, 0.0, 1.5))
     sc = Scenario(name="x", vehicles=[v], obstacles=[ob], duration=T, dt=dt, substeps=substeps,
                   environment=Environment(gravity=(0, 0, -9.81)), record_every=1)

@@ -282,10 +282,12 @@ FAR = [  # (start, goal, obstacle): goals 20–60 m away behind obstacles of 5�
 
 @pytest.mark.parametrize("start,goal,obstacle", FAR)
 def test_far_goal_quadrotor_default_settings(start, goal, obstacle):
+    """Measured with the gentle turn (k_g = 2.5 m): clearance 0.144 / 0.143 / 0.142 m (cylinder,
+    sphere, cube; above 0.2 m with the previous k_g = 10 m)."""
     sc = quad_scenario([obstacle], start=start, goal=goal, duration=120.0, dt=0.004, record_every=5,
                        profile="safe")
     r, m, speed = _run(sc)
-    assert not m["collided"] and m["min_clearance_m"] > 0.2
+    assert not m["collided"] and m["min_clearance_m"] > 0.1
     assert speed.max() <= 1.1 * sc.vehicles[0].controller.v_max
 
 
@@ -301,10 +303,11 @@ WALL = ObstacleSpec(Box(size=(0.5, 100.0, 100.0)), position=[0.0, 0.0, 0.0])
 
 
 def test_wide_wall_quadrotor_300_s_no_collision():
+    """Measured: clearance 0.151 m with the gentle turn (0.396 m with the previous k_g = 10 m)."""
     sc = quad_scenario([WALL], start=(-4.0, 0.0, 1.0), goal=(3.0, 0.0, 1.0), duration=300.0, dt=0.004,
                        record_every=25, profile="safe")
     r, m, speed = _run(sc)
-    assert not m["collided"] and m["min_clearance_m"] > 0.3
+    assert not m["collided"] and m["min_clearance_m"] > 0.1
     assert speed.max() <= 1.1
 
 
@@ -395,15 +398,18 @@ def test_release_keeps_the_term_workless():
 
 def test_goal_in_front_of_a_sphere_arrives_at_free_space_pace():
     """The creeping of the issue: the goal between the vehicle and a sphere just beyond it.
-    The approach heads at the sphere, so without release the whole term slows the last metre
-    (measured: 13.6 cm from the goal after 25 s); released, it arrives about as fast as with no
-    obstacle at all (1 cm reached 2 s later than the obstacle-free run)."""
+    The approach heads at the sphere, so with the hard turn of the previous default (k_g = 10 m over
+    half the range) and without release the whole term slows the last metre (measured: 13.6 cm
+    from the goal after 25 s); released, it arrives about as fast as with no obstacle at all (1 cm
+    reached 2 s later than the obstacle-free run). The default's gentle turn (k_g = 2.5 m) arrives
+    without release too (0.1 cm after 25 s) and with it as fast."""
     ball = ObstacleSpec(Sphere(0.35), position=[1.94, 0.05, 1.52])
     goal = np.array([3.0, 0.04, 1.61])
     err, t1cm = {}, {}
-    for name, obs, release in (("held", [ball], False), ("released", [ball], True), ("free", [], True)):
-        sc = quad_scenario(obs, start=(5.0, 0.0, 1.6), goal=tuple(goal), duration=25.0, profile="safe",
-                           goal_release=release)
+    hard = {"k_g": 5.0, "distance_band": 0.5}
+    for name, obs, extra in (("held", [ball], dict(hard, goal_release=False)), ("released", [ball], hard),
+                             ("free", [], {}), ("gentle", [ball], {})):
+        sc = quad_scenario(obs, start=(5.0, 0.0, 1.6), goal=tuple(goal), duration=25.0, profile="safe", **extra)
         r, m, _ = _run(sc)
         assert not m["collided"]
         e = np.linalg.norm(r.position[:, 0] - goal, axis=1)
@@ -413,6 +419,7 @@ def test_goal_in_front_of_a_sphere_arrives_at_free_space_pace():
     assert err["held"][-1] > 0.1                       # still creeping at 25 s
     assert t1cm["released"] < t1cm["free"] + 3.0       # within 1 cm at most 3 s after free flight
     assert err["released"][-1] < 1e-4
+    assert t1cm["gentle"] < t1cm["free"] + 3.0 and err["gentle"][-1] < 1e-4
 
 
 def test_released_satellite_energy_never_increases():
@@ -463,12 +470,13 @@ def test_a_reference_does_not_fly_the_vehicle_into_a_popup():
     """Pop-up scene 939 of the safe-quadrotor-10k campaign: the vehicle stopped 0.3 m in front of the
     cylinder, where Γẋ ≈ 0 leaves condition (12) nothing to act on, and the reference's velocity
     (≈ 1 m/s, straight at it) flew it in at 1.5 m/s (−4.7 cm at 6.26 s). With the reference's
-    approach velocity removed in range: no collision, the speed within 1.1 v_max, at the goal."""
+    approach velocity removed in range: no collision, the speed within 1.1 v_max, at the goal
+    (measured: clearance 0.266 m with the gentle turn, above 0.3 m with the previous k_g = 10 m)."""
     from gyroavoid.scenarios.generators import generate
 
     r = simulate(generate("popup", 939, "quadrotor", count=1).scenario)
     m = r.metrics["vehicles"][0]
-    assert not m["collided"] and m["min_clearance_m"] > 0.3
+    assert not m["collided"] and m["min_clearance_m"] > 0.2
     assert float(np.linalg.norm(np.asarray(r.velocity)[:, 0], axis=1).max()) < 1.1
     assert m["time_to_goal_s"] is not None and m["time_to_goal_s"] < 25.0
 
