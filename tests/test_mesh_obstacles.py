@@ -189,8 +189,9 @@ def test_scene_json_round_trip_keeps_pieces_and_group():
 @pytest.mark.parametrize("name, clearance, arrive_by", [("mesh-u-trap", 0.1, 25.0), ("mesh-arch", 0.7, 14.0)])
 def test_mesh_scenes_fly_to_the_goal_without_collision(name, clearance, arrive_by, tmp_path):
     """The README's mesh scenes (measured with the gentle turn: U 0.135 m, at the goal at 21.3 s;
-    arch 0.735 m, 12.7 s; with the previous k_g = 10 m U 0.434 m, 18.2 s); the arch is flown through its opening (|y| < 0.3 m and z < 2.1 m where x = 0), and the saved run
-    reads back with its pieces (scene.json)."""
+    arch 0.735 m, 12.7 s; with the previous k_g = 10 m U 0.434 m, 18.2 s); the arch is flown
+    through its opening (|y| < 0.3 m and z < 2.1 m where x = 0), and the saved run reads back
+    with its pieces (scene.json)."""
     from gyroavoid.simulation import simulate
     from gyroavoid.simulation.scene_io import load_run
     sc = load_scenario(name)
