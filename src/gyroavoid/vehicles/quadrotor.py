@@ -244,12 +244,13 @@ class QuadrotorParams(ValidatedOnce):
         head-on cylinder scene: ω = 1.2 reached 2 cm at 16.5 s, 1.5 at 14.4 s, 1.8 at 13.0 s); the
         avoidance term a gentle turn: k_g = 2.5 m (k_g v_max = 2.5 m‖ẋ‖ at cruise; the turn radius
         m‖ẋ‖d/(k_g v_max) is 0.4 d) rising over the outer 80 % of the range (distance_band 0.8),
-        with the bound gyro_force_limit = 0.3 m g. Until version 0.3 it was k_g = 10 m (as in
-        Fig. 4) over the outer half: a hard turn at first detection and longer paths, 15.4 s
-        median time to goal on the comparison campaign's common scenes against APF's 13.5 s; the
-        gentle turn takes 13.2 s, with the same success and no collision (0 also over the 10,000
-        scenes of ``safe-quadrotor-10k``), at a smaller least clearance (README, "Time to goal";
-        docs/studies/gentle-turn-quadrotor.toml was the study). The APF baseline keeps its own
+        with the bound gyro_force_limit = 0.3 m g. Before 2026-12-20 (version 0.3 development) it
+        was k_g = 10 m (as in Fig. 4) over the outer half: a hard turn at first detection and
+        longer paths, 15.4 s median time to goal on the comparison campaign's common scenes
+        against APF's 13.5 s; the gentle turn takes 13.2 s, with the same success and no collision
+        (0 also over the 10,000 scenes of ``safe-quadrotor-10k``), at a smaller least clearance
+        (0.098 m against 0.178 m; README, the quadrotor comparison; the study was
+        docs/studies/gentle-turn-quadrotor.toml). The APF baseline keeps its own
         band (``apf_band`` 0.5). The CBF baseline uses a double root p = 1.5 1/s (α₀ = 2.25 1/s²,
         α₁ = 3 1/s) so that its own assumption ψ₁ = ḣ + p h ≥ 0 holds at first detection
         (h = R − d_safe = 0.9 m) up to 1.35 m/s, above the cruise speed (the paper profile's p = 1
