@@ -233,6 +233,26 @@ def test_report_tables_plots_and_csv(tmp_path, capsys):
     assert abs(sum(g[f"{s}_rate"] for s in ("success", "collision", "stuck", "timeout", "error")) - 1) < 1e-12
 
 
+def test_a_change_of_default_gains_changes_every_run_identity(monkeypatch):
+    """A database written with other default gains is run again, not resumed (the identity
+    holds a digest of the model's defaults)."""
+    from gyroavoid.campaign import spec as cspec
+    from gyroavoid.vehicles import QuadrotorParams
+    run = loads_campaign(SPEC.format(seeds=1, duration=5.0).replace('model = "satellite"', 'model = "quadrotor"')).runs[0]
+    before = run.hash
+    assert run.identity()["defaults"] == cspec.defaults_digest("quadrotor") != cspec.defaults_digest("satellite")
+    original = QuadrotorParams.default_controller
+    monkeypatch.setattr(QuadrotorParams, "default_controller",
+                        lambda self, profile="safe": original(self, profile).with_overrides(k_g=2.0 * original(self, profile).k_g))
+    cspec.defaults_digest.cache_clear()
+    try:
+        assert run.hash != before
+    finally:
+        monkeypatch.undo()
+        cspec.defaults_digest.cache_clear()
+    assert run.hash == before
+
+
 def _fake_row(method, seed, status, t, path, axes=None, kind="boxes", model="quadrotor"):
     return {"method": method, "model": model, "scene_kind": kind, "seed": seed, "label": None,
             "scene_params": '{"count": 3}', "axes": axes or {}, "status": status,
@@ -258,6 +278,14 @@ def test_common_scenes_takes_medians_only_where_every_method_arrives():
     stats = {s["competitor"]: s for s in common_scenes(rows + grid, (("old", other),))}
     assert "gyroscopic (controller.k_g=1.25)" in stats and "gyroscopic [old]" in stats
     assert stats["apf"]["common"] == 2 and stats["gyroscopic [old]"]["time_to_goal_median_s"] == 7.0
+    # two databases of one name are told apart; one method flying a scene twice is refused
+    stats = {s["competitor"] for s in common_scenes(rows, (("old", other), ("old", other)))}
+    assert {"gyroscopic [old]", "gyroscopic [old-2]"} <= stats
+    with pytest.raises(ValueError, match="twice"):
+        common_scenes(rows + rows[:1])
+    # a database of two campaigns names each method with its campaign
+    two = [dict(r, campaign="a") for r in rows] + [dict(r, campaign="b") for r in rows]
+    assert "gyroscopic {b}" in {s["competitor"] for s in common_scenes(two)}
 
 
 def test_report_with_another_database_adds_its_methods_to_the_common_scene_table(tmp_path, capsys):
@@ -270,6 +298,8 @@ def test_report_with_another_database_adds_its_methods_to_the_common_scene_table
     assert "| satellite | none | 0 | 0 | n/a | n/a |" in printed   # a method that never arrives leaves no common scene
     assert main(["report", str(db), "--with", str(tmp_path / "absent.sqlite")]) == 2
     assert "absent.sqlite: no such database" in capsys.readouterr().err
+    assert main(["report", str(db), "--with", str(db), "--rerun", "0"]) == 2
+    assert "--with: only for the report's tables" in capsys.readouterr().err
 
 
 # ----------------------------------------------------------------------------- baselines (once wired)

@@ -225,14 +225,15 @@ def test_other_multirotors_fly_the_task_with_their_own_gains(preset):
     """``vehicle_params={"preset": ...}``: a 30 g Crazyflie (72 ms motors) or a 2 kg quadrotor in
     the quadrotor task flies with its own gains (controller.profile "safe", chosen because a
     vehicle was given): flying straight at the goal it collides in nearly every scene without
-    the layer, in none with it, and reaches the goal in most (measured 86 % / 73 % of 512)."""
+    the layer, in none with it, and reaches the goal in most (measured on 512 episodes of 256 worlds
+    with the gentle-turn default: 98 % / 93 %; 86 % / 73 % with the previous k_g = 10 m)."""
     env = ga.QuadrotorAvoidVectorEnv(num_envs=128, scene_pool=128, vehicle_params={"preset": preset})
     assert env.task.controller["profile"] == "safe"
     off = _episodes(env, "goal", 256, seed=0)
     env.set_safety_layer(True)
     on = _episodes(env, "goal", 256, seed=0)
     assert off["collision"] > 0.95 * off["episodes"]
-    assert on["collision"] == 0 and on["success"] > 0.6 * on["episodes"]
+    assert on["collision"] == 0 and on["success"] > 0.8 * on["episodes"]
     paper = ga.QuadrotorAvoidEnv(vehicle_params={"preset": preset}, controller={"profile": "paper"})
     assert paper.task.controller["profile"] == "paper"   # a profile given is kept
     same = ga.QuadrotorAvoidEnv(vehicle_params={"motor_time_constant": 0.03})   # Fig. 4's mass and inertia

@@ -470,7 +470,7 @@ def test_a_reference_does_not_fly_the_vehicle_into_a_popup():
     """Pop-up scene 939 of the safe-quadrotor-10k campaign: the vehicle stopped 0.3 m in front of the
     cylinder, where Γẋ ≈ 0 leaves condition (12) nothing to act on, and the reference's velocity
     (≈ 1 m/s, straight at it) flew it in at 1.5 m/s (−4.7 cm at 6.26 s). With the reference's
-    approach velocity removed in range: no collision, the speed within 1.15 v_max, at the goal
+    approach velocity removed in range: no collision, the speed within 1.12 v_max, at the goal
     (measured with the gentle turn: clearance 0.266 m, peak speed 1.1004 m/s, catching up with the
     1 m/s reference after the turn; with the previous k_g = 10 m above 0.3 m and below 1.1 m/s)."""
     from gyroavoid.scenarios.generators import generate
@@ -478,7 +478,7 @@ def test_a_reference_does_not_fly_the_vehicle_into_a_popup():
     r = simulate(generate("popup", 939, "quadrotor", count=1).scenario)
     m = r.metrics["vehicles"][0]
     assert not m["collided"] and m["min_clearance_m"] > 0.2
-    assert float(np.linalg.norm(np.asarray(r.velocity)[:, 0], axis=1).max()) < 1.15
+    assert float(np.linalg.norm(np.asarray(r.velocity)[:, 0], axis=1).max()) < 1.12
     assert m["time_to_goal_s"] is not None and m["time_to_goal_s"] < 25.0
 
 

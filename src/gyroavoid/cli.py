@@ -573,6 +573,8 @@ def _cmd_report(args) -> int:
     _check_db(db, "DB", must_exist=True)
     for w in args.with_db:
         _check_db(Path(w), "--with", must_exist=True)
+    if args.rerun is not None and args.with_db:
+        raise UsageError("--with: only for the report's tables, not with --rerun")
     if args.rerun is not None:
         return _rerun(db, args)
     out = _output_target(args.out if args.out is not None else db.with_name(db.stem + "-report"), "report")

@@ -131,8 +131,11 @@ def axes_markdown(rows: list[dict]) -> str:
 
 def common_markdown(rows: list[dict], extra=()) -> str:
     """The table of :func:`~gyroavoid.campaign.statistics.common_scenes` ("" when no model has
-    two competitors)."""
-    stats = common_scenes(rows, extra)
+    two competitors; one line saying why when the runs cannot be compared scene by scene)."""
+    try:
+        stats = common_scenes(rows, extra)
+    except ValueError as err:
+        return f"(scenes every method solves: not computed: {md_escape(err)})"
     if not stats:
         return ""
     lines = ["| model | method | solved | scenes every method solves | time to goal median there [s] | "

@@ -68,8 +68,10 @@ four. The resolved number (not the expression) enters the run's identity. A sens
 
 A run is identified by the SHA-256 of the canonical JSON of (model, scene kind and resolved
 parameters, seed, method, resolved controller overrides, status thresholds, gyroavoid
-version, and — only when given — the resolved vehicle tables and the entry's label): the
-same run always has the same hash, so a resumed campaign skips it. Every run also carries
+version, a digest of the model's default gains (:func:`defaults_digest`: a database made
+with other defaults is not resumed as if its runs were done), and — only when given — the
+resolved vehicle tables and the entry's label): the same run always has the same hash, so a
+resumed campaign skips it. Every run also carries
 its grid coordinates (``RunSpec.axes``: ``"params.thrust_max"``, ``"guarantee.enabled"``,
 ``"controller.detection_range"``, ``"scene.count"``, ...), which the report groups by.
 """
@@ -77,6 +79,7 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import functools
 import hashlib
 import itertools
 import json
@@ -96,7 +99,7 @@ from .. import checks
 from ..errors import ScenarioError
 
 __all__ = ["CampaignSpec", "RunSpec", "load_campaign", "loads_campaign", "builtin_campaigns", "method_available",
-           "gyroavoid_version", "DEFAULT_STUCK_SPEED", "DEFAULT_STUCK_WINDOW", "VEHICLE_TABLES"]
+           "gyroavoid_version", "defaults_digest", "DEFAULT_STUCK_SPEED", "DEFAULT_STUCK_WINDOW", "VEHICLE_TABLES"]
 
 DEFAULT_STUCK_SPEED = 0.02    # m/s
 DEFAULT_STUCK_WINDOW = 0.2    # fraction of the run
@@ -122,6 +125,23 @@ def gyroavoid_version() -> str:
         return version("gyroavoid")
     except PackageNotFoundError:  # pragma: no cover
         return "unknown"
+
+
+@functools.cache
+def defaults_digest(model: str) -> str:
+    """16 hex digits of SHA-256 over the model's default controller for every profile (the
+    default parameter set's): changes whenever a default gain does, so that a campaign
+    database written with other defaults is run again rather than resumed. "" for a model
+    whose parameters cannot be built without arguments."""
+    from ..control.config import PROFILES
+    from ..vehicles import MODELS
+    cls = MODELS.get(model)
+    try:
+        params = cls()   # type: ignore[misc]
+        data = {prof: dataclasses.asdict(params.default_controller(prof)) for prof in PROFILES}
+    except Exception:   # noqa: BLE001 - a registered model without a default parameter set
+        return ""
+    return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
 def method_available(method: str) -> bool:
@@ -157,7 +177,7 @@ class RunSpec:
         out = {"model": self.model, "scene": {"kind": self.kind, "params": dict(self.scene_params)},
                "seed": self.seed, "method": self.method, "controller": dict(self.controller),
                "status": {"stuck_speed": self.stuck_speed, "stuck_window": self.stuck_window},
-               "version": self.version}
+               "version": self.version, "defaults": defaults_digest(self.model)}
         if self.vehicle:       # only when given, so campaigns without vehicle tables keep their hashes
             out["vehicle"] = {k: (dict(v) if v is not None else None) for k, v in self.vehicle.items()}
         if self.label is not None:

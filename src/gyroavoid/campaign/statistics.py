@@ -140,22 +140,36 @@ def common_scenes(rows: list[dict], extra: tuple[tuple[str, list[dict]], ...] = 
     """Time to goal over the scenes that every competitor solves, per model: the fair speed
     comparison (a method that fails the hard scenes would otherwise look fast).
 
-    A competitor is :func:`competitor` of a row; a scene is (model, scene kind, seed, label,
-    generator parameters), so runs of grids over generator parameters are different scenes.
-    ``extra``: (name, rows) of other databases whose competitors join the comparison (a study
-    of one method against a campaign's baselines); a competitor name that ``rows`` already has
-    is shown as ``NAME [name]``. Returns one dictionary per (model, competitor): ``model``,
+    A competitor is :func:`competitor` of a row, followed by ``{campaign}`` when its database
+    holds more than one campaign; a scene is (model, scene kind, seed, label, generator
+    parameters), so runs of grids over generator parameters are different scenes. ``extra``:
+    (name, rows) of other databases whose competitors join the comparison (a study of one
+    method against a campaign's baselines), each shown as ``NAME [name]`` (names made unique).
+    Raises ValueError if two runs of one competitor fly the same scene (they would be
+    indistinguishable). Returns one dictionary per (model, competitor): ``model``,
     ``competitor``, ``solved`` (its successes), ``common`` (the scenes every competitor of the
     model solves), ``time_to_goal_median_s`` and ``path_length_median_m`` over those (None
     when there are none). Empty when a model has fewer than two competitors.
     """
-    own = {competitor(r) for r in rows}
-    tagged = [(competitor(r), r) for r in rows]
+    def named(rs, tag):
+        multi = len({r.get("campaign") for r in rs}) > 1
+        return [(competitor(r) + (f" {{{r.get('campaign')}}}" if multi else "") + tag, r) for r in rs]
+
+    tagged = named(rows, "")
+    seen: set[str] = set()
     for name, rs in extra:
-        tagged += [((c if c not in own else f"{c} [{name}]"), r) for r in rs for c in (competitor(r),)]
+        tag, n = name, 2
+        while tag in seen:
+            tag, n = f"{name}-{n}", n + 1
+        seen.add(tag)
+        tagged += named(rs, f" [{tag}]")
     by_model: dict[str, dict[str, dict[tuple, dict]]] = {}
     for c, r in tagged:
-        by_model.setdefault(r["model"], {}).setdefault(c, {})[_scene_key(r)] = r
+        runs = by_model.setdefault(r["model"], {}).setdefault(c, {})
+        key = _scene_key(r)
+        if key in runs:
+            raise ValueError(f"{c!r} flies scene {key[1]} seed {key[2]} twice; cannot compare its runs by scene")
+        runs[key] = r
     out = []
     for model in sorted(by_model):
         comps = by_model[model]

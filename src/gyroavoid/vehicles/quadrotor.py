@@ -241,7 +241,8 @@ class QuadrotorParams(ValidatedOnce):
         position loop need not be slow to meet obstacles gently; its gains come from the mass and
         a stated bandwidth, k_x = m ω², k_v = 2ζ m ω with ω = 1.5 rad/s, ζ = 1 (1.125 N/m and
         1.5 N s/m for 0.5 kg), four times below the backstepping chain (k_η = 6 1/s; chosen in the
-        head-on cylinder scene: ω = 1.2 reached 2 cm at 16.5 s, 1.5 at 14.4 s, 1.8 at 13.0 s); the
+        head-on cylinder scene with the then k_g = 10 m: ω = 1.2 reached 2 cm at 16.5 s, 1.5 at
+        14.4 s, 1.8 at 13.0 s; with the gentle turn below, 1.5 takes 13.5 s to the goal); the
         avoidance term a gentle turn: k_g = 2.5 m (k_g v_max = 2.5 m‖ẋ‖ at cruise; the turn radius
         m‖ẋ‖d/(k_g v_max) is 0.4 d) rising over the outer 80 % of the range (distance_band 0.8),
         with the bound gyro_force_limit = 0.3 m g. Before 2026-12-20 (version 0.3 development) it
