@@ -100,9 +100,11 @@ def test_hashes_differ_per_axis_value_and_are_stable():
     nominal = [r for r in spec.runs if r.vehicle["params"] == {"thrust_max": 0.5}
                and not r.axes["guarantee.enabled"] and r.axes.get("sensor.noise_std", [0, 0]) == [0.0, 0.0]]
     assert {r.label for r in nominal} == {"thrust", "noise"} and len({r.hash for r in nominal}) == len(nominal)
-    # a campaign without vehicle tables keeps the identity it had before they existed
+    # a campaign without vehicle tables has no vehicle key in its identity (the digest of the
+    # model's default gains is in every run's, campaign/spec.py defaults_digest)
     plain = loads_campaign('name = "p"\nmodel = "satellite"\nmethods = ["gyroscopic"]\n[[scenes]]\nkind = "trap"\n')
-    assert set(plain.runs[0].identity()) == {"model", "scene", "seed", "method", "controller", "status", "version"}
+    assert set(plain.runs[0].identity()) == {"model", "scene", "seed", "method", "controller", "status", "version",
+                                             "defaults"}
 
 
 @pytest.mark.parametrize("patch, message", [

@@ -94,7 +94,7 @@ def test_exit_1_when_results_cannot_be_written(tmp_path, capsys, monkeypatch):
     assert main(["campaign", str(spec), "--db", str(db), "--no-progress"]) == 0
     capsys.readouterr()
 
-    def fail(db, out, final_dir=None):
+    def fail(db, out, final_dir=None, compare_with=()):
         (Path(out) / "half.md").write_text("half")
         raise OSError(5, "Input/output error")
 
