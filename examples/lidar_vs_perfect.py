@@ -1,12 +1,14 @@
-"""Fly built-in scenes on lidar points only (simulation/lidar.fly_with_lidar) against perfect sensing.
+"""Fly built-in scenes on lidar points only (a vehicle's ``lidar``, simulation/lidar.py) against perfect sensing.
 
     python examples/lidar_vs_perfect.py     # prints the markdown table of docs/meshes.md
 """
 from __future__ import annotations
 
+import dataclasses
+
 from gyroavoid.scenarios import load_scenario
 from gyroavoid.simulation import simulate
-from gyroavoid.simulation.lidar import Lidar, fly_with_lidar
+from gyroavoid.simulation.lidar import Lidar
 
 
 def _row(name, tag, m):
@@ -24,8 +26,10 @@ def main():
         sc = load_scenario(name)
         print(_row(name, "perfect", simulate(sc).metrics["vehicles"][0]), flush=True)
         for smooth in (False, True):
-            lidar = Lidar(rays_h=180, rays_v=32, fov_v_deg=90.0, range=3.0, noise_std=0.01, seed=1)
-            out = fly_with_lidar(sc, lidar, rate_hz=20.0, smooth=smooth)
+            lidar = Lidar(rays_h=180, rays_v=32, fov_v_deg=90.0, range=3.0, noise_std=0.01, seed=1,
+                          rate_hz=20.0, smooth=smooth)
+            v = dataclasses.replace(sc.vehicles[0], lidar=lidar)
+            out = simulate(dataclasses.replace(sc, vehicles=(v,))).metrics["vehicles"][0]
             print(_row(name, "lidar, blended" if smooth else "lidar, replaced", out), flush=True)
 
 

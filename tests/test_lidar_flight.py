@@ -1,37 +1,187 @@
-"""Flying on lidar points only (simulation/lidar.fly_with_lidar): Fig. 4's pole seen by a 180 x 32
-lidar at 20 Hz, against the same scene with perfect sensing."""
+"""Flying on lidar points only: a vehicle with a ``lidar`` (scenario table ``[vehicles.lidar]``,
+simulation/lidar.py LidarFeed) is simulated by ``simulate`` like any other, its controller fed
+the groups of its scans instead of the true pairs; clearance and collisions stay the true ones."""
 from __future__ import annotations
 
+import dataclasses
+import json
+
 import numpy as np
+import pytest
 
 from gyroavoid.scenarios import load_scenario
 from gyroavoid.simulation import simulate
-from gyroavoid.simulation.lidar import Lidar, fly_with_lidar
+from gyroavoid.simulation.lidar import Lidar
+
+FIG4_LIDAR = Lidar(rays_h=180, rays_v=32, fov_v_deg=90.0, range=3.0)
 
 
-def test_paper_quadrotor_on_lidar_points():
+def _with_lidar(sc, lidar):
+    v = dataclasses.replace(sc.vehicles[0], lidar=lidar)
+    return dataclasses.replace(sc, vehicles=(v,) + tuple(sc.vehicles[1:]))
+
+
+@pytest.fixture(scope="module")
+def fig4():
     sc = load_scenario("paper-quadrotor")
-    out = fly_with_lidar(sc, Lidar(rays_h=180, rays_v=32, fov_v_deg=90.0, range=3.0), rate_hz=20.0)
-    ref = simulate(sc).metrics["vehicles"][0]
-    assert not out["collided"] and out["min_clearance_m"] > 0.5 * ref["min_clearance_m"]
-    assert out["final_position_error_m"] < 0.05
-    assert np.all(np.isfinite(out["commands"]))
+    return simulate(sc), simulate(_with_lidar(sc, FIG4_LIDAR))
 
 
-def test_blend_is_continuous_at_scans_and_brings_new_groups_in_from_the_range():
-    from gyroavoid.simulation.lidar import _blend
-    out_d, out_n, out_m = np.zeros(8), np.zeros((8, 3)), np.zeros(8, np.int64)
-    x = np.zeros(3)
-    n1 = np.array([[1.0, 0.0, 0.0]])
-    # a group seen for the first time at 0.95 m, range 1 m: starts at 1 m (weight 0), ends at 0.95 m
-    k = _blend(0.0, np.zeros(0), np.zeros((0, 3)), x, np.array([0.95]), n1, x, x, out_d, out_n, out_m, 1.0)
-    assert k == 1 and out_d[0] == 1.0
-    _blend(1.0, np.zeros(0), np.zeros((0, 3)), x, np.array([0.95]), n1, x, x, out_d, out_n, out_m, 1.0)
-    assert out_d[0] == 0.95
-    # matched groups: the end of one interval is the start of the next
-    end = _blend(1.0, np.array([0.9]), n1, x, np.array([0.88]), n1, x, x, out_d, out_n, out_m, 1.0), out_d[0]
-    start = _blend(0.0, np.array([0.88]), n1, x, np.array([0.85]), n1, x, x, out_d, out_n, out_m, 1.0), out_d[0]
-    assert end == start == (1, 0.88)
-    # a group that is no longer seen goes out to the range
-    k = _blend(1.0, np.array([0.97]), n1, x, np.zeros(0), np.zeros((0, 3)), x, x, out_d, out_n, out_m, 1.0)
-    assert k == 1 and out_d[0] == 1.0
+def test_paper_quadrotor_on_lidar_points(fig4):
+    perfect, lidar = fig4
+    ref, m = perfect.metrics["vehicles"][0], lidar.metrics["vehicles"][0]
+    assert not m["collided"] and m["min_clearance_m"] > 0.5 * ref["min_clearance_m"]
+    assert m["final_position_error_m"] < 0.05
+    assert m["time_to_goal_s"] is not None and abs(m["time_to_goal_s"] - ref["time_to_goal_s"]) < 1.5
+    assert np.all(np.isfinite(lidar.controls)) and np.all(np.isfinite(lidar.position))
+    # the lidar's own metrics: the pole is unknown only while it has entered the detection range
+    # and no scan has seen it yet (at most one scan interval, 0.05 s: 25 periods of 2 ms), and
+    # the nearest group lies within a point spacing (3.1 cm at 1 m for 2 deg) of the true clearance
+    steps = round(lidar.metrics["duration_s"] / lidar.metrics["dt_s"])
+    assert 0 < m["unseen_fraction"] * steps <= 25
+    assert 0.0 < m["peak_range_error_m"] < 0.05
+
+
+def test_the_lidar_changes_what_the_controller_knows_not_the_true_clearance(fig4):
+    perfect, lidar = fig4
+    # the trajectories differ (the controller saw groups), yet each run's clearance series is the
+    # true distance to the pole: recompute it for the lidar run from its positions
+    assert np.abs(perfect.position - lidar.position[: len(perfect.position)]).max() > 1e-4
+    pole = lidar.scenario.obstacles[0]
+    from gyroavoid.geometry.proximity import proximity
+    from gyroavoid.geometry.shapes import Pose
+    shape = lidar.scenario.vehicles[0].shape
+    for k in range(0, len(lidar.t), 97):
+        d = proximity(shape, Pose(lidar.position[k, 0], lidar.rotation[k, 0]), pole.shape,
+                      Pose(pole.position, pole.attitude)).distance
+        assert abs(d - lidar.clearance[k, 0]) < 1e-6
+
+
+def test_a_noisy_lidar_run_is_repeatable():
+    sc = load_scenario("headon-cylinder")
+    lid = Lidar(rays_h=90, rays_v=16, fov_v_deg=90.0, range=3.0, noise_std=0.01, seed=4)
+    a = simulate(_with_lidar(sc, lid))
+    b = simulate(_with_lidar(sc, lid))
+    assert np.array_equal(a.position, b.position) and np.array_equal(a.controls, b.controls)
+    c = simulate(_with_lidar(sc, dataclasses.replace(lid, seed=5)))
+    assert not np.array_equal(a.position, c.position)
+
+
+def test_blending_scans_lowers_the_peak_command_rate_and_v2_rise():
+    sc = load_scenario("headon-cylinder")
+    out = {}
+    for smooth in (False, True):
+        r = simulate(_with_lidar(sc, dataclasses.replace(FIG4_LIDAR, smooth=smooth)))
+        out[smooth] = r.metrics["vehicles"][0]
+        assert not out[smooth]["collided"]
+    assert out[True]["peak_command_rate"] < 0.7 * out[False]["peak_command_rate"]
+    assert out[True]["max_lyapunov_increase"] < 0.1 * out[False]["max_lyapunov_increase"]
+
+
+def test_a_popup_obstacle_is_scanned_only_once_it_exists():
+    from gyroavoid.geometry.shapes import Sphere
+    from gyroavoid.simulation.lidar import LidarFeed
+    from gyroavoid.simulation.spec import ObstacleSpec
+    from gyroavoid.simulation.world import pack_world
+    sc = _with_lidar(load_scenario("headon-cylinder"), FIG4_LIDAR)
+    sc = dataclasses.replace(sc, obstacles=(ObstacleSpec(Sphere(0.3), (1.0, 0.0, sc.vehicles[0].position[2]),
+                                                         appears_at=0.5),))
+    w = pack_world(sc)
+    feed = LidarFeed(sc, w)
+    from gyroavoid.simulation.sensing import MEM_VALID
+    feed.before(0)
+    assert w.sense_mem[:, MEM_VALID].sum() == 0      # nothing there at t = 0
+    k = int(round(0.5 / sc.dt))
+    feed.before(k - k % feed.tracks[0]["every"] + feed.tracks[0]["every"])
+    assert w.sense_mem[:, MEM_VALID].sum() >= 1      # the next scan sees it
+
+
+def test_scenario_file_lidar_table_runs_from_the_cli(tmp_path):
+    from gyroavoid.cli import main
+    f = tmp_path / "lid.toml"
+    f.write_text("""
+name = "lidar-pole"
+duration = 14.0
+dt = 0.01
+[environment]
+gravity = [0.0, 0.0, -9.81]
+[[vehicles]]
+name = "q"
+model = "quadrotor"
+position = [0.0, 0.0, 1.0]
+goal = { position = [6.0, 0.0, 1.0] }
+lidar = { rays_h = 120, rays_v = 24, fov_v_deg = 90.0, range = 3.0, rate_hz = 25.0, noise_std = 0.005, seed = 3 }
+[[obstacles]]
+type = "cylinder"
+radius = 0.3
+length = 4.0
+position = [3.0, 0.1, 1.0]
+""")
+    out = tmp_path / "run"
+    assert main(["run", str(f), "--out", str(out), "--no-figure", "--no-replay"]) == 0
+    m = json.loads((out / "metrics.json").read_text())["vehicles"][0]
+    assert m["collided"] is False and m["min_clearance_m"] > 0.1 and m["final_position_error_m"] < 0.1
+    assert "unseen_fraction" in m and "peak_range_error_m" in m
+
+
+@pytest.mark.parametrize("table, field, problem", [
+    ('lidar = { rays_h = 0 }', "vehicles[0].lidar.rays_h", "integer >= 1"),
+    ('lidar = { range = -1.0 }', "vehicles[0].lidar.range", "> 0"),
+    ('lidar = { rate_hz = nan }', "vehicles[0].lidar.rate_hz", "finite"),
+    ('lidar = { groups = 1000 }', "vehicles[0].lidar.groups", "at most"),
+    ('lidar = { beams = 3 }', "vehicles[0].lidar.beams", "unknown"),
+    ('lidar = { smooth = 1 }', "vehicles[0].lidar.smooth", "true or false"),
+    ('lidar = { axis = [0.0, 0.0, 1.0] }', "vehicles[0].lidar.axis", "vertical"),
+    ('lidar = {}\nsensor = { range = 2.0 }', "vehicles[0].lidar", "not both"),
+])
+def test_bad_lidar_tables_are_one_line_errors_naming_the_field(tmp_path, capsys, table, field, problem):
+    from gyroavoid.cli import main
+    f = tmp_path / "bad.toml"
+    f.write_text(f"""
+name = "bad"
+[[vehicles]]
+model = "quadrotor"
+goal = {{ position = [1.0, 0.0, 1.0] }}
+{table}
+""")
+    assert main(["run", str(f), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and field in err and problem in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_batch_refuses_a_lidar_vehicle():
+    from gyroavoid.simulation.batch import simulate_batch
+    sc = _with_lidar(load_scenario("headon-cylinder"), FIG4_LIDAR)
+    with pytest.raises(ValueError, match=r"scenarios\[0\]: a lidar vehicle is flown by simulate\(\)"):
+        simulate_batch([sc])
+
+
+def test_a_campaign_lidar_table_flies_the_same_scenes_on_points(tmp_path):
+    from gyroavoid.campaign.spec import loads_campaign
+    spec = loads_campaign("""
+name = "lidar-mini"
+model = "quadrotor"
+methods = ["gyroscopic"]
+seeds = 1
+[lidar]
+enabled = { grid = [false, true] }
+rays_h = 90
+rays_v = 16
+fov_v_deg = 90.0
+range = 3.0
+[[scenes]]
+kind = "sphere-field"
+count = 4
+""")
+    assert len(spec.runs) == 2
+    lid = [r for r in spec.runs if r.vehicle["lidar"] is not None]
+    off = [r for r in spec.runs if r.vehicle["lidar"] is None]
+    assert len(lid) == len(off) == 1 and lid[0].axes["lidar.enabled"] is True
+    from gyroavoid.campaign.runner import run_scenario
+    sc_l = run_scenario(lid[0])[1]
+    sc_o = run_scenario(off[0])[1]
+    v = sc_l.vehicles[0]
+    assert v.lidar is not None and v.lidar.rays_h == 90 and v.lidar.seed == lid[0].seed   # seed: the scene's
+    assert sc_o.vehicles[0].lidar is None
+    assert [o.position.tolist() for o in sc_l.obstacles] == [o.position.tolist() for o in sc_o.obstacles]

@@ -104,7 +104,7 @@ __all__ = ["CampaignSpec", "RunSpec", "load_campaign", "loads_campaign", "builti
 DEFAULT_STUCK_SPEED = 0.02    # m/s
 DEFAULT_STUCK_WINDOW = 0.2    # fraction of the run
 #: the vehicle tables a campaign can set or sweep (same fields as a scenario's vehicle table)
-VEHICLE_TABLES = ("params", "sensor", "guarantee")
+VEHICLE_TABLES = ("params", "sensor", "lidar", "guarantee")
 _TOP_KEYS = ("name", "description", "model", "methods", "seeds", "run", "status", "controller", "scenes") + VEHICLE_TABLES
 _ENTRY_TABLES = VEHICLE_TABLES + ("controller",)
 _RUN_KEYS = ("duration", "dt")
@@ -114,8 +114,8 @@ MAX_RUNS = 200_000   # default of the campaign_runs limit (GYROAVOID_MAX_RUNS, g
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 # expressions: what each group may refer to (groups are resolved in this order)
 _EXPR_SCOPE = {"scene": (), "params": ("scene",), "controller": ("scene", "params"),
-               "sensor": ("scene", "params", "controller"),
-               "guarantee": ("scene", "params", "controller", "sensor")}
+               "sensor": ("scene", "params", "controller"), "lidar": ("scene", "params", "controller"),
+               "guarantee": ("scene", "params", "controller", "sensor", "lidar")}
 _EXPR_FUNCS = {"min": min, "max": max, "sqrt": math.sqrt, "abs": abs}
 
 
@@ -198,6 +198,8 @@ class RunSpec:
             out["vehicle_params"] = dict(v["params"])
         if v.get("sensor") is not None:
             out["sensor"] = dict(v["sensor"])
+        if v.get("lidar") is not None:
+            out["lidar"] = dict(v["lidar"])
         if v.get("guarantee") is not None:
             out["guarantee"] = dict(v["guarantee"])
         out.update(dict(self.scene_params))
@@ -484,11 +486,14 @@ def _table_fields(group: str, model: str) -> tuple[str, ...]:
         return tuple(f.name for f in dataclasses.fields(cls) if f.init) + extra
     if group == "sensor":
         return tuple(f.name for f in dataclasses.fields(SensorConfig) if f.init) + ("enabled",)
+    if group == "lidar":
+        from ..simulation.lidar import Lidar
+        return tuple(f.name for f in dataclasses.fields(Lidar) if f.init) + ("enabled",)
     return tuple(_GUARANTEE_KEYS) + ("enabled",)
 
 
 def _vehicle_table(tbl, group: str, model: str, path: str) -> dict[str, tuple]:
-    """Axes of one vehicle table (``[params]``, ``[sensor]``, ``[guarantee]``)."""
+    """Axes of one vehicle table (``[params]``, ``[sensor]``, ``[lidar]``, ``[guarantee]``)."""
     if not isinstance(tbl, dict):
         raise _err("must be a table", path)
     allowed = _table_fields(group, model)
@@ -532,8 +537,8 @@ def _controller_tables(ctrl, methods, path: str):
     return common, per_method
 
 
-def _defaults(model: str) -> tuple[dict, dict, dict]:
-    """The model's parameter set, default controller and the default sensor as JSON-like dicts."""
+def _defaults(model: str) -> tuple[dict, dict, dict, dict]:
+    """The model's parameter set, default controller, the default sensor and lidar as JSON-like dicts."""
     from ..control.config import DEFAULT_PROFILE
     from ..scenarios.generators import MODEL_SETTINGS
     from ..simulation.sensing import SensorConfig
@@ -541,12 +546,15 @@ def _defaults(model: str) -> tuple[dict, dict, dict]:
     def plain(obj):
         out = {}
         for f in dataclasses.fields(obj):
+            if not f.init:
+                continue
             v = getattr(obj, f.name)
             out[f.name] = [list(x) if isinstance(x, tuple) else x for x in v] if isinstance(v, tuple) else v
         return out
 
     params = MODEL_SETTINGS[model].params()
-    return plain(params), plain(params.default_controller(DEFAULT_PROFILE)), plain(SensorConfig())
+    from ..simulation.lidar import Lidar
+    return plain(params), plain(params.default_controller(DEFAULT_PROFILE)), plain(SensorConfig()), plain(Lidar())
 
 
 # --------------------------------------------------------------------------- the spec
@@ -639,7 +647,7 @@ def _campaign(data, source):
         entries.append((i, kind, label, axes, vehicle, origins, method_axes, method_origins))
 
     version = gyroavoid_version()
-    d_params, d_ctrl, d_sensor = _defaults(model)
+    d_params, d_ctrl, d_sensor, d_lidar = _defaults(model)
     runs: dict[str, RunSpec] = {}
 
     def entry_grid(axes, vehicle):
@@ -690,7 +698,7 @@ def _campaign(data, source):
                         veh: dict[str, Any] = {}
                         if "params" in vres:
                             veh["params"] = dict(vres["params"])
-                        for g in ("sensor", "guarantee"):
+                        for g in ("sensor", "lidar", "guarantee"):
                             if g not in vres:
                                 continue
                             vals = dict(vres[g])
@@ -701,7 +709,8 @@ def _campaign(data, source):
                                 continue
                             _finish(vals, veh_axes[g], mctx, g, origins[g])
                             veh[g] = vals
-                            mctx[g] = {**d_sensor, **vals} if g == "sensor" else vals
+                            mctx[g] = {**d_sensor, **vals} if g == "sensor" else {**d_lidar, **vals} if g == "lidar" \
+                                else vals
                         axes_m = {**coords, **{f"controller.{k}": cc[k][1] for k in ctrl_grid[m]}}
                         r = RunSpec(name, model, kind, sp, seed, m, cp, stuck_speed, stuck_window, version,
                                     veh, label, axes_m)

@@ -31,13 +31,13 @@ def _pct(x, q):
 
 
 #: the order of the configuration groups in the axis tables
-GROUP_ORDER = ("label", "scene", "params", "controller", "sensor", "guarantee")
+GROUP_ORDER = ("label", "scene", "params", "controller", "sensor", "lidar", "guarantee")
 
 
 def flat_config(row: dict) -> dict:
     """A row's configuration as flat keys: ``label``, ``scene.X`` (generator parameters),
-    ``controller.X`` (overrides), ``params.X``, ``sensor.X``, ``guarantee.X``,
-    ``sensor.enabled`` / ``guarantee.enabled`` (whether the table was applied) and
+    ``controller.X`` (overrides), ``params.X``, ``sensor.X``, ``lidar.X``, ``guarantee.X``,
+    ``sensor.enabled`` / ``lidar.enabled`` / ``guarantee.enabled`` (whether the table was applied) and
     ``generated.X`` (the scene as generated, e.g. ``generated.obstacle`` of an approach)."""
     out: dict = {"label": row.get("label")}
     for k, v in json.loads(row.get("generated") or "{}").items():
@@ -46,7 +46,7 @@ def flat_config(row: dict) -> dict:
         for k, v in json.loads(row.get(col) or "{}").items():
             out[f"{grp}.{k}"] = v
     veh = json.loads(row.get("vehicle") or "{}")
-    for g in ("params", "sensor", "guarantee"):
+    for g in ("params", "sensor", "lidar", "guarantee"):
         tbl = veh.get(g)
         if g != "params":
             out[f"{g}.enabled"] = tbl is not None

@@ -34,7 +34,8 @@ Vehicle tables (every generator; the same fields as a scenario file's vehicle ta
 by the same code, :mod:`gyroavoid.scenarios.loader`): ``vehicle_params`` (fields of the
 model's parameter set, e.g. ``{"thrust_max": 0.5}``), ``sensor`` (``{range, fov_deg,
 noise_std, rate_hz, memory_s, axis, seed}``; ``seed`` defaults to the scene seed, so every
-scene draws its own noise) and ``guarantee`` (``{a_max, d_safe, speed, solve_for,
+scene draws its own noise), ``lidar`` (fields of :class:`~gyroavoid.simulation.lidar.Lidar`, the
+vehicle flies on its points only; ``seed`` as the sensor's) and ``guarantee`` (``{a_max, d_safe, speed, solve_for,
 obstacle_radius}``, applied with :func:`~gyroavoid.control.guarantee.guaranteed_config` after
 the controller overrides, before any obstacle is placed). The ``approach`` generator also
 takes ``solve_for = "speed"`` (the approach speed is capped at
@@ -159,7 +160,7 @@ class _Builder:
     def __init__(self, rng, model, kind, params, controller, vehicle=None, corridor=True):
         if model not in MODEL_SETTINGS:
             raise ValueError(f"model: must be one of {', '.join(MODEL_SETTINGS)}, got {model!r}")
-        from .loader import _params, _sensor
+        from .loader import _lidar, _params, _sensor
         vehicle = dict(vehicle or {})
         self.rng = rng
         self.kind = kind
@@ -178,6 +179,15 @@ class _Builder:
                 sensor["seed"] = int(vehicle["seed"])
             sensor = _sensor(sensor, None)
         self.sensor = sensor
+        lidar = vehicle.get("lidar")
+        if lidar is not None:
+            if sensor is not None:
+                raise ValueError("lidar: a vehicle has either a sensor or a lidar table, not both")
+            lidar = dict(lidar)
+            if "seed" not in lidar and vehicle.get("seed") is not None:
+                lidar["seed"] = int(vehicle["seed"])
+            lidar = _lidar(lidar, None)
+        self.lidar = lidar
         self.guarantee = dict(vehicle["guarantee"]) if vehicle.get("guarantee") is not None else None
         p = dict(params)
         vr = self.vshape.bounding_radius
@@ -242,7 +252,9 @@ class _Builder:
 
     @property
     def sensing_range(self) -> float:
-        """How far the vehicle sees, m: the sensor's range, else the controller's detection range."""
+        """How far the vehicle sees, m: the sensor's (lidar's) range, else the controller's detection range."""
+        if self.lidar is not None:
+            return max(float(self.lidar.range), float(self.controller.detection_range))
         if self.sensor is not None and self.sensor.range is not None:
             return max(float(self.sensor.range), float(self.controller.detection_range))
         return float(self.controller.detection_range)
@@ -316,7 +328,8 @@ class _Builder:
         goal = Goal(self.goal, self.goal_attitude, self.tolerance)
         v = VehicleSpec(name=self.model, params=self.vparams, goal=goal, position=self.start,
                         velocity=self.velocity, attitude=self.attitude, controller=self.controller,
-                        shape=self.vshape, reference=self.reference, sensor=self.sensor)
+                        shape=self.vshape, reference=self.reference, sensor=self.sensor,
+                        lidar=self.lidar)
         name = f"{self.kind}-{self.model}" + (f"-{seed}" if seed is not None else "")
         sc = Scenario(name=name, vehicles=(v,), obstacles=tuple(self.obstacles), duration=self.duration, dt=self.dt,
                       environment=ms.environment(), description=f"generated {self.kind} scene ({self.model})",
@@ -709,14 +722,14 @@ def generator_names() -> list[str]:
 def generate(kind: str, seed: int | np.random.Generator, model: str = "quadrotor",
              controller: Mapping[str, Any] | None = None, *, vehicle_params: Mapping[str, Any] | None = None,
              sensor: Mapping[str, Any] | None = None, guarantee: Mapping[str, Any] | None = None,
-             **params) -> GeneratedScene:
+             lidar: Mapping[str, Any] | None = None, **params) -> GeneratedScene:
     """Build a scene of ``kind`` (a key of :data:`GENERATORS`) for ``model``.
 
     ``seed``: an int (→ ``numpy.random.default_rng(seed)``) or a Generator; ``controller``:
     ControllerConfig field overrides over the model's defaults (e.g. ``{"type": "apf"}``);
     ``params``: generator parameters (see each generator); ``vehicle_params``, ``sensor``,
-    ``guarantee``: the vehicle tables of a scenario file (module docstring; None: the model's
-    defaults, perfect sensing, no guarantee). Raises ValueError naming the parameter (or the
+    ``guarantee``, ``lidar``: the vehicle tables of a scenario file (module docstring; None: the
+    model's defaults, perfect sensing, no guarantee, no lidar). Raises ValueError naming the parameter (or the
     vehicle table's field, e.g. ``params.thrust_max``) on bad input.
     """
     if kind not in GENERATORS:
@@ -726,7 +739,7 @@ def generate(kind: str, seed: int | np.random.Generator, model: str = "quadrotor
     else:
         s = checks.integer(seed, "seed", minimum=0)
         rng = np.random.default_rng(s)
-    vehicle = {"params": vehicle_params, "sensor": sensor, "guarantee": guarantee, "seed": s}
+    vehicle = {"params": vehicle_params, "sensor": sensor, "guarantee": guarantee, "lidar": lidar, "seed": s}
     return GENERATORS[kind](rng, model=model, controller=controller, seed=s, vehicle=vehicle, **params)
 
 

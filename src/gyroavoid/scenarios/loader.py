@@ -56,7 +56,7 @@ _TOP_KEYS = ("name", "description", "duration", "dt", "substeps", "record_every"
              "environment", "vehicles", "obstacles", "fleet", "latching")
 _ENV_KEYS = ("gravity", "orbit_rate")
 _VEHICLE_KEYS = ("name", "model", "position", "velocity", "attitude", "angular_velocity", "goal",
-                 "controller", "params", "shape", "reference", "sensor", "guarantee")
+                 "controller", "params", "shape", "reference", "sensor", "lidar", "guarantee")
 _GOAL_KEYS = ("position", "attitude", "tolerance")
 _OBSTACLE_KEYS = ("type", "position", "attitude", "appears_at", "name")
 _MESH_KEYS = ("file", "scale", "threshold", "max_pieces")   # type = "mesh" (docs/meshes.md)
@@ -415,6 +415,26 @@ def _sensor(v: Any, vpath: str):
         return SensorConfig(**kwargs).validated()
 
 
+def _lidar(v: Any, vpath: str):
+    """``lidar = { rays_h, rays_v, fov_h_deg, fov_v_deg, range, noise_std, axis, seed, rate_hz,
+    smooth, link, softness, groups }`` (simulation/lidar.py)."""
+    from ..simulation.lidar import Lidar
+
+    path = _join(vpath, "lidar")
+    tbl = _table(v, path)
+    _check_keys(tbl, _init_fields(Lidar), path)
+    hints = _hints(Lidar)
+    kwargs: dict[str, Any] = {}
+    for k, val in tbl.items():
+        kp = _join(path, k)
+        if k in ("rays_h", "rays_v", "groups", "seed"):
+            kwargs[k] = _integer(val, kp, minimum=0 if k == "seed" else 1)
+        else:
+            kwargs[k] = _coerce(val, hints.get(k, Any), kp)
+    with _reraise(vpath, "lidar"):
+        return Lidar(**kwargs)
+
+
 # guaranteed_config's argument names → the scenario field each one comes from
 _GUARANTEE_SOURCES = {"a_max": "guarantee.a_max", "speed": "guarantee.speed", "d_safe": "guarantee.d_safe",
                       "solve_for": "guarantee.solve_for", "radius": "guarantee.obstacle_radius",
@@ -513,6 +533,10 @@ def _vehicle(v: Any, i: int, dt: float):
         kwargs["attitude"] = _rotation(tbl["attitude"], _join(path, "attitude"))
     if "reference" in tbl:
         kwargs["reference"] = _reference(tbl["reference"], path)
+    if "lidar" in tbl:
+        if sensor is not None:
+            raise ScenarioError("a vehicle has either a sensor or a lidar table, not both", _join(path, "lidar"))
+        kwargs["lidar"] = _lidar(tbl["lidar"], path)
     with _reraise(path):
         return VehicleSpec(name=name, params=params, goal=goal, controller=controller, shape=shape, sensor=sensor,
                            **kwargs)
@@ -838,7 +862,9 @@ def scenario_from_dict(data: Mapping[str, Any], *, source: str | None = None, ba
     (fields of the model's parameter dataclass), ``shape`` (``{ type = ..., ... }``),
     ``reference`` (fields of :class:`~gyroavoid.simulation.spec.Reference`), ``sensor``
     (fields of :class:`~gyroavoid.simulation.sensing.SensorConfig`: ``range``, ``fov_deg``,
-    ``noise_std = [m, rad]``, ``rate_hz``, ``memory_s``, ``axis``, ``seed``) and ``guarantee``
+    ``noise_std = [m, rad]``, ``rate_hz``, ``memory_s``, ``axis``, ``seed``) or ``lidar`` (fields
+    of :class:`~gyroavoid.simulation.lidar.Lidar`: the controller flies on its points only,
+    docs/meshes.md) and ``guarantee``
     (``a_max``, ``d_safe``, ``speed``, ``solve_for``, ``obstacle_radius``: the controller's
     ``detection_range`` or ``k_g`` set by :func:`~gyroavoid.control.guarantee.guaranteed_config`
     with the scenario's ``dt``; docs/control-bounds.md §7). A ``[fleet]`` table takes

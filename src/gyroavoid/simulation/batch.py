@@ -9,8 +9,8 @@ vehicle-step.
 
 Limits, by design: one vehicle per scenario (fleets interact and use :func:`simulate`), every
 proximity pair measured in the kernel (any pair of the built-in convex shapes: closed form or
-GJK/EPA; coal is not called from parallel code), and one ``dt``, ``duration`` and ``substeps``
-for the whole batch. Recordings are decimated
+GJK/EPA; coal is not called from parallel code), no lidar (its scans run in Python each period,
+simulation/lidar.py), and one ``dt``, ``duration`` and ``substeps`` for the whole batch. Recordings are decimated
 (``record_every``) and stored as float32 for the fields asked for, so 10,000 vehicles at
 100 Hz fit in memory.
 """
@@ -195,6 +195,9 @@ def simulate_batch(scenarios: list[Scenario], *, record_every: int | None = None
     for k, sc in enumerate(scenarios):
         if len(sc.vehicles) != 1:
             raise ValueError(f"scenarios[{k}]: a batch holds one vehicle per scenario, got {len(sc.vehicles)}")
+        if sc.vehicles[0].lidar is not None:
+            raise ValueError(f"scenarios[{k}]: a lidar vehicle is flown by simulate(), not simulate_batch() "
+                             "(its points are scanned and grouped in Python every period)")
         if (sc.dt, sc.n_steps, sc.substeps) != (s0.dt, s0.n_steps, s0.substeps):
             raise ValueError(f"scenarios[{k}]: dt, duration and substeps must match scenarios[0]")
     W = len(scenarios)

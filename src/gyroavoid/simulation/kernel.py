@@ -45,7 +45,7 @@ from ..geometry.vec3 import ZERO3, matTvec, matvec, scale
 from .broadphase import candidate_pairs
 from .latching import PHASE_FREE, PHASE_LATCHED, PHASE_LATCHING, latching_target, update_phase, waiting
 from .reference import _reference_state, desired_state
-from .sensing import sense_obstacles
+from .sensing import MEM_D, MEM_N, MEM_VALID, SENSOR_LIDAR, SENSOR_MODEL, sense_obstacles
 from .world import CTRL_APF, CTRL_CBF, CTRL_NONE, MODEL_FULLY_ACTUATED, VV_ADJACENT, VV_ANALYTIC
 
 __all__ = ["N_ACC", "A_MIN_CLEAR", "A_FIRST_COLL", "A_PATH", "A_EFFORT", "A_ACTIVE", "A_LAST_OUT",
@@ -520,7 +520,7 @@ def integrate_period(rec, i, pos, vel, rot, omg, cstate, u_all, fb, tb, h_sub, s
     CS_ROTOR…); each substep's wrench from the speeds at its midpoint, plus the aerodynamics
     (dynamics/aero.py) at the substep's start. lag_w (MAX_ACTUATORS,), lag_f, lag_t (3,):
     scratch. One implementation for the simulator's loop (advance_world) and the period-by-
-    period callers (stepping.period_world: the Gymnasium environments, lidar flights).
+    period callers (stepping.period_world: the Gymnasium environments).
     """
     lagged = rec.motor_tau > 0.0
     if rec.model != MODEL_FULLY_ACTUATED and (lagged or rec.aero == 1) and rec.controller != CTRL_NONE:
@@ -570,8 +570,12 @@ def advance_world(veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, mar
 
     ``verts`` (V, 3): the convex hulls' vertex table, m (``World.verts``; the hulls' ``prm``
     hold their first row and row count). ``u_prev`` (N, MAX_ACTUATORS): the previous period's commands (bounded allocation's warm
-    start); ``sense_mem`` (N M, MEM_SIZE): the sensors' memories (simulation/sensing.py),
-    rows i M … (i + 1) M − 1 for vehicle i. Every scratch array is allocated once per call.
+    start); ``sense_mem`` (N S, MEM_SIZE): S = sense_mem.shape[0] / N rows per vehicle (S ≥ M;
+    S = M unless a vehicle has a lidar), rows i S … i S + S − 1 for vehicle i: a sensor model's
+    memories, one per obstacle (simulation/sensing.py, its first M rows), or what a lidar vehicle
+    knows (``has_sensor`` = SENSOR_LIDAR: rows with MEM_VALID ≠ 0 are its obstacles, MEM_D and
+    MEM_N their distances and normals, written before the call by simulation/lidar.LidarFeed).
+    Every scratch array is allocated once per call.
     """
     N = veh.shape[0]
     M = n_obs
@@ -591,7 +595,8 @@ def advance_world(veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, mar
     s_d = np.zeros(max(M, 1))
     s_n = np.zeros((max(M, 1), 3))
     s_vis = np.zeros(max(M, 1), np.bool_)
-    cap = max(M, 1)
+    S = sense_mem.shape[0] // N if N > 0 else 0   # sensor rows per vehicle
+    cap = max(M, S, 1)
     sc_n = np.zeros((cap, 3))
     sc_d = np.zeros(cap)
     sc_u = np.zeros((cap, 3))
@@ -637,7 +642,7 @@ def advance_world(veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, mar
                 if new == PHASE_LATCHED:
                     acc[i, A_LATCH_T] = t
                     acc[i, A_LATCH_SPEED] = math.sqrt(vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
-        K = M
+        K = max(M, S)
         for i in range(N):
             deg = vv_ptr[i + 1] - vv_ptr[i]
             if M + deg > K:
@@ -656,20 +661,27 @@ def advance_world(veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, mar
             cnt = np.int64(0)   # not the literal 0: numba would also compile the callees for Literal[int](0)
             clear = math.inf       # everything the vehicle is not latching with
             clear_mate = math.inf  # its latching mates
-            sensing = rec.has_sensor == 1 and M > 0
+            sensing = rec.has_sensor == SENSOR_MODEL and M > 0
+            lidar = rec.has_sensor == SENSOR_LIDAR
             if sensing:
                 # what the vehicle knows of the static obstacles (field of view, range, noise,
                 # rate, memory); the true distances still give clearance and collisions
                 sense_obstacles(rec.sensor, rec.index, k, t, pos[i], rot[i], ob_dist[i * M:(i + 1) * M],
                                 ob_normal[i * M:(i + 1) * M], ob_meas[i * M:(i + 1) * M], M,
-                                sense_mem[i * M:(i + 1) * M], s_d, s_n, s_vis)
+                                sense_mem[i * S:i * S + M], s_d, s_n, s_vis)
             unseen = False
+            near = False   # a lidar vehicle: an obstacle is within its detection range
             for j in range(M):
                 p = i * M + j
                 measured = ob_meas[p] != 0
                 d = ob_dist[p]
                 if measured and d < clear:
                     clear = d
+                if lidar:
+                    # the obstacles it knows are its lidar groups (below), not these pairs
+                    if measured and d < rec.detection_range:
+                        near = True
+                    continue
                 if sensing:
                     if measured and d < rec.detection_range and not s_vis[j]:
                         unseen = True
@@ -691,6 +703,25 @@ def advance_world(veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, mar
                         sc_u[cnt, c] = 0.0
                     sc_vis[cnt] = d < rec.detection_range
                 cnt += 1
+            if lidar:
+                nearest = math.inf
+                for g in range(i * S, i * S + S):
+                    if sense_mem[g, MEM_VALID] == 0.0:
+                        continue
+                    d = sense_mem[g, MEM_D]
+                    sc_d[cnt] = d
+                    for c in range(3):
+                        sc_n[cnt, c] = sense_mem[g, MEM_N + c]
+                        sc_u[cnt, c] = 0.0
+                    sc_vis[cnt] = d < rec.detection_range
+                    if sc_vis[cnt] and d < nearest:
+                        nearest = d
+                    cnt += 1
+                # the groups stand for no obstacle in particular: unseen when nothing within the
+                # range is known, range error of the nearest group against the true clearance
+                unseen = near and nearest == math.inf
+                if near and nearest < math.inf and abs(nearest - clear) > acc[i, A_RANGE_ERR]:
+                    acc[i, A_RANGE_ERR] = abs(nearest - clear)
             n_static = cnt
             deg = vv_ptr[i + 1] - vv_ptr[i]
             if deg > acc[i, A_MAX_PAIRS]:

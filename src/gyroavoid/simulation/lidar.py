@@ -23,8 +23,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, Shape, Sphere
+from .sensing import MEM_D, MEM_N, MEM_VALID
 
-__all__ = ["Lidar", "ray_cast", "fly_with_lidar"]
+__all__ = ["Lidar", "LidarFeed", "ray_cast", "MAX_GROUPS"]
+
+MAX_GROUPS = 256   # the most groups a scan may keep (Lidar.groups)
 
 
 def _quadratic_hit(o, d, a_scale=None):
@@ -144,7 +147,17 @@ def ray_cast(origin, directions, obstacles) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Lidar:
-    """A scan pattern and its noise (see the module docstring). Angles in degrees, lengths in m."""
+    """A scan pattern, its noise, and how a vehicle flies on it (the module docstring; the
+    scenario table ``[vehicles.lidar]``). Angles in degrees, lengths in m.
+
+    Flight fields (used by :class:`LidarFeed`, i.e. by ``simulate`` for a vehicle that has a
+    lidar): ``rate_hz`` scans per s (rounded to a whole number of controller periods);
+    ``smooth``: blend each scan's groups into the next over one scan interval (:func:`_blend`,
+    C² in time, one scan late) instead of replacing them at each scan; ``link`` and
+    ``softness`` (m) of the grouping (geometry/point_cloud.py; default 2.5 × and 0.5 × the point
+    spacing at the detection range, resolution_rad · R); ``groups``: the most groups kept from
+    one scan (the nearest first).
+    """
 
     rays_h: int = 90
     rays_v: int = 16
@@ -154,21 +167,31 @@ class Lidar:
     noise_std: float = 0.0
     axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
     seed: int = 0
+    rate_hz: float = 20.0
+    smooth: bool = True
+    link: float | None = None
+    softness: float | None = None
+    groups: int = 32
     _rng: np.random.Generator = field(init=False, repr=False, compare=False)   # the noise stream (from seed)
 
     def __post_init__(self):
+        from .. import checks
         for name in ("rays_h", "rays_v"):
-            v = getattr(self, name)
-            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
-                raise ValueError(f"{name}: must be an integer >= 1, got {v!r}")
+            checks.integer(getattr(self, name), name, minimum=1)
+        if checks.integer(self.groups, "groups", minimum=1) > MAX_GROUPS:
+            raise ValueError(f"groups: must be at most {MAX_GROUPS}, got {self.groups!r}")
+        checks.integer(self.seed, "seed", minimum=0)
         for name, lo, hi in (("fov_h_deg", 0.0, 360.0), ("fov_v_deg", 0.0, 180.0)):
             v = float(getattr(self, name))
             if not (math.isfinite(v) and lo < v <= hi):
                 raise ValueError(f"{name}: must be in ({lo:g}, {hi:g}], got {v!r}")
-        if not (math.isfinite(self.range) and self.range > 0):
-            raise ValueError(f"range: must be a finite number > 0, got {self.range!r}")
-        if not (math.isfinite(self.noise_std) and self.noise_std >= 0):
-            raise ValueError(f"noise_std: must be a finite number >= 0, got {self.noise_std!r}")
+        checks.positive(self.range, "range")
+        checks.non_negative(self.noise_std, "noise_std")
+        checks.positive(self.rate_hz, "rate_hz")
+        checks.boolean(self.smooth, "smooth")
+        for name in ("link", "softness"):
+            if getattr(self, name) is not None:
+                checks.positive(getattr(self, name), name)
         a = np.asarray(self.axis, float)
         if a.shape != (3,) or not np.all(np.isfinite(a)) or np.linalg.norm(a[:2]) < 1e-9:
             raise ValueError(f"axis: must be 3 finite numbers, not vertical, got {self.axis!r}")
@@ -199,17 +222,19 @@ class Lidar:
         Ry = np.array([[cp, 0.0, -sp], [0.0, 1.0, 0.0], [sp, 0.0, cp]])
         return local @ (Rz @ Ry).T
 
-    def scan(self, position, rotation, obstacles, frame: str = "body") -> np.ndarray:
+    def scan(self, position, rotation, obstacles, frame: str = "body",
+             rng: np.random.Generator | None = None) -> np.ndarray:
         """Hit points (P, 3) m of one scan from pose (position (3,), rotation (3, 3) body → world)
         against ``obstacles`` ((shape, position, rotation) triples or ObstacleSpecs), in the
-        body (default) or world frame."""
+        body (default) or world frame. ``rng``: the noise stream (default: this Lidar's own,
+        seeded by ``seed`` when it was made)."""
         x = np.asarray(position, float).reshape(3)
         R = np.asarray(rotation, float).reshape(3, 3)
         obs = [(o.shape, o.position, o.attitude) if hasattr(o, "shape") else o for o in obstacles]
         body = self.directions()
         t = ray_cast(x, body @ R.T, obs)
         if self.noise_std > 0.0:
-            t = t + self._rng.normal(0.0, self.noise_std, t.shape)
+            t = t + (self._rng if rng is None else rng).normal(0.0, self.noise_std, t.shape)
         keep = np.isfinite(t) & (t > 0.0) & (t < self.range)
         pts = body[keep] * t[keep, None]
         return pts if frame == "body" else pts @ R.T + x
@@ -258,112 +283,85 @@ def _blend(t_rel, base_old, n_old, x_old, base_new, n_new, x_new, x, out_d, out_
     return k
 
 
-def fly_with_lidar(scenario, lidar: Lidar, rate_hz: float = 20.0, link: float | None = None,
-                   softness: float | None = None, smooth: bool = True) -> dict:
-    """Fly the scenario's single vehicle on lidar points only (issue 18), with the compiled period.
+class LidarFeed:
+    """What the lidar vehicles of a packed world know, written into the world's sensor rows
+    before each controller period (``simulate`` calls :meth:`before` with the evaluation index).
 
-    Every 1/rate_hz s the lidar scans the true scene; the points are grouped into obstacles
-    (geometry/point_cloud.py; ``link`` default 2.5 ×, ``softness`` 0.5 × the point spacing at
-    the detection range, resolution_rad · R); between scans each group's distance is carried
-    by the vehicle's motion, d − nᵀ(x − x_scan) (as simulation/sensing.py does). The controller
-    period is :func:`~gyroavoid.simulation.stepping.period_world` — the simulator's laws — fed
-    these groups instead of the true pairs; the true clearance is measured every period
-    (:func:`~gyroavoid.simulation.stepping.measure_world`). ``smooth``: blend each scan's
-    groups into the next over one scan interval (:func:`_blend`, C² in time, one scan late)
-    instead of replacing them at each scan. Returns a dict: collided,
-    min_clearance_m, final_position_error_m, time_to_goal_s, peak_command_rate (max |Δu|/h,
-    commands per s), max_lyapunov_increase (largest one-period rise of V / V₂), positions (T, 3),
-    commands (T, C) and lyapunov (T,) per period. Python drives the periods (≈ 20 µs each plus a scan per
-    sensor period); one vehicle, static obstacles present from t = 0.
+    For vehicle i (canonical index) with a :class:`Lidar`: every round(1 / (rate_hz dt)) periods
+    it scans the true scene (the obstacles that exist at t, ``appears_at``) from its pose, the
+    points are grouped into obstacles (geometry/point_cloud.py ``point_obstacles``, the nearest
+    ``groups`` kept), and each period the groups it knows — blended (``smooth``) or the last
+    scan's, each distance carried by the motion since its scan, d − nᵀ(x − x_scan) — fill rows
+    i S … i S + S − 1 of ``World.sense_mem`` (S = its rows per vehicle, 2 × groups at least:
+    a blend holds the new groups and the old ones going out): MEM_D, MEM_N … MEM_N + 2 and
+    MEM_VALID. The compiled loop reads them for a vehicle with ``has_sensor = 2`` in place of
+    the true pairs (simulation/kernel.py); the true distances still give clearance and
+    collisions. Noise: one stream per vehicle, seeded by (seed, i), so a run is repeatable.
     """
-    from ..dynamics.actuators import MAX_ACTUATORS
-    from ..geometry.gjk import new_workspace
-    from ..geometry.point_cloud import point_obstacles
-    from .stepping import WORK_SIZE, measure_world, period_world
-    from .world import pack_world
 
-    if len(scenario.vehicles) != 1:
-        raise ValueError("fly_with_lidar: one vehicle only")
-    wt = pack_world(scenario)
-    M = max(wt.n_obs, 1)
-    spec = scenario.vehicles[0]
-    R_det = float(spec.controller.detection_range)
-    spacing = lidar.resolution_rad * R_det
-    link = 2.5 * spacing if link is None else float(link)
-    softness = 0.5 * spacing if softness is None else float(softness)
-    G = 64   # group slots
-    veh = wt.veh
-    pos, vel, rot, omg, cstate = wt.pos, wt.vel, wt.rot, wt.omg, wt.cstate
-    g_d = np.zeros(G)
-    g_n = np.zeros((G, 3))
-    g_meas = np.zeros(G, np.int64)
-    n_g = np.zeros(1, np.int64)
-    axis = np.array([wt.axis], np.int64)
-    env_kind = np.array([wt.env_kind], np.int64)
-    gravity = wt.gravity.reshape(1, 3)
-    orbit = np.array([wt.orbit_rate])
-    sc_n, sc_u = np.zeros((G, 3)), np.zeros((G, 3))
-    sc_d, sc_vis = np.zeros(G), np.zeros(G, np.bool_)
-    u = np.zeros((1, MAX_ACTUATORS))
-    fb, tb = np.zeros((1, 3)), np.zeros((1, 3))
-    work = np.zeros((1, WORK_SIZE))
-    scratch = np.zeros((1, 3, 3))
-    geo = (wt.verts, *new_workspace())
-    n_true = np.array([wt.n_obs], np.int64)
-    margin = np.array([max(wt.margin, lidar.range)])
-    obstacles = [(o.shape, o.position, o.attitude) for o in scenario.obstacles]
-    every = max(1, int(round(1.0 / (rate_hz * scenario.dt))))
-    base_d = np.zeros(G)
-    x_scan = np.zeros(3)
-    steps = scenario.n_steps
-    xs = np.zeros((steps + 1, 3))
-    cmds = np.zeros((steps + 1, int(veh[0]["n_act"])))
-    lyap = np.zeros(steps + 1)
-    clear_min = math.inf
-    collided = False
-    goal = np.asarray(spec.goal.position, float)
-    t_goal = None
-    new = None   # the last scan's groups (distances, normals, position)
-    for k in range(steps + 1):
-        t = k * scenario.dt
-        clear = measure_world(0, M, veh, wt.obs, n_true, pos, rot, wt.radii, margin, wt.ob_analytic, wt.ob_dist,
-                              wt.ob_normal, wt.ob_meas, wt.coal_ob, t, scratch, geo)
-        clear_min = min(clear_min, clear)
-        collided = collided or clear <= 0.0
-        xs[k] = pos[0]
-        err = float(np.linalg.norm(pos[0] - goal))
-        if t_goal is None and err < spec.goal.tolerance:
-            t_goal = t
-        elif t_goal is not None and err >= spec.goal.tolerance:
-            t_goal = None
-        if k == steps:
-            break
-        if k % every == 0:
-            pts = lidar.scan(pos[0], rot[0], obstacles, frame="world")
-            d, n = point_obstacles(spec.shape, pos[0], rot[0], pts, link=link, softness=softness, max_range=R_det)
-            ng = min(len(d), G // 2)
-            prev = new if new is not None else (np.zeros(0), np.zeros((0, 3)), pos[0].copy())
-            new = (d[:ng].copy(), n[:ng].copy(), pos[0].copy())
-            t_scan = t
-            if not smooth:
-                base_d[:ng], g_n[:ng] = new[0], new[1]
-                g_meas[:] = 0
-                g_meas[:ng] = 1
-                n_g[0] = ng
-                x_scan = pos[0].copy()
-        if smooth:
-            assert new is not None   # the first period (k = 0) scans
-            n_g[0] = _blend((t - t_scan) / (every * scenario.dt), prev[0], prev[1], prev[2], new[0], new[1], new[2],
-                            pos[0], g_d, g_n, g_meas, R_det)
-        else:
-            dx = pos[0] - x_scan
-            g_d[: n_g[0]] = base_d[: n_g[0]] - g_n[: n_g[0]] @ dx
-        _, _, lyap[k] = period_world(0, G, veh, n_g, pos, vel, rot, omg, cstate, g_d, g_n, g_meas, axis, env_kind,
-                                     gravity, orbit, t, scenario.dt, scenario.substeps, sc_n, sc_d, sc_vis, sc_u, u,
-                                     fb, tb, work)
-        cmds[k] = u[0, : cmds.shape[1]]
-    return {"collided": bool(collided), "min_clearance_m": float(clear_min),
-            "final_position_error_m": float(np.linalg.norm(pos[0] - goal)), "time_to_goal_s": t_goal,
-            "peak_command_rate": float(np.abs(np.diff(cmds[:steps], axis=0)).max() / scenario.dt) if steps > 1 else 0.0,
-            "max_lyapunov_increase": float(max(np.diff(lyap[:steps]).max(), 0.0)) if steps > 1 else 0.0,
-            "positions": xs, "commands": cmds, "lyapunov": lyap}
+    def __init__(self, scenario, world):
+        from ..geometry.point_cloud import point_obstacles
+        self._group = point_obstacles
+        N = world.n_vehicles
+        self.mem = world.sense_mem
+        self.S = self.mem.shape[0] // max(N, 1)
+        self.pos, self.rot = world.pos, world.rot
+        self.dt = float(scenario.dt)
+        self.obstacles = [(o.shape, o.position, o.attitude, float(o.appears_at)) for o in scenario.obstacles]
+        self.tracks = []
+        for i, spec in enumerate(scenario.vehicles):
+            lid = getattr(spec, "lidar", None)
+            if lid is None:
+                continue
+            if 2 * lid.groups > self.S:   # pragma: no cover - pack_world sizes the rows
+                raise ValueError(f"LidarFeed: {self.S} sensor rows per vehicle, {2 * lid.groups} needed")
+            far = float(spec.controller.detection_range)
+            spacing = lid.resolution_rad * far
+            self.tracks.append({
+                "i": i, "lidar": lid, "shape": spec.shape, "far": far,
+                "every": max(1, int(round(1.0 / (lid.rate_hz * self.dt)))),
+                "link": 2.5 * spacing if lid.link is None else float(lid.link),
+                "softness": 0.5 * spacing if lid.softness is None else float(lid.softness),
+                "rng": np.random.default_rng((int(lid.seed), i)),
+                "prev": None, "new": None, "t_scan": 0.0})
+        self._d = np.zeros(self.S)
+        self._n = np.zeros((self.S, 3))
+        self._m = np.zeros(self.S, np.int64)
+        self._last = -1
+
+    def before(self, k: int) -> None:
+        """Fill the lidar vehicles' rows for evaluation k (t = k dt); a repeated k does nothing
+        (the loop may stop before an evaluation and resume it)."""
+        if k == self._last:
+            return
+        self._last = k
+        t = k * self.dt
+        S = self.S
+        for tr in self.tracks:
+            i = tr["i"]
+            x = self.pos[i].copy()
+            R = self.rot[i]
+            if k % tr["every"] == 0 or tr["new"] is None:
+                obs = [(s, p, Ro) for s, p, Ro, ta in self.obstacles if t >= ta]
+                pts = tr["lidar"].scan(x, R, obs, frame="world", rng=tr["rng"])
+                d, n = self._group(tr["shape"], x, R, pts, link=tr["link"], softness=tr["softness"],
+                                   max_range=tr["far"])
+                order = np.argsort(d, kind="stable")[: tr["lidar"].groups]
+                tr["prev"] = tr["new"] if tr["new"] is not None else (np.zeros(0), np.zeros((0, 3)), x)
+                tr["new"] = (d[order].copy(), n[order].copy(), x)
+                tr["t_scan"] = t
+            d_new, n_new, x_new = tr["new"]
+            if tr["lidar"].smooth:
+                d_old, n_old, x_old = tr["prev"]
+                _blend((t - tr["t_scan"]) / (tr["every"] * self.dt), d_old, n_old, x_old, d_new, n_new, x_new,
+                       x, self._d, self._n, self._m, tr["far"])
+            else:
+                g = len(d_new)
+                self._m[:] = 0
+                self._m[:g] = 1
+                self._d[:g] = d_new - n_new @ (x - x_new)
+                self._n[:g] = n_new
+            rows = self.mem[i * S:(i + 1) * S]
+            rows[:, MEM_D] = np.where(self._m != 0, self._d, 0.0)
+            rows[:, MEM_N:MEM_N + 3] = np.where(self._m[:, None] != 0, self._n, 0.0)
+            rows[:, MEM_VALID] = self._m

@@ -116,9 +116,11 @@ def vehicle_metrics(scenario, acc: np.ndarray, final_pos, final_vel, final_rot, 
                 out[-1]["max_rotor_speed_rad_s"] = _finite(a[A_U_MAX])
                 out[-1]["min_rotor_speed_rad_s"] = _finite(a[A_U_MIN])
                 out[-1]["rotor_energy_J"] = float(a[A_ROTOR_ENERGY])
-        if getattr(spec, "sensor", None) is not None:
+        if getattr(spec, "sensor", None) is not None or getattr(spec, "lidar", None) is not None:
             # periods with an obstacle inside the detection range that the sensor did not report,
-            # and the largest |sensed − true| distance of a reported obstacle
+            # and the largest |sensed − true| distance of a reported obstacle (a lidar: periods
+            # with an obstacle within the range and no group known there; |nearest group − true
+            # clearance|)
             out[-1]["unseen_fraction"] = float(a[A_UNSEEN] / steps)
             out[-1]["peak_range_error_m"] = float(a[A_RANGE_ERR])
         if spec.reference is not None:

@@ -47,8 +47,8 @@ from ..checks import ValidatedOnce, above, at_least, in_interval, is_number, num
 from ..errors import ScenarioError
 
 __all__ = ["SP_RANGE", "SP_COS_HALF", "SP_AXIS", "SP_SIGMA_R", "SP_SIGMA_B", "SP_EVERY", "SP_MEMORY", "SP_SEED",
-           "SP_SIZE", "MEM_D", "MEM_N", "MEM_X", "MEM_T", "MEM_VALID", "MEM_SIZE", "SensorConfig", "new_memory",
-           "counter_normals", "in_field_of_view", "sense_obstacles"]
+           "SP_SIZE", "SENSOR_NONE", "SENSOR_MODEL", "SENSOR_LIDAR", "MEM_D", "MEM_N", "MEM_X", "MEM_T", "MEM_VALID",
+           "MEM_SIZE", "SensorConfig", "new_memory", "counter_normals", "in_field_of_view", "sense_obstacles"]
 
 # packed sensor parameters (SensorConfig.packed)
 SP_RANGE = 0      # m
@@ -68,6 +68,11 @@ MEM_X = 4
 MEM_T = 7
 MEM_VALID = 8
 MEM_SIZE = 9
+
+# VEHICLE_DTYPE ``has_sensor``: what a vehicle knows of the static obstacles
+SENSOR_NONE = 0    # the true pairs within its detection range
+SENSOR_MODEL = 1   # this module's sensor model (SensorConfig)
+SENSOR_LIDAR = 2   # the groups of its lidar's points (simulation/lidar.py LidarFeed)
 
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)

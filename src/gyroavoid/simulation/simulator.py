@@ -25,6 +25,7 @@ from ..dynamics.actuators import MAX_ACTUATORS
 from ..geometry.shapes import Shape
 from .broadphase import BROAD_GRID
 from .kernel import ST_COAL, ST_DONE, ST_GROW, ST_STOPPED, advance_world, new_accumulators
+from .lidar import LidarFeed
 from .metrics import fleet_metrics, vehicle_metrics
 from .result import SimulationResult
 from .spec import Scenario
@@ -241,11 +242,15 @@ def simulate(scenario: Scenario, *, broad_phase: int = BROAD_GRID, moving_axis: 
             r_phase, acc, u_prev, w.sense_mem)
 
     coal_pairs = _CoalPairs(w) if w.needs_coal else None
+    # lidar vehicles: Python scans and groups their points before every period (one period a call)
+    feed = LidarFeed(scenario, w) if any(v.lidar is not None for v in scenario.vehicles) else None
     stopped = False
     k, ready, calls = 0, False, 0
     while k <= total:
+        if feed is not None:
+            feed.before(k)
         with compile_notice():
-            k, status = call(k, total + 1 - k, ready)
+            k, status = call(k, 1 if feed is not None else total + 1 - k, ready)
         calls += 1
         ready = False
         if status == ST_COAL:

@@ -15,6 +15,7 @@ from ..checks import finite_array, integer, non_negative, number, one_of, positi
 from ..control.config import ControllerConfig
 from ..geometry.shapes import Shape
 from ..vehicles.model import VehicleParams
+from .lidar import Lidar
 from .reference import MAX_WAYPOINTS
 from .sensing import SensorConfig
 
@@ -62,6 +63,7 @@ class VehicleSpec:
     shape: Shape = cast(Shape, None)                              # None: the model's default
     reference: Reference | None = None         # track x_r(t) instead of resting at the goal
     sensor: SensorConfig | None = None           # None: perfect sensing within the detection range
+    lidar: Lidar | None = None                   # fly on a lidar's points only (simulation/lidar.py); not with sensor
 
     def __post_init__(self):
         object.__setattr__(self, "position", _vec("position", self.position))
@@ -78,12 +80,19 @@ class VehicleSpec:
             if not isinstance(self.sensor, SensorConfig):
                 raise ValueError(f"sensor: must be a SensorConfig or None, got {type(self.sensor).__name__}")
             self.sensor.validated()
+        if self.lidar is not None:
+            if not isinstance(self.lidar, Lidar):
+                raise ValueError(f"lidar: must be a Lidar or None, got {type(self.lidar).__name__}")
+            if self.sensor is not None:
+                raise ValueError("lidar: a vehicle has either a sensor or a lidar, not both")
         if not self.params.fully_actuated:   # a multirotor: its thrust range must hold the torque reserve
             self.params.thrust_envelope(self.controller.torque_reserve)
 
     @property
     def sensing_range(self) -> float:
-        """How far this vehicle sees obstacles, m: the sensor's range, else the detection range."""
+        """How far this vehicle sees obstacles, m: the sensor's or lidar's range, else the detection range."""
+        if self.lidar is not None:
+            return float(self.lidar.range)
         if self.sensor is not None and self.sensor.range is not None:
             return float(self.sensor.range)
         return float(self.controller.detection_range)

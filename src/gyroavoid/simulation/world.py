@@ -35,7 +35,7 @@ from ..geometry.shapes import SHAPE_CONVEX, Shape
 from .broadphase import BROAD_GRID
 from .latching import Latching, slot_adjacency, staging
 from .reference import MAX_WAYPOINTS, pack_reference
-from .sensing import MEM_SIZE, SP_RANGE, SP_SIZE, SensorConfig
+from .sensing import MEM_SIZE, SENSOR_LIDAR, SENSOR_MODEL, SENSOR_NONE, SP_RANGE, SP_SIZE, SensorConfig
 
 if TYPE_CHECKING:   # world packs what spec describes; spec's Reference.evaluate imports world
     from .spec import Scenario
@@ -43,6 +43,7 @@ if TYPE_CHECKING:   # world packs what spec describes; spec's Reference.evaluate
 __all__ = [
     "MODEL_FULLY_ACTUATED", "MODEL_UNDERACTUATED", "CTRL_NONE", "CTRL_GYROSCOPIC", "CTRL_APF", "CTRL_CBF",
     "CONTROLLER_CODES", "VEHICLE_DTYPE", "OBSTACLE_DTYPE", "World", "pack_world", "vertex_table", "CSTATE_SIZE",
+    "sensor_rows",
 ]
 
 MODEL_FULLY_ACTUATED = 0
@@ -109,7 +110,8 @@ VEHICLE_DTYPE = np.dtype([
     ("bounded_alloc", np.int64), ("u_lo", np.float64, _U), ("u_hi", np.float64, _U), ("alloc_w", np.float64, 6),
     ("F_x", np.float64), ("F_v", np.float64), ("torque_reserve", np.float64),
     ("env_lo", np.float64), ("env_hi", np.float64),
-    # sensing (simulation/sensing.py): has_sensor = 0: perfect sensing within detection_range
+    # sensing (simulation/sensing.py): has_sensor = SENSOR_NONE (0): perfect sensing within detection_range,
+    # SENSOR_MODEL (1): the sensor model ``sensor``, SENSOR_LIDAR (2): the lidar's groups (simulation/lidar.py)
     ("has_sensor", np.int64), ("sensor", np.float64, SP_SIZE), ("index", np.int64),
 ], align=True)
 
@@ -161,7 +163,7 @@ class World:
     adj_inner: np.ndarray      # (E,) 1 when the adjacent slot is inner (latches first; latching.staging)
     adj_n: np.ndarray          # (E, 3) unit normal of each adjacent pair's slot contact, towards the neighbour
     phase: np.ndarray          # (N,) latching phase (latching.PHASE_*)
-    sense_mem: np.ndarray      # (N M, MEM_SIZE) sensor memories (simulation/sensing.py), vehicle-major
+    sense_mem: np.ndarray      # (N S, MEM_SIZE) sensor memories or lidar groups (sensor_rows), vehicle-major
     env_kind: int
     gravity: np.ndarray        # (3,)
     orbit_rate: float
@@ -200,8 +202,8 @@ def _pack_vehicle(rec, spec, dt: float, index: int) -> None:
     (docs/control-bounds.md): ``bounded_alloc`` = 1 iff the satellite has ``thrust_max``,
     ``u_lo``/``u_hi`` its thrust box (first n_act entries), ``alloc_w`` the wrench weights;
     ``F_x``, ``F_v``, ``torque_reserve`` from the controller (0: unbounded); the quadrotor's
-    thrust envelope ``env_lo``/``env_hi`` (N, env_lo ≥ u_floor); ``has_sensor`` = 0 (perfect
-    sensing) leaves ``sensor`` holding the pass-through defaults.
+    thrust envelope ``env_lo``/``env_hi`` (N, env_lo ≥ u_floor); ``has_sensor`` ≠ SENSOR_MODEL
+    (perfect sensing, or a lidar) leaves ``sensor`` holding the pass-through defaults.
     """
     p = spec.params
     c = spec.controller
@@ -249,10 +251,11 @@ def _pack_vehicle(rec, spec, dt: float, index: int) -> None:
     rec["F_x"], rec["F_v"] = c.goal_force_limits()
     rec["torque_reserve"] = c.torque_reserve
     sensor = getattr(spec, "sensor", None)
-    rec["has_sensor"] = 0 if sensor is None else 1
+    lidar = getattr(spec, "lidar", None)
+    rec["has_sensor"] = SENSOR_MODEL if sensor is not None else SENSOR_LIDAR if lidar is not None else SENSOR_NONE
     if sensor is not None:
         rec["sensor"] = sensor.packed(dt, c.detection_range)
-    else:   # the pass-through defaults (never read by the loop when has_sensor = 0)
+    else:   # the pass-through defaults (never read by the loop unless has_sensor = SENSOR_MODEL)
         rec["sensor"] = _DEFAULT_SENSOR
         rec["sensor"][SP_RANGE] = c.detection_range
     rec["index"] = int(index)
@@ -360,6 +363,14 @@ def broad_phase_margin(vehicles) -> float:
     return max(max(float(v.controller.detection_range), v.sensing_range) for v in vehicles)
 
 
+def sensor_rows(vehicles, n_obstacles: int) -> int:
+    """S: the rows of ``World.sense_mem`` per vehicle — one per obstacle (a sensor model's
+    memories), or 2 × ``groups`` of the largest lidar when more (what a lidar vehicle knows:
+    a blend holds a scan's groups and the previous scan's going out, simulation/lidar.py)."""
+    lidars = [v.lidar for v in vehicles if getattr(v, "lidar", None) is not None]
+    return max([n_obstacles] + [2 * int(lid.groups) for lid in lidars])
+
+
 def pack_world(scenario: Scenario, broad: int = BROAD_GRID, axis: int = AXIS_RELATIVE) -> World:
     """Arrays for the kernels; validates allocation matrices (rank 6).
 
@@ -413,7 +424,7 @@ def pack_world(scenario: Scenario, broad: int = BROAD_GRID, axis: int = AXIS_REL
         coal_ob=np.zeros(max(N * M, 1), np.int64), coal_vv=np.zeros(cap, np.int64),
         counts=np.zeros(4, np.int64), adj_ptr=adj_ptr, adj_idx=adj_idx, adj_n=adj_n, adj_inner=adj_inner,
         phase=np.zeros(N, np.int64),
-        sense_mem=np.zeros((N * M, MEM_SIZE)),
+        sense_mem=np.zeros((N * sensor_rows(vs, M), MEM_SIZE)),
         env_kind=env_kind, gravity=gravity, orbit_rate=rate,
         vehicle_shapes=[v.shape for v in vs], obstacle_shapes=[o.shape for o in scenario.obstacles],
         latching=latching, needs_coal=bool(vehicle_coal or (ob_analytic == 0).any()),
