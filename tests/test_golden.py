@@ -22,6 +22,14 @@ meaningful for large quantities (rotor speeds ~500 rad/s, Lyapunov values ~1e5).
 
 Runtime: about 3 s for the 13 scenarios and 45 s for the campaign runs, on one core, once
 the kernels are compiled.
+
+One fixture set per kind of machine (make_golden.py's docstring: the generated scenes' numbers
+already differ in the last digit between CPUs, and the satellite campaigns' long loops grow such
+a digit past 1e-9). The test compares against the set whose generated scenes this machine
+reproduces string for string; on a machine that reproduces none of them, but only by round-off,
+it is skipped with the reason (write a set there with make_golden.py --out before a refactor);
+if the generated scenes differ by more than round-off from every set, the generators changed
+and the test fails.
 """
 from __future__ import annotations
 
@@ -35,13 +43,40 @@ import pytest
 
 GOLDEN = Path(__file__).with_name("golden")
 sys.path.insert(0, str(GOLDEN))
-from make_golden import campaign_row, campaign_runs, scenario_fingerprint  # noqa: E402
+from make_golden import campaign_row, campaign_runs, platform_matches, scenario_fingerprint  # noqa: E402
 
 ATOL = 1e-9
 RTOL = 1e-9
-SAVED_ARRAYS = np.load(GOLDEN / "scenarios.npz")
-SAVED_METRICS = json.loads((GOLDEN / "scenarios.json").read_text())
-SAVED_ROWS = json.loads((GOLDEN / "campaigns.json").read_text())
+#: the fixture sets: the first in tests/golden/, the others in its sub-folders
+SETS = [GOLDEN] + sorted(p.parent for p in GOLDEN.glob("*/campaigns.json"))
+#: the names the tests are parametrised by: every scenario and campaign of any set (a set written
+#: before a campaign existed lacks it: on its machine that campaign is skipped)
+SAVED_METRICS = sorted({n for f in SETS for n in json.loads((f / "scenarios.json").read_text())})
+SAVED_ROWS = sorted({n for f in SETS for n in json.loads((f / "campaigns.json").read_text())})
+
+
+def _load(folder: Path):
+    return (np.load(folder / "scenarios.npz"), json.loads((folder / "scenarios.json").read_text()),
+            json.loads((folder / "campaigns.json").read_text()))
+
+
+@pytest.fixture(scope="module")
+def golden():
+    """(arrays, metrics, rows) of the set this machine reproduces; skips or fails as the module says."""
+    verdicts = []
+    for folder in SETS:
+        arrays, metrics, rows = _load(folder)
+        v = platform_matches(rows)
+        if v == "exact":
+            return arrays, metrics, rows
+        verdicts.append((folder, v))
+    if all(v == "close" for _, v in verdicts):
+        written = "; ".join(f"{f.name}: {(f / 'platform.json').read_text().strip()}" if (f / "platform.json").exists()
+                            else f"{f.name}: the first machine" for f, _ in verdicts)
+        pytest.skip(f"no golden set for this kind of machine (its generated scenes differ from every set's by "
+                    f"round-off only); sets: {written}")
+    pytest.fail("the generated scenes differ from every golden set's beyond round-off: "
+                + ", ".join(f"{f.name}: {v}" for f, v in verdicts))
 
 
 def _diffs(now, saved, path: str, out: list[str], worst: list[float]) -> None:
@@ -79,7 +114,10 @@ def _diffs(now, saved, path: str, out: list[str], worst: list[float]) -> None:
 
 
 @pytest.mark.parametrize("name", sorted(SAVED_METRICS))
-def test_builtin_scenario_unchanged(name):
+def test_builtin_scenario_unchanged(name, golden):
+    SAVED_ARRAYS, SAVED_METRICS, _ = golden
+    if name not in SAVED_METRICS:
+        pytest.skip(f"{name}: not in the golden set of this kind of machine (written before it existed)")
     arrays, metrics = scenario_fingerprint(name)
     saved_fields = {k.split("/", 1)[1] for k in SAVED_ARRAYS.files if k.split("/", 1)[0] == name}
     assert set(arrays) == saved_fields
@@ -107,13 +145,18 @@ def test_every_builtin_scenario_and_campaign_is_in_the_fixture():
     from gyroavoid.campaign.spec import builtin_campaigns
     from gyroavoid.scenarios.registry import builtin_names
 
-    assert sorted(SAVED_METRICS) == builtin_names()
-    assert sorted(SAVED_ROWS) == sorted(builtin_campaigns())
+    # the newest set holds everything built in; the others nothing that is no longer built in
+    complete = [f for f in SETS if sorted(json.loads((f / "scenarios.json").read_text())) == builtin_names()
+                and sorted(json.loads((f / "campaigns.json").read_text())) == sorted(builtin_campaigns())]
+    assert complete, "no golden set holds every built-in scenario and campaign: write one with make_golden.py --out"
+    assert set(SAVED_METRICS) <= set(builtin_names()) and set(SAVED_ROWS) <= set(builtin_campaigns())
 
 
 @pytest.mark.parametrize("name", sorted(SAVED_ROWS))
-def test_campaign_rows_unchanged(name):
-    saved = {r["hash"]: r for r in SAVED_ROWS[name]}
+def test_campaign_rows_unchanged(name, golden):
+    if name not in golden[2]:
+        pytest.skip(f"{name}: not in the golden set of this kind of machine (written before it existed)")
+    saved = {r["hash"]: r for r in golden[2][name]}
     runs = campaign_runs(name)
     assert sorted(r.hash for r in runs) == sorted(saved)    # the same runs, the same identities
     problems: list[str] = []
@@ -122,3 +165,17 @@ def test_campaign_rows_unchanged(name):
         _diffs(campaign_row(run), saved[run.hash], f"{name}[{run.hash[:8]}]", problems, worst)
     print(name, len(runs), "runs, largest float difference", worst[0])
     assert not problems, problems[:20]
+
+
+def test_platform_match_tells_round_off_from_a_changed_generator():
+    from make_golden import platform_matches
+    rows = json.loads((SETS[-1] / "campaigns.json").read_text())
+    one = {"bounds-sensing-satellite-small": [dict(r) for r in rows["bounds-sensing-satellite-small"]]}
+    verdict = platform_matches(one)
+    assert verdict in ("exact", "close")
+    gen = json.loads(one["bounds-sensing-satellite-small"][0]["generated"])
+    for scale, expected in ((1.0 + 1e-14, "close"), (1.0 + 1e-3, "different")):
+        g = dict(gen, speed=gen["speed"] * scale)
+        bent = {k: [dict(r) for r in v] for k, v in one.items()}
+        bent["bounds-sensing-satellite-small"][0]["generated"] = json.dumps(g, sort_keys=True)
+        assert platform_matches(bent) == ("different" if expected == "different" else "close")

@@ -247,7 +247,7 @@ BAD_CASES = [
     ("unknown top-level key", scenario_text(head=HEAD + "duraton = 3.0\n"), "duraton",
      "unknown key (did you mean 'duration'?); allowed keys: description, dt, duration"),
     ("unknown vehicle key", scenario_text(vehicle_extra="speed = 1.0\n"), "vehicles[0].speed",
-     "unknown key; allowed keys: angular_velocity, attitude, controller, goal, guarantee, model, name, params, position"),
+     "unknown key; allowed keys: angular_velocity, attitude, controller, goal, guarantee, lidar, model, name, params, position"),
     ("unknown goal key", scenario_text().replace("goal = { position", "goal = { tol = 1.0, position"),
      "vehicles[0].goal.tol", "allowed keys: attitude, position, tolerance"),
     ("unknown controller key", scenario_text(vehicle_extra="controller = { kg = 1.0 }\n"),

@@ -23,6 +23,15 @@ It runs, in this process and one core:
 
 A difference anywhere in a run propagates to the later samples and to the metrics, so the
 sampling hides little and keeps the fixture small (about 1 MB).
+
+One set per kind of machine: round-off differs between CPUs (numpy's BLAS and SIMD kernels pick
+other instructions on another CPU: even the generated scenes' parameters differ in the last
+digit between the machine that wrote the first set and an AMD EPYC), and over the long closed
+loops of the satellite campaigns a last-digit difference grows past 1e-9. The first set lies in
+``tests/golden/`` itself; every other in a folder of its own beside this script, written with
+``python tests/golden/make_golden.py --out tests/golden/NAME`` on that machine from the same
+code (``platform.json`` says what it was written on). tests/test_golden.py compares against the
+set whose generated scenes this machine reproduces exactly (:func:`platform_matches`).
 """
 from __future__ import annotations
 
@@ -98,6 +107,58 @@ def _plain(x):
     return x
 
 
+def generated_strings(name: str) -> dict[str, str]:
+    """{run hash: the row's ``generated`` column} of the fixture's runs of campaign ``name``, as
+    generated now (scene generation only, no simulation: about a millisecond a run)."""
+    from gyroavoid.campaign.runner import _plain as plain_row
+    from gyroavoid.campaign.runner import run_scenario
+
+    return {r.hash: json.dumps(plain_row(run_scenario(r)[0].params), sort_keys=True) for r in campaign_runs(name)}
+
+
+def platform_matches(saved_rows: dict[str, list]) -> str:
+    """"exact" when every saved row's generated scene equals the one generated now, string for
+    string (this machine rounds like the one that wrote the set); "close" when they differ only
+    in round-off (every number within 1e-9 relative: another kind of machine); "different"
+    otherwise (the generators changed)."""
+    verdict = "exact"
+    for name, rows in saved_rows.items():
+        now = generated_strings(name)
+        for r in rows:
+            a, b = now.get(r["hash"]), r["generated"]
+            if a == b:
+                continue
+            if a is None or not _close(json.loads(a), json.loads(b)):
+                return "different"
+            verdict = "close"
+    return verdict
+
+
+def _close(a, b) -> bool:
+    if isinstance(a, dict) and isinstance(b, dict):
+        return set(a) == set(b) and all(_close(a[k], b[k]) for k in a)
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_close(x, y) for x, y in zip(a, b))
+    if isinstance(a, float) and isinstance(b, float):
+        return abs(a - b) <= 1e-9 * max(1.0, abs(b))
+    return a == b and type(a) is type(b)
+
+
+def platform_info() -> dict:
+    import platform
+    from importlib.metadata import version
+    cpu = platform.processor() or ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "machine": platform.machine(), "python": platform.python_version(),
+            **{pkg: version(pkg) for pkg in ("numpy", "scipy", "numba", "llvmlite", "coal")}}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(HERE), help="folder to write into (default: beside this script)")
@@ -106,6 +167,7 @@ def main(argv=None) -> int:
     from gyroavoid.scenarios.registry import builtin_names
 
     out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
     arrays: dict[str, np.ndarray] = {}
     metrics: dict[str, dict] = {}
     for name in builtin_names():
@@ -120,7 +182,8 @@ def main(argv=None) -> int:
         campaigns[name] = [campaign_row(r) for r in campaign_runs(name)]
         print(name, len(campaigns[name]), "runs", flush=True)
     (out / "campaigns.json").write_text(json.dumps(campaigns, indent=1, sort_keys=True) + "\n")
-    for f in ("scenarios.npz", "scenarios.json", "campaigns.json"):
+    (out / "platform.json").write_text(json.dumps(platform_info(), indent=1, sort_keys=True) + "\n")
+    for f in ("scenarios.npz", "scenarios.json", "campaigns.json", "platform.json"):
         print("wrote", out / f, (out / f).stat().st_size, "bytes")
     return 0
 

@@ -131,17 +131,36 @@ def _local_cast(shape: Shape, o, d):
     raise TypeError(f"ray_cast: no ray cast for shape {type(shape).__name__}")
 
 
-def ray_cast(origin, directions, obstacles) -> np.ndarray:
+def ray_cast(origin, directions, obstacles, max_range: float = math.inf) -> np.ndarray:
     """Range (K,) m to the first obstacle along each ray origin + t directions[k] (unit (K, 3),
-    world); inf where no obstacle is hit. ``obstacles``: (shape, position (3,), rotation (3, 3)) triples."""
+    world); inf where no obstacle is hit. ``obstacles``: (shape, position (3,), rotation (3, 3))
+    triples. ``max_range``: obstacles whose bounding sphere lies wholly beyond it are skipped
+    (a hit there would be dropped anyway). Only the rays that meet an obstacle's bounding
+    sphere are cast against it (inflated by 1e-9 relative: a ray that misses it misses the shape)."""
     o = np.asarray(origin, float).reshape(3)
     dirs = np.asarray(directions, float).reshape(-1, 3)
     t = np.full(dirs.shape[0], np.inf)
     for shape, pos, R in obstacles:
         R = np.asarray(R, float)
-        ol = np.broadcast_to((o - np.asarray(pos, float)) @ R, dirs.shape)
-        dl = dirs @ R
-        t = np.minimum(t, _local_cast(shape, np.ascontiguousarray(ol), dl))
+        c = np.asarray(pos, float) - o
+        r = float(shape.bounding_radius) * (1.0 + 1e-9) + 1e-12
+        c2 = float(c @ c)
+        if math.sqrt(c2) - r > max_range:
+            continue
+        if c2 > r * r:    # the origin outside the bounding sphere: the rays that meet it
+            tc = dirs @ c
+            sel = np.flatnonzero((tc > 0.0) & (c2 - tc * tc <= r * r))
+            if sel.size == 0:
+                continue
+            d_sel = dirs[sel]
+        else:
+            sel, d_sel = None, dirs
+        ol = np.broadcast_to((-c) @ R, d_sel.shape)
+        tl = _local_cast(shape, np.ascontiguousarray(ol), d_sel @ R)
+        if sel is None:
+            t = np.minimum(t, tl)
+        else:
+            t[sel] = np.minimum(t[sel], tl)
     return t
 
 
@@ -173,6 +192,7 @@ class Lidar:
     softness: float | None = None
     groups: int = 32
     _rng: np.random.Generator = field(init=False, repr=False, compare=False)   # the noise stream (from seed)
+    _dirs: np.ndarray = field(init=False, repr=False, compare=False)           # directions(), read-only
 
     def __post_init__(self):
         from .. import checks
@@ -196,6 +216,7 @@ class Lidar:
         if a.shape != (3,) or not np.all(np.isfinite(a)) or np.linalg.norm(a[:2]) < 1e-9:
             raise ValueError(f"axis: must be 3 finite numbers, not vertical, got {self.axis!r}")
         object.__setattr__(self, "_rng", np.random.default_rng(self.seed))
+        object.__setattr__(self, "_dirs", self._pattern())
 
     @property
     def resolution_rad(self) -> float:
@@ -205,7 +226,10 @@ class Lidar:
         return max(h, v)
 
     def directions(self) -> np.ndarray:
-        """Unit ray directions (rays_h rays_v, 3), body frame."""
+        """Unit ray directions (rays_h rays_v, 3), body frame (a read-only array)."""
+        return self._dirs
+
+    def _pattern(self) -> np.ndarray:
         fh, fv = math.radians(self.fov_h_deg), math.radians(self.fov_v_deg)
         if self.fov_h_deg >= 360.0:
             az = np.arange(self.rays_h) * (fh / self.rays_h) - math.pi
@@ -220,7 +244,9 @@ class Lidar:
         cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
         Rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
         Ry = np.array([[cp, 0.0, -sp], [0.0, 1.0, 0.0], [sp, 0.0, cp]])
-        return local @ (Rz @ Ry).T
+        out = local @ (Rz @ Ry).T
+        out.flags.writeable = False
+        return out
 
     def scan(self, position, rotation, obstacles, frame: str = "body",
              rng: np.random.Generator | None = None) -> np.ndarray:
@@ -232,7 +258,7 @@ class Lidar:
         R = np.asarray(rotation, float).reshape(3, 3)
         obs = [(o.shape, o.position, o.attitude) if hasattr(o, "shape") else o for o in obstacles]
         body = self.directions()
-        t = ray_cast(x, body @ R.T, obs)
+        t = ray_cast(x, body @ R.T, obs, max_range=self.range)
         if self.noise_std > 0.0:
             t = t + (self._rng if rng is None else rng).normal(0.0, self.noise_std, t.shape)
         keep = np.isfinite(t) & (t > 0.0) & (t < self.range)
