@@ -3,6 +3,8 @@
 ``python -m benchmarks.lidar``: one scan (simulation/lidar.py, numpy closed-form ray casts) of a
 forest of six cylinders and a ground box, then :func:`gyroavoid.geometry.point_cloud.point_obstacles`
 (grouping and each group's distance and normal), for three scan patterns. Median of 50 periods.
+Then a whole flight on lidar points (``simulate`` of Fig. 4 with a 180 x 32 lidar at 20 Hz): wall
+time per simulated second, against the same scene with perfect knowledge.
 """
 from __future__ import annotations
 
@@ -48,6 +50,19 @@ def run() -> list[tuple[str, float, str, str]]:
                      "ms", ""))
         rows.append((f"lidar {rays_h}x{rays_v}: grouping + distances + normals of the points within 1.5 m",
                      group_ms, "ms", ""))
+    import dataclasses
+
+    from gyroavoid.scenarios import load_scenario
+    from gyroavoid.simulation import simulate
+    sc = load_scenario("paper-quadrotor")
+    simulate(sc)   # compiled
+    lid = Lidar(rays_h=180, rays_v=32, fov_v_deg=90.0, range=3.0, noise_std=0.01, rate_hz=20.0)
+    flown = dataclasses.replace(sc, vehicles=(dataclasses.replace(sc.vehicles[0], lidar=lid),))
+    for tag, scene in (("perfect knowledge", sc), ("lidar 180x32 at 20 Hz", flown)):
+        t0 = time.perf_counter()
+        simulate(scene)
+        rows.append((f"Fig. 4 flown with {tag} ({sc.n_steps} periods of {sc.dt * 1e3:g} ms): wall time per "
+                     f"simulated s", (time.perf_counter() - t0) / sc.duration * 1e3, "ms", ""))
     return rows
 
 

@@ -185,3 +185,30 @@ count = 4
     assert v.lidar is not None and v.lidar.rays_h == 90 and v.lidar.seed == lid[0].seed   # seed: the scene's
     assert sc_o.vehicles[0].lidar is None
     assert [o.position.tolist() for o in sc_l.obstacles] == [o.position.tolist() for o in sc_o.obstacles]
+
+
+def test_memory_keeps_what_left_a_narrow_field_of_view():
+    # a 90 deg x 90 deg lidar looking ahead: Fig. 4's pole leaves the view while the vehicle goes
+    # round it (within the 1 m detection range for about 5 s); without memory the controller
+    # forgets it for 13 % of the run (measured 0.129), with 10 s of memory it keeps it
+    sc = load_scenario("paper-quadrotor")
+    out = {}
+    for mem in (0.0, 10.0):
+        lid = Lidar(rays_h=45, rays_v=16, fov_h_deg=90.0, fov_v_deg=90.0, range=3.0, memory_s=mem)
+        out[mem] = simulate(_with_lidar(sc, lid)).metrics["vehicles"][0]
+        assert not out[mem]["collided"]
+    assert out[0.0]["unseen_fraction"] > 0.1
+    assert out[10.0]["unseen_fraction"] < 0.005
+    assert out[10.0]["min_clearance_m"] > out[0.0]["min_clearance_m"]
+
+
+def test_field_of_view_test_of_directions():
+    lid = Lidar(fov_h_deg=90.0, fov_v_deg=60.0)
+    c, s = np.cos(0.7), np.sin(0.7)
+    assert lid.sees([[1, 0, 0], [0, 1, 0], [-1, 0, 0], [c, s, 0], [c, 0, s], [np.cos(0.8), np.sin(0.8), 0]]).tolist() \
+        == [True, False, False, True, False, False]
+    side = Lidar(fov_h_deg=90.0, axis=(0.0, 1.0, 0.0))
+    assert side.sees([[1, 0, 0], [0, 1, 0]]).tolist() == [False, True]
+    assert Lidar().sees([[-1, 0, 0]]).tolist() == [True]      # 360 deg
+    with pytest.raises(ValueError, match="memory_s"):
+        Lidar(memory_s=-1.0)

@@ -175,7 +175,8 @@ class Lidar:
     C² in time, one scan late) instead of replacing them at each scan; ``link`` and
     ``softness`` (m) of the grouping (geometry/point_cloud.py; default 2.5 × and 0.5 × the point
     spacing at the detection range, resolution_rad · R); ``groups``: the most groups kept from
-    one scan (the nearest first).
+    one scan (the nearest first); ``memory_s``: how long a group that left the field of view is
+    remembered (carried by the vehicle's motion), s; 0: forgotten at the next scan.
     """
 
     rays_h: int = 90
@@ -191,8 +192,10 @@ class Lidar:
     link: float | None = None
     softness: float | None = None
     groups: int = 32
+    memory_s: float = 0.0
     _rng: np.random.Generator = field(init=False, repr=False, compare=False)   # the noise stream (from seed)
     _dirs: np.ndarray = field(init=False, repr=False, compare=False)           # directions(), read-only
+    _frame: np.ndarray = field(init=False, repr=False, compare=False)          # the pattern's frame in the body
 
     def __post_init__(self):
         from .. import checks
@@ -208,6 +211,7 @@ class Lidar:
         checks.positive(self.range, "range")
         checks.non_negative(self.noise_std, "noise_std")
         checks.positive(self.rate_hz, "rate_hz")
+        checks.non_negative(self.memory_s, "memory_s")
         checks.boolean(self.smooth, "smooth")
         for name in ("link", "softness"):
             if getattr(self, name) is not None:
@@ -246,7 +250,18 @@ class Lidar:
         Ry = np.array([[cp, 0.0, -sp], [0.0, 1.0, 0.0], [sp, 0.0, cp]])
         out = local @ (Rz @ Ry).T
         out.flags.writeable = False
+        object.__setattr__(self, "_frame", Rz @ Ry)   # pattern frame → body
         return out
+
+    def sees(self, direction_body) -> np.ndarray:
+        """(K,) bool: which unit directions (K, 3), body frame, lie inside the field of view."""
+        local = np.asarray(direction_body, float).reshape(-1, 3) @ self._frame   # body → pattern frame
+        az = np.arctan2(local[:, 1], local[:, 0])
+        el = np.arcsin(np.clip(local[:, 2], -1.0, 1.0))
+        ok = np.abs(el) <= 0.5 * math.radians(self.fov_v_deg) + 1e-12
+        if self.fov_h_deg < 360.0:
+            ok &= np.abs(az) <= 0.5 * math.radians(self.fov_h_deg) + 1e-12
+        return ok
 
     def scan(self, position, rotation, obstacles, frame: str = "body",
              rng: np.random.Generator | None = None) -> np.ndarray:
@@ -320,9 +335,12 @@ class LidarFeed:
     scan's, each distance carried by the motion since its scan, d − nᵀ(x − x_scan) — fill rows
     i S … i S + S − 1 of ``World.sense_mem`` (S = its rows per vehicle, 2 × groups at least:
     a blend holds the new groups and the old ones going out): MEM_D, MEM_N … MEM_N + 2 and
-    MEM_VALID. The compiled loop reads them for a vehicle with ``has_sensor = 2`` in place of
-    the true pairs (simulation/kernel.py); the true distances still give clearance and
-    collisions. Noise: one stream per vehicle, seeded by (seed, i), so a run is repeatable.
+    MEM_VALID. With ``memory_s`` > 0 a group of the previous scan that no group of the new one
+    matches (normals within 37°) and that lies outside the field of view now is kept, carried by
+    the motion, until memory_s after it was last seen. The compiled loop reads them for a
+    vehicle with ``has_sensor = SENSOR_LIDAR`` in place of the true pairs (simulation/kernel.py);
+    the true distances still give clearance and collisions. Noise: one stream per vehicle,
+    seeded by (seed, i), so a run is repeatable.
     """
 
     def __init__(self, scenario, world):
@@ -372,13 +390,16 @@ class LidarFeed:
                 pts = tr["lidar"].scan(x, R, obs, frame="world", rng=tr["rng"])
                 d, n = self._group(tr["shape"], x, R, pts, link=tr["link"], softness=tr["softness"],
                                    max_range=tr["far"])
+                seen = np.full(len(d), t)
+                if tr["lidar"].memory_s > 0.0 and tr["new"] is not None:
+                    d, n, seen = self._remember(tr, t, x, R, d, n, seen)
                 order = np.argsort(d, kind="stable")[: tr["lidar"].groups]
-                tr["prev"] = tr["new"] if tr["new"] is not None else (np.zeros(0), np.zeros((0, 3)), x)
-                tr["new"] = (d[order].copy(), n[order].copy(), x)
+                tr["prev"] = tr["new"] if tr["new"] is not None else (np.zeros(0), np.zeros((0, 3)), x, np.zeros(0))
+                tr["new"] = (d[order].copy(), n[order].copy(), x, seen[order].copy())
                 tr["t_scan"] = t
-            d_new, n_new, x_new = tr["new"]
+            d_new, n_new, x_new, _ = tr["new"]
             if tr["lidar"].smooth:
-                d_old, n_old, x_old = tr["prev"]
+                d_old, n_old, x_old, _ = tr["prev"]
                 _blend((t - tr["t_scan"]) / (tr["every"] * self.dt), d_old, n_old, x_old, d_new, n_new, x_new,
                        x, self._d, self._n, self._m, tr["far"])
             else:
@@ -391,3 +412,20 @@ class LidarFeed:
             rows[:, MEM_D] = np.where(self._m != 0, self._d, 0.0)
             rows[:, MEM_N:MEM_N + 3] = np.where(self._m[:, None] != 0, self._n, 0.0)
             rows[:, MEM_VALID] = self._m
+
+    @staticmethod
+    def _remember(tr, t, x, R, d, n, seen):
+        """The new scan's groups (d, n, seen) with the last scan's unmatched, out-of-view groups
+        younger than memory_s appended, their distances carried to x."""
+        d_old, n_old, x_old, seen_old = tr["new"]
+        if len(d_old) == 0:
+            return d, n, seen
+        young = t - seen_old <= tr["lidar"].memory_s
+        matched = (n_old @ n.T > 0.8).any(axis=1) if len(d) else np.zeros(len(d_old), bool)
+        hidden = ~tr["lidar"].sees(n_old @ np.asarray(R))      # world → body: Rᵀ n, row-wise n R
+        keep = young & ~matched & hidden
+        if not keep.any():
+            return d, n, seen
+        carried = d_old[keep] - n_old[keep] @ (x - x_old)
+        return (np.concatenate([d, carried]), np.concatenate([n, n_old[keep]]),
+                np.concatenate([seen, seen_old[keep]]))
