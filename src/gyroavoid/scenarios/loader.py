@@ -396,43 +396,33 @@ def _reference(v: Any, vpath: str):
         return Reference(**kwargs)
 
 
-def _sensor(v: Any, vpath: str):
-    """``sensor = { range, fov_deg, noise_std = [m, rad], rate_hz, memory_s, axis, seed }``."""
-    from ..simulation.sensing import SensorConfig
-
-    path = _join(vpath, "sensor")
+def _config_table(v: Any, vpath: str, name: str, cls, minimum: Mapping[str, int]):
+    """The dataclass ``cls`` from the table ``name`` of a vehicle: keys its init fields, values
+    checked against their type hints (integers at least ``minimum[key]``), then its own checks."""
+    path = _join(vpath, name)
     tbl = _table(v, path)
-    _check_keys(tbl, _init_fields(SensorConfig), path)
-    hints = _hints(SensorConfig)
+    _check_keys(tbl, _init_fields(cls), path)
+    hints = _hints(cls)
     kwargs: dict[str, Any] = {}
     for k, val in tbl.items():
         kp = _join(path, k)
-        if k == "seed":
-            kwargs[k] = _integer(val, kp, minimum=0)
-        else:
-            kwargs[k] = _coerce(val, hints.get(k, Any), kp)
-    with _reraise(vpath, "sensor"):
-        return SensorConfig(**kwargs).validated()
+        kwargs[k] = _integer(val, kp, minimum=minimum[k]) if k in minimum else _coerce(val, hints.get(k, Any), kp)
+    with _reraise(vpath, name):
+        obj = cls(**kwargs)
+        return obj.validated() if hasattr(obj, "validated") else obj
+
+
+def _sensor(v: Any, vpath: str):
+    """``sensor = { range, fov_deg, noise_std = [m, rad], rate_hz, memory_s, axis, seed }``."""
+    from ..simulation.sensing import SensorConfig
+    return _config_table(v, vpath, "sensor", SensorConfig, {"seed": 0})
 
 
 def _lidar(v: Any, vpath: str):
     """``lidar = { rays_h, rays_v, fov_h_deg, fov_v_deg, range, noise_std, axis, seed, rate_hz,
-    smooth, link, softness, groups }`` (simulation/lidar.py)."""
+    smooth, link, softness, groups, memory_s }`` (simulation/lidar.py)."""
     from ..simulation.lidar import Lidar
-
-    path = _join(vpath, "lidar")
-    tbl = _table(v, path)
-    _check_keys(tbl, _init_fields(Lidar), path)
-    hints = _hints(Lidar)
-    kwargs: dict[str, Any] = {}
-    for k, val in tbl.items():
-        kp = _join(path, k)
-        if k in ("rays_h", "rays_v", "groups", "seed"):
-            kwargs[k] = _integer(val, kp, minimum=0 if k == "seed" else 1)
-        else:
-            kwargs[k] = _coerce(val, hints.get(k, Any), kp)
-    with _reraise(vpath, "lidar"):
-        return Lidar(**kwargs)
+    return _config_table(v, vpath, "lidar", Lidar, {"rays_h": 1, "rays_v": 1, "groups": 1, "seed": 0})
 
 
 # guaranteed_config's argument names → the scenario field each one comes from
