@@ -422,7 +422,7 @@ def _lidar(v: Any, vpath: str):
     """``lidar = { rays_h, rays_v, fov_h_deg, fov_v_deg, range, noise_std, axis, seed, rate_hz,
     smooth, link, softness, groups, memory_s }`` (simulation/lidar.py)."""
     from ..simulation.lidar import Lidar
-    return _config_table(v, vpath, "lidar", Lidar, {"rays_h": 1, "rays_v": 1, "groups": 1, "seed": 0})
+    return _config_table(v, vpath, "lidar", Lidar, {})   # Lidar checks its own integers' ranges
 
 
 # guaranteed_config's argument names → the scenario field each one comes from

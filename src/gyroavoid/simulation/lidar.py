@@ -28,6 +28,7 @@ from .sensing import MEM_D, MEM_N, MEM_VALID
 __all__ = ["Lidar", "LidarFeed", "ray_cast", "MAX_GROUPS"]
 
 MAX_GROUPS = 256   # the most groups a scan may keep (Lidar.groups)
+MATCH_DOT = 0.8    # two groups of consecutive scans are one obstacle when their normals' dot exceeds this (37°)
 
 
 def _quadratic_hit(o, d, a_scale=None):
@@ -220,7 +221,9 @@ class Lidar:
         if a.shape != (3,) or not np.all(np.isfinite(a)) or np.linalg.norm(a[:2]) < 1e-9:
             raise ValueError(f"axis: must be 3 finite numbers, not vertical, got {self.axis!r}")
         object.__setattr__(self, "_rng", np.random.default_rng(self.seed))
-        object.__setattr__(self, "_dirs", self._pattern())
+        frame = self._frame_matrix()
+        object.__setattr__(self, "_frame", frame)
+        object.__setattr__(self, "_dirs", self._pattern(frame))
 
     @property
     def resolution_rad(self) -> float:
@@ -233,7 +236,17 @@ class Lidar:
         """Unit ray directions (rays_h rays_v, 3), body frame (a read-only array)."""
         return self._dirs
 
-    def _pattern(self) -> np.ndarray:
+    def _frame_matrix(self) -> np.ndarray:
+        """(3, 3): the pattern's frame (x along ``axis``, no roll) → body."""
+        ax = np.asarray(self.axis, float)
+        yaw = math.atan2(ax[1], ax[0])
+        pitch = math.atan2(ax[2], math.hypot(ax[0], ax[1]))
+        cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
+        Rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+        Ry = np.array([[cp, 0.0, -sp], [0.0, 1.0, 0.0], [sp, 0.0, cp]])
+        return Rz @ Ry
+
+    def _pattern(self, frame: np.ndarray) -> np.ndarray:
         fh, fv = math.radians(self.fov_h_deg), math.radians(self.fov_v_deg)
         if self.fov_h_deg >= 360.0:
             az = np.arange(self.rays_h) * (fh / self.rays_h) - math.pi
@@ -242,15 +255,8 @@ class Lidar:
         el = np.linspace(-0.5 * fv, 0.5 * fv, self.rays_v) if self.rays_v > 1 else np.zeros(1)
         A, E = np.meshgrid(az, el, indexing="ij")
         local = np.stack([np.cos(E) * np.cos(A), np.cos(E) * np.sin(A), np.sin(E)], axis=-1).reshape(-1, 3)
-        ax = np.asarray(self.axis, float)
-        yaw = math.atan2(ax[1], ax[0])
-        pitch = math.atan2(ax[2], math.hypot(ax[0], ax[1]))
-        cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
-        Rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-        Ry = np.array([[cp, 0.0, -sp], [0.0, 1.0, 0.0], [sp, 0.0, cp]])
-        out = local @ (Rz @ Ry).T
+        out = local @ frame.T
         out.flags.writeable = False
-        object.__setattr__(self, "_frame", Rz @ Ry)   # pattern frame → body
         return out
 
     def sees(self, direction_body) -> np.ndarray:
@@ -281,7 +287,7 @@ class Lidar:
         return pts if frame == "body" else pts @ R.T + x
 
 
-def _blend(t_rel, base_old, n_old, x_old, base_new, n_new, x_new, x, out_d, out_n, out_m, far, match_dot=0.8):
+def _blend(t_rel, base_old, n_old, x_old, base_new, n_new, x_new, x, out_d, out_n, out_m, far, match_dot=MATCH_DOT):
     """What the controller is told between scans when ``smooth``: the previous scan's groups
     blended into the latest scan's over one scan interval, s = S(t_rel) (quintic smoothstep, C²).
 
@@ -421,7 +427,7 @@ class LidarFeed:
         if len(d_old) == 0:
             return d, n, seen
         young = t - seen_old <= tr["lidar"].memory_s
-        matched = (n_old @ n.T > 0.8).any(axis=1) if len(d) else np.zeros(len(d_old), bool)
+        matched = (n_old @ n.T > MATCH_DOT).any(axis=1) if len(d) else np.zeros(len(d_old), bool)
         hidden = ~tr["lidar"].sees(n_old @ np.asarray(R))      # world → body: Rᵀ n, row-wise n R
         keep = young & ~matched & hidden
         if not keep.any():
