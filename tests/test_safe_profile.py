@@ -14,7 +14,7 @@ import pytest
 from hypothesis import assume, given, settings, strategies as st
 
 from conftest import quad_scenario, satellite_scenario
-from gyroavoid.control.activation import ACTIVATION_ON_OFF, ACTIVATION_TANGENT, activation_weight
+from gyroavoid.control.activation import ACTIVATION_ON_OFF, ACTIVATION_TANGENT, activation_weight, smoothstep5
 from gyroavoid.control.boundary_follow import CS_AXIS, CS_ENGAGED, CS_FOLLOW, CS_PEAK, follow_subgoal
 from gyroavoid.control.config import ControllerConfig
 from gyroavoid.control.gyroscopic import total_gyroscopic_force
@@ -376,14 +376,36 @@ def test_release_radius_inverts_the_goal_potential(dx, v, F, k_x, m):
 @given(d=st.floats(-0.5, 3.0), n=_unit, g=st.tuples(*[st.floats(-3, 3, allow_nan=False)] * 3),
        extra=st.floats(0.0, 2.0), slack=st.floats(0.0, 0.5), margin=st.floats(0.01, 0.5))
 def test_release_is_never_granted_within_the_margin(d, n, g, extra, slack, margin):
-    """ρ > 0 only where the obstacle is more than the margin away (r_E ≥ ‖x_g − x‖ always)."""
+    """ρ > 0 only where the obstacle is more than the margin away (r_E ≥ ‖x_g − x‖ always); the
+    margin is m for a goal at least 4 m clear and never less than min(m, c/8) (c the goal's own
+    worst-case clearance); a goal with c ≤ 0 is never released."""
     n = np.array(n) / np.linalg.norm(n)
     r_e = float(np.linalg.norm(g)) + extra
     rho = release_factor(d, n, tuple(g), r_e, slack, margin)
     assert 0.0 <= rho <= 1.0
-    if d <= margin:
+    c = d - float(n @ np.array(g)) - slack
+    if d - slack <= min(margin, c / 8.0) or c <= 0.0 or (c >= 4.0 * margin and d <= margin):
         assert rho == 0.0
+    if rho > 0.0:                                   # the whole energy ball clear by the margin
+        assert c - r_e > min(margin, c / 8.0) * (1 - 1e-12)
     assert release_factor(d, n, tuple(g), -1.0, slack, margin) == 0.0
+
+
+def test_release_margin_shrinks_smoothly_for_a_goal_near_the_obstacle():
+    """m_j = c/8 for c ≤ 2m, blended into m over [2m, 4m], m beyond (bitwise the fixed margin):
+    ρ continuous in c and r_E, whole once r_E < 3c/4 for a goal within 2m."""
+    n, margin, slack = (1.0, 0.0, 0.0), 0.1, 0.0
+    def rho(c, r_e):                                # vehicle at d = 1 m, goal c clear of the plane
+        return release_factor(1.0, n, (1.0 - c, 0.0, 0.0), r_e, slack, margin)
+    for c in (0.4, 0.7, 2.0):                        # c ≥ 4m: the fixed margin, bitwise
+        for r_e in np.linspace(0.0, c, 23):
+            assert rho(c, r_e) == smoothstep5((c - r_e - margin) / margin)
+    for c in (0.02, 0.08, 0.15):                     # c ≤ 2m: m_j = c/8
+        assert rho(c, 0.74 * c) == 1.0 and rho(c, 0.876 * c) == 0.0 and 0.0 < rho(c, 0.8 * c) < 1.0
+    cs = np.linspace(0.001, 0.6, 200_001)            # continuity in c at fixed r_E (no step at 2m or 4m)
+    for r_e in (0.01, 0.05, 0.1, 0.2):
+        vals = np.array([rho(c, r_e) for c in cs])
+        assert np.abs(np.diff(vals)).max() < 0.02
 
 
 def test_release_keeps_the_term_workless():
@@ -420,6 +442,24 @@ def test_goal_in_front_of_a_sphere_arrives_at_free_space_pace():
     assert t1cm["released"] < t1cm["free"] + 3.0       # within 1 cm at most 3 s after free flight
     assert err["released"][-1] < 1e-4
     assert t1cm["gentle"] < t1cm["free"] + 3.0 and err["gentle"][-1] < 1e-4
+
+
+@pytest.mark.parametrize("model,goal_x,t_max", [("quad", -0.65, 25.0), ("quad", -0.7, 17.0), ("sat", -0.8, 35.0),
+                                                 ("sat", -0.9, 30.0)])
+def test_goal_just_in_front_of_a_wide_wall_is_reached(model, goal_x, t_max):
+    """Goals 13–18 cm (quadrotor, sphere of 0.27 m) and 0.4–0.5 m (satellite) clear of the wide wall,
+    approached heading at it: the margin shrinks with the goal's clearance, so the release comes in
+    time. Measured (2026-12-22): quadrotor 20.3 s / 13.6 s (fixed margin: not within 40 s, 6.6 cm
+    short / 32.4 s), satellite 28.6 s / 25.6 s (fixed margin: 61.0 s / 34.1 s)."""
+    if model == "quad":
+        sc = quad_scenario([WALL], start=(-4.0, 0.0, 1.0), goal=(goal_x, 0.0, 1.0), duration=t_max, dt=0.004,
+                           record_every=5, profile="safe")
+    else:
+        sc = satellite_scenario([WALL], start=(-6.0, 0.0, 0.0), goal=(goal_x, 0.0, 0.0), duration=t_max, dt=0.02,
+                                orbit_rate=0.0, profile="safe")
+    r, m, _ = _run(sc)
+    assert not m["collided"]
+    assert m["time_to_goal_s"] is not None and m["time_to_goal_s"] < t_max
 
 
 def test_released_satellite_energy_never_increases():

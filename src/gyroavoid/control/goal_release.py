@@ -28,12 +28,22 @@ part of the vehicle to the front). The term's weight for obstacle j is multiplie
 (S the quintic smoothstep, R the detection range): released only where that clearance is
 more than the margin m, whole again (ρ = 0) below it.
 
+Goals near an obstacle. c_j is the goal's own worst-case clearance (x = x_g makes r_E ≥ 0 the
+only loss), so with the fixed margin a goal with c_j < m is never released and one with
+c_j < 2m never wholly: its final approach, heading at the obstacle, keeps the whole term and
+creeps (measured: a quadrotor whose goal is 8 cm clear of a wide wall was still 6.6 cm short
+after 40 s, 17 cm clear 32 s). There the margin is m_j = c_j/8 (for c_j ≤ 2m, blended C² into m
+over 2m ≤ c_j ≤ 4m; the same m beyond, bitwise): released wholly once r_E < 3c_j/4, never where
+c_j ≤ 0. The bound keeps its form with m_j: ρ_j > 0 only where every position of the energy ball
+is more than m_j clear, and m_j ≥ min(m, c_j/8) > 0.
+
 What it keeps. Γ stays skew (a weight in [0, 1] per obstacle), so the term still does no
-work; ρ is C² in the state (E and c_j are), so Algorithm 2's derivatives exist. Safety does
-not rest on Ė ≤ 0: ‖x − x_g‖ ≤ r_E by definition of E, hence c_j − r_E ≤ d_j and ρ_j > 0 only
-where d_j > m — within m of any obstacle the term is whole, as without release. With Ė ≤ 0
-(Algorithm 1, fixed goal, no sub-goal) more holds: once ρ_j > 0 the vehicle never comes within m
-of obstacle j again. Under Algorithm 2 E may rise by the backstepping error and under boundary
+work; ρ is C² in the state (E and c_j are, and m_j in c_j; as c_j → 0 with r_E > 0, ρ is 0
+on a neighbourhood), so Algorithm 2's derivatives exist. Safety does not rest on Ė ≤ 0:
+‖x − x_g‖ ≤ r_E by definition of E, hence c_j − r_E ≤ d_j − slack and ρ_j > 0 only where
+d_j > m_j — within m_j of any obstacle the term is whole, as without release (m_j = m for a goal
+at least 4m clear). With Ė ≤ 0 (Algorithm 1, fixed goal, no sub-goal) more holds: once ρ_j > 0
+the vehicle never comes within m_j of obstacle j again (on a flat face, where c_j is constant). Under Algorithm 2 E may rise by the backstepping error and under boundary
 following the sub-goal moves; then r_E grows and ρ falls back smoothly. Not used with a moving
 reference, latching or for other vehicles (their positions are not fixed).
 """
@@ -74,4 +84,11 @@ def release_factor(d, n, g, r_e, slack, margin):
     if r_e < 0.0:
         return 0.0
     c = d - (n[0] * g[0] + n[1] * g[1] + n[2] * g[2]) - slack
-    return smoothstep5((c - r_e - margin) / margin)
+    if c <= 0.0:
+        return 0.0                                  # the goal's own clearance is gone: never release
+    m = margin
+    if c < 4.0 * margin:
+        # a goal nearer the obstacle than 4 m: the margin shrinks to c/8 (module docstring,
+        # "Goals near an obstacle"), blended C² between c = 2 m and 4 m
+        m = 0.125 * c + (margin - 0.125 * c) * smoothstep5((c - 2.0 * margin) / (2.0 * margin))
+    return smoothstep5((c - r_e - m) / m)
