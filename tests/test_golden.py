@@ -57,7 +57,16 @@ SAVED_ROWS = sorted({n for f in SETS for n in json.loads((f / "campaigns.json").
 
 def _load(folder: Path):
     return (np.load(folder / "scenarios.npz"), json.loads((folder / "scenarios.json").read_text()),
-            json.loads((folder / "campaigns.json").read_text()))
+            json.loads((folder / "campaigns.json").read_text()), _dropped(folder))
+
+
+def _dropped(folder: Path) -> dict[str, list[str]]:
+    """Campaign rows a change of the law made stale in a set written on another kind of machine
+    (``dropped.json``: campaign → run hashes, with the change that moved them): the session that
+    changed the law could rewrite only its own machine's set. Those rows are not compared; the
+    others still are. ``make_golden.py --out`` on that kind of machine writes the set whole again."""
+    f = folder / "dropped.json"
+    return json.loads(f.read_text())["campaigns"] if f.exists() else {}
 
 
 @pytest.fixture(scope="module")
@@ -65,10 +74,10 @@ def golden():
     """(arrays, metrics, rows) of the set this machine reproduces; skips or fails as the module says."""
     verdicts = []
     for folder in SETS:
-        arrays, metrics, rows = _load(folder)
+        arrays, metrics, rows, dropped = _load(folder)
         v = platform_matches(rows)
         if v == "exact":
-            return arrays, metrics, rows
+            return arrays, metrics, rows, dropped
         verdicts.append((folder, v))
     if all(v == "close" for _, v in verdicts):
         written = "; ".join(f"{f.name}: {(f / 'platform.json').read_text().strip()}" if (f / "platform.json").exists()
@@ -115,7 +124,7 @@ def _diffs(now, saved, path: str, out: list[str], worst: list[float]) -> None:
 
 @pytest.mark.parametrize("name", sorted(SAVED_METRICS))
 def test_builtin_scenario_unchanged(name, golden):
-    SAVED_ARRAYS, SAVED_METRICS, _ = golden
+    SAVED_ARRAYS, SAVED_METRICS, _, _ = golden
     if name not in SAVED_METRICS:
         pytest.skip(f"{name}: not in the golden set of this kind of machine (written before it existed)")
     arrays, metrics = scenario_fingerprint(name)
@@ -157,12 +166,17 @@ def test_campaign_rows_unchanged(name, golden):
     if name not in golden[2]:
         pytest.skip(f"{name}: not in the golden set of this kind of machine (written before it existed)")
     saved = {r["hash"]: r for r in golden[2][name]}
+    dropped = set(golden[3].get(name, ()))
     runs = campaign_runs(name)
-    assert sorted(r.hash for r in runs) == sorted(saved)    # the same runs, the same identities
+    # the same runs, the same identities (the set's stale rows kept by hash)
+    assert sorted(r.hash for r in runs) == sorted(set(saved) | dropped)
+    if not set(saved) - dropped:
+        pytest.skip(f"{name}: every row of this set is stale (dropped.json)")
     problems: list[str] = []
     worst = [0.0]
     for run in runs:
-        _diffs(campaign_row(run), saved[run.hash], f"{name}[{run.hash[:8]}]", problems, worst)
+        if run.hash in saved and run.hash not in dropped:
+            _diffs(campaign_row(run), saved[run.hash], f"{name}[{run.hash[:8]}]", problems, worst)
     print(name, len(runs), "runs, largest float difference", worst[0])
     assert not problems, problems[:20]
 

@@ -11,7 +11,8 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings, strategies as st
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from conftest import quad_scenario, satellite_scenario
 from gyroavoid.control.activation import ACTIVATION_ON_OFF, ACTIVATION_TANGENT, activation_weight, smoothstep5
@@ -22,7 +23,6 @@ from gyroavoid.geometry import Box, Cylinder, Sphere
 from gyroavoid.simulation import ObstacleSpec, simulate
 from gyroavoid.simulation.world import CSTATE_SIZE
 from gyroavoid.vehicles import QuadrotorParams, SatelliteParams
-
 
 # --------------------------------------------------------------------------- the laws
 
@@ -385,7 +385,7 @@ def test_release_is_never_granted_within_the_margin(d, n, g, extra, slack, margi
     assert 0.0 <= rho <= 1.0
     c = d - float(n @ np.array(g)) - slack
     if d - slack <= min(margin, c / 8.0) or c <= 0.0 or (c >= 4.0 * margin and d <= margin):
-        assert rho == 0.0
+        assert rho <= 1e-9                          # 0, but for round-off on the boundary itself
     if rho > 0.0:                                   # the whole energy ball clear by the margin
         assert c - r_e > min(margin, c / 8.0) * (1 - 1e-12)
     assert release_factor(d, n, tuple(g), -1.0, slack, margin) == 0.0
@@ -403,7 +403,7 @@ def test_release_margin_shrinks_smoothly_for_a_goal_near_the_obstacle():
     for c in (0.02, 0.08, 0.15):                     # c ≤ 2m: m_j = c/8
         assert rho(c, 0.74 * c) == 1.0 and rho(c, 0.876 * c) == 0.0 and 0.0 < rho(c, 0.8 * c) < 1.0
     cs = np.linspace(0.001, 0.6, 200_001)            # continuity in c at fixed r_E (no step at 2m or 4m)
-    for r_e in (0.01, 0.05, 0.1, 0.2):
+    for r_e in (0.01, 0.05, 0.1, 0.2, 0.25, 0.3):    # (0.25, 0.3: in the band at c = 4m, would see a step)
         vals = np.array([rho(c, r_e) for c in cs])
         assert np.abs(np.diff(vals)).max() < 0.02
 

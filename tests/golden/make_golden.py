@@ -32,6 +32,10 @@ loops of the satellite campaigns a last-digit difference grows past 1e-9. The fi
 ``python tests/golden/make_golden.py --out tests/golden/NAME`` on that machine from the same
 code (``platform.json`` says what it was written on). tests/test_golden.py compares against the
 set whose generated scenes this machine reproduces exactly (:func:`platform_matches`).
+
+A change of the law can be written into its own machine's set only. The rows it moved are then
+listed in the other sets' ``dropped.json`` (campaign → run hashes, and the change), which the
+test leaves out of the comparison; writing such a set again on its kind of machine removes it.
 """
 from __future__ import annotations
 
@@ -183,6 +187,7 @@ def main(argv=None) -> int:
         print(name, len(campaigns[name]), "runs", flush=True)
     (out / "campaigns.json").write_text(json.dumps(campaigns, indent=1, sort_keys=True) + "\n")
     (out / "platform.json").write_text(json.dumps(platform_info(), indent=1, sort_keys=True) + "\n")
+    (out / "dropped.json").unlink(missing_ok=True)     # the set is whole again (tests/test_golden.py _dropped)
     for f in ("scenarios.npz", "scenarios.json", "campaigns.json", "platform.json"):
         print("wrote", out / f, (out / f).stat().st_size, "bytes")
     return 0

@@ -304,6 +304,7 @@ def _contact_guard(bx, by, bz, lam, v, gx, gy, gz, cruise_speed, normals, dists,
             # plane (h_j > 0): a goal in front of it is reached without entering it, and its pull
             # stays whole; the circulation of boundary following (λ of f) has no such end point
             h = _beyond_plane(n, gx, gy, gz, dists[j])
+            # (the test h > 0 is not redundant: it keeps a NaN h out, smoothstep5(NaN) being 1)
             k = lam + (1.0 - lam) * (smoothstep5(h / (0.5 * g)) if h > 0.0 else 0.0)
             if k <= 0.0:
                 continue

@@ -91,7 +91,7 @@ class ControllerConfig(ValidatedOnce):
     boundary_follow: bool = True              # safe: follow the boundary of an obstacle the goal lies behind (+ contact guard)
     follow_band: float = 0.2                  # safe: band of h (goal beyond the plane), in detection ranges (boundary_follow.py)
     goal_release: bool = True                 # safe: let go of obstacles the goal's energy ball cannot reach (goal_release.py)
-    release_margin: float = 0.1               # safe: clearance margin (and band) of the release, in detection ranges
+    release_margin: float = 0.1               # safe: clearance margin (and band) of the release, in detection ranges (at most)
     motor_compensation: bool = True           # multirotor: lead the rotor commands by the motor lag τ_m (kernel.py)
     chain_coupling: float = 1.0               # k_c, kg/s²: Algorithm 2's V₂ weight 1/k_c on ‖η‖², ‖ζ‖² (1: the paper)
 

@@ -23,29 +23,33 @@ from it a clearance of at least
 (r_v, r_in the bounding and inner radius of the vehicle's shape: a rotation may bring any
 part of the vehicle to the front). The term's weight for obstacle j is multiplied by
 
-    1 − ρ_j,   ρ_j = S((c_j − r_E − m) / m),   m = release_margin · R
+    1 − ρ_j,   ρ_j = S((c_j − r_E − m_j) / m_j),   m_j ≤ m = release_margin · R
 
 (S the quintic smoothstep, R the detection range): released only where that clearance is
-more than the margin m, whole again (ρ = 0) below it.
+more than the margin m_j, whole again (ρ = 0) below it.
 
-Goals near an obstacle. c_j is the goal's own worst-case clearance (x = x_g makes r_E ≥ 0 the
-only loss), so with the fixed margin a goal with c_j < m is never released and one with
-c_j < 2m never wholly: its final approach, heading at the obstacle, keeps the whole term and
-creeps (measured: a quadrotor whose goal is 8 cm clear of a wide wall was still 6.6 cm short
-after 40 s, 17 cm clear 32 s). There the margin is m_j = c_j/8 (for c_j ≤ 2m, blended C² into m
-over 2m ≤ c_j ≤ 4m; the same m beyond, bitwise): released wholly once r_E < 3c_j/4, never where
-c_j ≤ 0. The bound keeps its form with m_j: ρ_j > 0 only where every position of the energy ball
-is more than m_j clear, and m_j ≥ min(m, c_j/8) > 0.
+The margin. m_j = m for a goal at least 4m clear of obstacle j's plane (c_j ≥ 4m: bitwise the
+fixed margin of earlier versions). c_j is the goal's own worst-case clearance (at x = x_g only
+r_E ≥ 0 is lost), so with the fixed margin a goal with c_j < m was never released and one with
+c_j < 2m never wholly: its final approach, heading at the obstacle, kept the whole term and crept
+(measured: a quadrotor whose goal is 13 cm clear of a wide wall was still 4.2 cm short after
+40 s, one 18 cm clear took 32.4 s). Nearer goals get m_j = c_j/8 (c_j ≤ 2m, blended C² into m
+over 2m ≤ c_j ≤ 4m): released wholly once r_E ≤ 3c_j/4, not at all from r_E ≥ 7c_j/8, never
+where c_j ≤ 0. The price: the band is narrower, so ρ's slopes grow like 1/c_j (∂ρ/∂r_E up to
+15/(8 m_j)), and the term is whole only within m_j ≥ min(m, c_j/8) of the obstacle, not m.
 
 What it keeps. Γ stays skew (a weight in [0, 1] per obstacle), so the term still does no
-work; ρ is C² in the state (E and c_j are, and m_j in c_j; as c_j → 0 with r_E > 0, ρ is 0
-on a neighbourhood), so Algorithm 2's derivatives exist. Safety does not rest on Ė ≤ 0:
-‖x − x_g‖ ≤ r_E by definition of E, hence c_j − r_E ≤ d_j − slack and ρ_j > 0 only where
-d_j > m_j — within m_j of any obstacle the term is whole, as without release (m_j = m for a goal
-at least 4m clear). With Ė ≤ 0 (Algorithm 1, fixed goal, no sub-goal) more holds: once ρ_j > 0
-the vehicle never comes within m_j of obstacle j again (on a flat face, where c_j is constant). Under Algorithm 2 E may rise by the backstepping error and under boundary
-following the sub-goal moves; then r_E grows and ρ falls back smoothly. Not used with a moving
-reference, latching or for other vehicles (their positions are not fixed).
+work; ρ is C² in the state (E and c_j are, and m_j in c_j) except at the one point c_j = 0,
+r_E = 0 (the vehicle at rest on a goal touching the obstacle), so Algorithm 2's derivatives
+exist. Safety does not rest on Ė ≤ 0: ‖x − x_g‖ ≤ r_E by definition of E, hence
+c_j − r_E ≤ d_j − slack and ρ_j > 0 only where d_j > m_j + slack — within m_j of any obstacle
+the term is whole, as without release. Without Ė ≤ 0 (Algorithm 2) that is all: for a goal
+13 cm clear the term is then whole only within 1.6 cm of the wall, not 10 cm. With Ė ≤ 0
+(Algorithm 1, fixed goal, no sub-goal) more holds: once ρ_j > 0 the vehicle never comes within
+m_j of obstacle j again (on a flat face, where c_j is constant). Under Algorithm 2 E may rise by
+the backstepping error and under boundary following the sub-goal moves; then r_E grows and ρ
+falls back smoothly. Not used with a moving reference, latching or for other vehicles (their
+positions are not fixed).
 """
 from __future__ import annotations
 
@@ -89,6 +93,8 @@ def release_factor(d, n, g, r_e, slack, margin):
     m = margin
     if c < 4.0 * margin:
         # a goal nearer the obstacle than 4 m: the margin shrinks to c/8 (module docstring,
-        # "Goals near an obstacle"), blended C² between c = 2 m and 4 m
+        # "The margin"), blended C² between c = 2 m and 4 m
         m = 0.125 * c + (margin - 0.125 * c) * smoothstep5((c - 2.0 * margin) / (2.0 * margin))
+        if r_e >= c - m:
+            return 0.0                              # (also where c/8 underflows to 0)
     return smoothstep5((c - r_e - m) / m)
