@@ -29,7 +29,8 @@ a digit past 1e-9). The test compares against the set whose generated scenes thi
 reproduces string for string; on a machine that reproduces none of them, but only by round-off,
 it is skipped with the reason (write a set there with make_golden.py --out before a refactor);
 if the generated scenes differ by more than round-off from every set, the generators changed
-and the test fails.
+and the test fails. A change of the law is written into its own machine's set; the rows it moved
+in the other sets are listed in their ``dropped.json`` and left out there (see :func:`_dropped`).
 """
 from __future__ import annotations
 
