@@ -2,7 +2,8 @@
 
 ``python -m benchmarks.lidar``: one scan (simulation/lidar.py, numpy closed-form ray casts) of a
 forest of six cylinders and a ground box, then :func:`gyroavoid.geometry.point_cloud.point_obstacles`
-(grouping and each group's distance and normal), for three scan patterns. Median of 50 periods.
+(grouping and each group's distance and normal), for three lidar patterns and two depth-camera
+(pinhole) resolutions. Median of 50 periods.
 Then a whole flight on lidar points (``simulate`` of Fig. 4 with a 180 x 32 lidar at 20 Hz): wall
 time per simulated second, against the same scene with perfect knowledge.
 """
@@ -39,17 +40,24 @@ def run() -> list[tuple[str, float, str, str]]:
     x, R = np.array([0.0, 0.0, 1.0]), np.eye(3)
     vehicle = Sphere(0.27)
     rows = []
-    for rays_h, rays_v in ((90, 16), (180, 32), (360, 64)):
-        lidar = Lidar(rays_h=rays_h, rays_v=rays_v, fov_v_deg=60.0, range=5.0, noise_std=0.01)
-        pts = lidar.scan(x, R, obs, frame="world")
-        res = 3.0 * lidar.resolution_rad   # point spacing at 3 m, m
-        scan_ms = _median_ms(lambda: lidar.scan(x, R, obs, frame="world"))
+
+    def measure(label, sensor):
+        pts = sensor.scan(x, R, obs, frame="world")
+        res = 3.0 * sensor.resolution_rad   # point spacing at 3 m, m
+        scan_ms = _median_ms(lambda: sensor.scan(x, R, obs, frame="world"))
         group_ms = _median_ms(lambda: point_obstacles(vehicle, x, R, pts, link=2.5 * res, softness=0.5 * res,
                                                       max_range=1.5))
-        rows.append((f"lidar {rays_h}x{rays_v} rays, {len(obs)} obstacles: one scan ({len(pts)} points)", scan_ms,
-                     "ms", ""))
-        rows.append((f"lidar {rays_h}x{rays_v}: grouping + distances + normals of the points within 1.5 m",
-                     group_ms, "ms", ""))
+        rows.append((f"{label}, {len(obs)} obstacles: one scan ({len(pts)} points)", scan_ms, "ms", ""))
+        rows.append((f"{label}: grouping + distances + normals of the points within 1.5 m", group_ms, "ms", ""))
+
+    for rays_h, rays_v in ((90, 16), (180, 32), (360, 64)):
+        measure(f"lidar {rays_h}x{rays_v} rays",
+                Lidar(rays_h=rays_h, rays_v=rays_v, fov_v_deg=60.0, range=5.0, noise_std=0.01))
+    # a depth camera (pinhole, 90 x 60 deg) looking along x at the same forest
+    for w, h in ((64, 48), (160, 120)):
+        measure(f"depth camera {w}x{h} pixels, 90x60 deg",
+                Lidar(projection="pinhole", rays_h=w, rays_v=h, fov_h_deg=90.0, fov_v_deg=60.0, range=5.0,
+                      noise_std=0.01))
     import dataclasses
 
     from gyroavoid.scenarios import load_scenario

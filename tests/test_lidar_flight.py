@@ -133,6 +133,11 @@ position = [3.0, 0.1, 1.0]
     ('lidar = { smooth = 1 }', "vehicles[0].lidar.smooth", "true or false"),
     ('lidar = { axis = [0.0, 0.0, 1.0] }', "vehicles[0].lidar.axis", "vertical"),
     ('lidar = {}\nsensor = { range = 2.0 }', "vehicles[0].lidar", "not both"),
+    ('lidar = { projection = "fisheye" }', "vehicles[0].lidar.projection", "must be one of"),
+    ('lidar = { projection = "pinhole" }', "vehicles[0].lidar.fov_h_deg", "below 180"),
+    ('lidar = { projection = "pinhole", fov_h_deg = 90.0, fov_v_deg = 180.0 }', "vehicles[0].lidar.fov_v_deg",
+     "below 180"),
+    ('lidar = { projection = 3 }', "vehicles[0].lidar.projection", "string"),
 ])
 def test_bad_lidar_tables_are_one_line_errors_naming_the_field(tmp_path, capsys, table, field, problem):
     from gyroavoid.cli import main
@@ -212,3 +217,69 @@ def test_field_of_view_test_of_directions():
     assert Lidar().sees([[-1, 0, 0]]).tolist() == [True]      # 360 deg
     with pytest.raises(ValueError, match="memory_s"):
         Lidar(memory_s=-1.0)
+
+
+# --------------------------------------------------------------------------- depth camera (pinhole)
+
+def test_pinhole_pixels_lie_evenly_on_the_image_plane_out_to_the_fields_of_view():
+    cam = Lidar(projection="pinhole", rays_h=9, rays_v=5, fov_h_deg=90.0, fov_v_deg=60.0, range=4.0)
+    d = cam.directions().reshape(9, 5, 3)          # (column, row): pattern frame = body (axis x)
+    assert np.allclose(np.linalg.norm(d, axis=2), 1.0)
+    y, z = d[..., 1] / d[..., 0], d[..., 2] / d[..., 0]   # image-plane coordinates
+    assert np.allclose(np.diff(y, axis=0), np.tan(np.radians(45.0)) * 2 / 8)   # even in the plane ...
+    assert np.allclose(np.diff(z, axis=1), np.tan(np.radians(30.0)) * 2 / 4)
+    ang = np.degrees(np.arctan(y[:, 2]))
+    assert np.isclose(ang[0], -45.0) and np.isclose(ang[-1], 45.0)             # ... out to the edges
+    assert not np.allclose(np.diff(ang), np.diff(ang)[0])                      # and not even in angle
+    # the central pixels' spacing, the coarser of the two (vertical: 2 tan 30° / 4 on the plane)
+    assert np.isclose(cam.resolution_rad, np.arctan(2 * np.tan(np.radians(30.0)) / 4))
+    # a pinhole looking sideways: its optical axis is the pattern's
+    side = Lidar(projection="pinhole", rays_h=3, rays_v=3, fov_h_deg=60.0, fov_v_deg=60.0, axis=(0.0, 1.0, 0.0))
+    assert np.allclose(side.directions()[4], [0.0, 1.0, 0.0])
+
+
+def test_pinhole_range_is_a_depth_along_the_optical_axis():
+    from gyroavoid.geometry.shapes import Box
+    wall = [(Box((0.2, 20.0, 20.0)), np.array([2.1, 0.0, 0.0]), np.eye(3))]   # its face at depth 2.0 m
+    kw = dict(projection="pinhole", rays_h=32, rays_v=24, fov_h_deg=80.0, fov_v_deg=60.0)
+    pts = Lidar(range=2.05, **kw).scan(np.zeros(3), np.eye(3), wall)
+    assert len(pts) == 32 * 24                     # every pixel, the corners included ...
+    assert np.allclose(pts[:, 0], 2.0)             # ... at depth 2 m
+    assert np.linalg.norm(pts, axis=1).max() > 2.05 * 1.2   # corner rays reach past `range` along the ray
+    assert len(Lidar(range=1.95, **kw).scan(np.zeros(3), np.eye(3), wall)) == 0
+    # a spherical lidar's range is along each ray: its oblique rays miss the same wall
+    lid = Lidar(rays_h=32, rays_v=24, fov_h_deg=80.0, fov_v_deg=60.0, range=2.05).scan(np.zeros(3), np.eye(3), wall)
+    assert 0 < len(lid) < 32 * 24 // 4
+
+
+def test_pinhole_sees_its_frustum_only():
+    cam = Lidar(projection="pinhole", fov_h_deg=90.0, fov_v_deg=60.0)
+    t30 = np.tan(np.radians(30.0))
+    dirs = np.array([[1, 0, 0], [1, 0.99, 0], [1, 1.01, 0], [1, 0.99, 0.99 * t30], [1, 0.5, 1.01 * t30],
+                     [-1, 0, 0], [0, 1, 0]], float)
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    assert cam.sees(dirs).tolist() == [True, True, False, True, False, False, False]
+    assert cam.sees(cam.directions()).all()
+
+
+def test_a_quadrotor_flies_round_the_pole_on_a_forward_depth_camera():
+    """Fig. 4 on a forward depth camera only (90 deg x 60 deg, 64 x 48 pixels, 3 m depth):
+    no collision, at the goal within 0.5 s of the perfect-knowledge run (measured 22.99 s against
+    22.89 s, 0.356 m clear). The pole leaves the 90-degree view while the vehicle goes round it
+    (unknown within the detection range for 13 % of the run, measured 0.131); 10 s of memory
+    keeps it known (measured 0.0005) and the vehicle clearer (0.509 m), but the remembered group,
+    a plane carried by the motion, stays beside the path after the pole is passed and slows the
+    last centimetres: 4.1 cm from the goal at 30 s (docs/meshes.md)."""
+    sc = load_scenario("paper-quadrotor")
+    perfect = simulate(sc).metrics["vehicles"][0]
+    kw = dict(projection="pinhole", rays_h=64, rays_v=48, fov_h_deg=90.0, fov_v_deg=60.0, range=3.0)
+    m = simulate(_with_lidar(sc, Lidar(**kw))).metrics["vehicles"][0]
+    assert not m["collided"] and m["min_clearance_m"] > 0.25
+    assert m["time_to_goal_s"] is not None and abs(m["time_to_goal_s"] - perfect["time_to_goal_s"]) < 0.5
+    # the pole half out of view: the nearest point the camera sees is not the pole's nearest
+    # (measured peak range error 0.48 m), so no bound on it is asserted here
+    assert 0.05 < m["unseen_fraction"] < 0.2
+    kept = simulate(_with_lidar(sc, Lidar(memory_s=10.0, **kw))).metrics["vehicles"][0]
+    assert not kept["collided"] and kept["min_clearance_m"] > m["min_clearance_m"]
+    assert kept["unseen_fraction"] < 0.005
+    assert kept["final_position_error_m"] < 0.06

@@ -420,7 +420,7 @@ def _sensor(v: Any, vpath: str):
 
 def _lidar(v: Any, vpath: str):
     """``lidar = { rays_h, rays_v, fov_h_deg, fov_v_deg, range, noise_std, axis, seed, rate_hz,
-    smooth, link, softness, groups, memory_s }`` (simulation/lidar.py)."""
+    smooth, link, softness, groups, memory_s, projection }`` (simulation/lidar.py)."""
     from ..simulation.lidar import Lidar
     return _config_table(v, vpath, "lidar", Lidar, {})   # Lidar checks its own integers' ranges
 

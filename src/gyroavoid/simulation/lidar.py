@@ -9,6 +9,13 @@ horizontal field of view ``fov_h_deg`` (360: a full turn, no ray repeated) and a
 if its noisy range is in (0, range)). The angular resolution is fov / rays, so on a surface at
 distance r the point spacing is about r · fov / rays (rad).
 
+``projection = "pinhole"`` makes it a depth camera instead: ``rays_h`` × ``rays_v`` pixels whose
+rays pass through the centres of an image plane's pixel grid (evenly spaced in the plane, not
+in angle; the outermost rays on the edges of the field of view, ``fov_h_deg`` and ``fov_v_deg``
+both below 180°), looking along ``axis``; ``range`` is then the largest *depth* (distance along
+the optical axis) it reports, as a depth camera's is, so a corner pixel sees farther along its
+ray than the centre one; the noise stays along each ray.
+
 Ray casts are closed forms in each shape's frame, vectorised over rays: sphere and ellipsoid
 (quadratic), box (slabs), cylinder (side quadratic and caps), capsule (side and two spheres),
 convex hull (its facets' half-spaces, scipy). This runs in Python with numpy, once per sensor
@@ -25,8 +32,9 @@ import numpy as np
 from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, Shape, Sphere
 from .sensing import MEM_D, MEM_N, MEM_VALID
 
-__all__ = ["Lidar", "LidarFeed", "ray_cast", "MAX_GROUPS"]
+__all__ = ["Lidar", "LidarFeed", "ray_cast", "MAX_GROUPS", "PROJECTIONS"]
 
+PROJECTIONS = ("spherical", "pinhole")   # Lidar.projection: a lidar, or a depth camera
 MAX_GROUPS = 256   # the most groups a scan may keep (Lidar.groups)
 MATCH_DOT = 0.8    # two groups of consecutive scans are one obstacle when their normals' dot exceeds this (37°)
 
@@ -178,6 +186,10 @@ class Lidar:
     spacing at the detection range, resolution_rad · R); ``groups``: the most groups kept from
     one scan (the nearest first); ``memory_s``: how long a group that left the field of view is
     remembered (carried by the vehicle's motion), s; 0: forgotten at the next scan.
+
+    ``projection``: ``"spherical"`` (a lidar: rays evenly spaced in azimuth and elevation) or
+    ``"pinhole"`` (a depth camera: rays through an image plane's pixel grid, ``range`` the
+    largest depth along the optical axis; both fields of view below 180°).
     """
 
     rays_h: int = 90
@@ -194,6 +206,7 @@ class Lidar:
     softness: float | None = None
     groups: int = 32
     memory_s: float = 0.0
+    projection: str = "spherical"
     _rng: np.random.Generator = field(init=False, repr=False, compare=False)   # the noise stream (from seed)
     _dirs: np.ndarray = field(init=False, repr=False, compare=False)           # directions(), read-only
     _frame: np.ndarray = field(init=False, repr=False, compare=False)          # the pattern's frame in the body
@@ -214,6 +227,13 @@ class Lidar:
         checks.positive(self.rate_hz, "rate_hz")
         checks.non_negative(self.memory_s, "memory_s")
         checks.boolean(self.smooth, "smooth")
+        if self.projection not in PROJECTIONS:
+            raise ValueError(f"projection: must be one of {', '.join(map(repr, PROJECTIONS))}, got {self.projection!r}")
+        if self.projection == "pinhole":
+            for name in ("fov_h_deg", "fov_v_deg"):
+                if float(getattr(self, name)) >= 180.0:
+                    raise ValueError(f"{name}: a pinhole (depth camera) field of view must be below 180, "
+                                     f"got {getattr(self, name)!r}")
         for name in ("link", "softness"):
             if getattr(self, name) is not None:
                 checks.positive(getattr(self, name), name)
@@ -227,10 +247,32 @@ class Lidar:
 
     @property
     def resolution_rad(self) -> float:
-        """The coarser of the two angular spacings, rad."""
+        """The coarser of the two angular spacings, rad (a pinhole's: between its central
+        pixels, where its angular spacing is largest)."""
+        if self.projection == "pinhole":
+            h = math.atan(self._pitch(self.fov_h_deg, self.rays_h))
+            v = math.atan(self._pitch(self.fov_v_deg, self.rays_v))
+            return max(h, v)
         h = math.radians(self.fov_h_deg) / (self.rays_h if self.fov_h_deg >= 360.0 else max(self.rays_h - 1, 1))
         v = math.radians(self.fov_v_deg) / max(self.rays_v - 1, 1)
         return max(h, v)
+
+    @staticmethod
+    def _pitch(fov_deg: float, n: int) -> float:
+        """Pixel pitch of a pinhole on its unit-distance image plane: n pixel centres spread
+        from −tan(fov/2) to tan(fov/2) (one pixel: its field of view)."""
+        half = math.tan(0.5 * math.radians(fov_deg))
+        return 2.0 * half / (n - 1) if n > 1 else 2.0 * half
+
+    @property
+    def max_ray_range(self) -> float:
+        """The farthest a ray reaches, m: ``range``, or for a pinhole the range along its corner
+        rays (range / cos of their angle to the optical axis)."""
+        if self.projection != "pinhole":
+            return float(self.range)
+        th = math.tan(0.5 * math.radians(self.fov_h_deg)) if self.rays_h > 1 else 0.0
+        tv = math.tan(0.5 * math.radians(self.fov_v_deg)) if self.rays_v > 1 else 0.0
+        return float(self.range) * math.sqrt(1.0 + th * th + tv * tv)
 
     def directions(self) -> np.ndarray:
         """Unit ray directions (rays_h rays_v, 3), body frame (a read-only array)."""
@@ -247,6 +289,18 @@ class Lidar:
         return Rz @ Ry
 
     def _pattern(self, frame: np.ndarray) -> np.ndarray:
+        if self.projection == "pinhole":
+            # pixel centres on the image plane x = 1 of the pattern frame, y to the left, z up
+            th = math.tan(0.5 * math.radians(self.fov_h_deg))
+            tv = math.tan(0.5 * math.radians(self.fov_v_deg))
+            ys = np.linspace(-th, th, self.rays_h) if self.rays_h > 1 else np.zeros(1)
+            zs = np.linspace(-tv, tv, self.rays_v) if self.rays_v > 1 else np.zeros(1)
+            Y, Z = np.meshgrid(ys, zs, indexing="ij")
+            local = np.stack([np.ones_like(Y), Y, Z], axis=-1).reshape(-1, 3)
+            local /= np.linalg.norm(local, axis=1)[:, None]
+            out = local @ frame.T
+            out.flags.writeable = False
+            return out
         fh, fv = math.radians(self.fov_h_deg), math.radians(self.fov_v_deg)
         if self.fov_h_deg >= 360.0:
             az = np.arange(self.rays_h) * (fh / self.rays_h) - math.pi
@@ -262,6 +316,12 @@ class Lidar:
     def sees(self, direction_body) -> np.ndarray:
         """(K,) bool: which unit directions (K, 3), body frame, lie inside the field of view."""
         local = np.asarray(direction_body, float).reshape(-1, 3) @ self._frame   # body → pattern frame
+        if self.projection == "pinhole":   # inside the frustum: in front, within both half-angles
+            x = local[:, 0]
+            th = math.tan(0.5 * math.radians(self.fov_h_deg))
+            tv = math.tan(0.5 * math.radians(self.fov_v_deg))
+            tol = 1e-12 * np.abs(x)
+            return (x > 0.0) & (np.abs(local[:, 1]) <= th * x + tol) & (np.abs(local[:, 2]) <= tv * x + tol)
         az = np.arctan2(local[:, 1], local[:, 0])
         el = np.arcsin(np.clip(local[:, 2], -1.0, 1.0))
         ok = np.abs(el) <= 0.5 * math.radians(self.fov_v_deg) + 1e-12
@@ -279,10 +339,14 @@ class Lidar:
         R = np.asarray(rotation, float).reshape(3, 3)
         obs = [(o.shape, o.position, o.attitude) if hasattr(o, "shape") else o for o in obstacles]
         body = self.directions()
-        t = ray_cast(x, body @ R.T, obs, max_range=self.range)
+        t = ray_cast(x, body @ R.T, obs, max_range=self.max_ray_range)
         if self.noise_std > 0.0:
             t = t + (self._rng if rng is None else rng).normal(0.0, self.noise_std, t.shape)
-        keep = np.isfinite(t) & (t > 0.0) & (t < self.range)
+        if self.projection == "pinhole":   # the range is a depth: along the optical axis
+            reach = t * (body @ self._frame[:, 0])
+        else:
+            reach = t
+        keep = np.isfinite(t) & (t > 0.0) & (reach < self.range)
         pts = body[keep] * t[keep, None]
         return pts if frame == "body" else pts @ R.T + x
 
