@@ -221,7 +221,39 @@ def _capsule_capsule(prm_a, pos_a, R_a, prm_b, pos_b, R_b):
             (cb[0] - rb * nx, cb[1] - rb * ny, cb[2] - rb * nz))
 
 
-@jit
+@jit(inline="always")
+def _sphere_field_pair(kind, field_prm, field_pos, field_R, centre, r, a_sphere, pa, pb, normal):
+    """A sphere (centre, radius r, m) against the posed shape ``kind`` of the other side: that
+    shape's field at the sphere's centre, less the radius. ``a_sphere``: the sphere is side A.
+    Writes pa, pb, normal (A → B) as :func:`pair_signed_distance`; returns the distance, m."""
+    d, c0, c1, c2, g0, g1, g2 = _field_at(kind, field_prm, field_pos, field_R, centre)
+    s0 = centre[0] - r * g0   # nearest point on the sphere
+    s1 = centre[1] - r * g1
+    s2 = centre[2] - r * g2
+    if a_sphere:   # the gradient points away from the field's shape: flip it to A → B
+        normal[0] = -g0
+        normal[1] = -g1
+        normal[2] = -g2
+        pa[0] = s0
+        pa[1] = s1
+        pa[2] = s2
+        pb[0] = c0
+        pb[1] = c1
+        pb[2] = c2
+    else:
+        normal[0] = g0
+        normal[1] = g1
+        normal[2] = g2
+        pa[0] = c0
+        pa[1] = c1
+        pa[2] = c2
+        pb[0] = s0
+        pb[1] = s1
+        pb[2] = s2
+    return d - r
+
+
+@jit(inline="always")
 def pair_signed_distance(kind_a, prm_a, pos_a, R_a, kind_b, prm_b, pos_b, R_b, pa, pb, normal):
     """Signed distance between two posed shapes for the pairs of :func:`is_analytic_pair`.
 
@@ -229,25 +261,23 @@ def pair_signed_distance(kind_a, prm_a, pos_a, R_a, kind_b, prm_b, pos_b, R_b, p
     Returns the signed distance, m, or NaN when the pair is not handled here.
 
     With a sphere on one side the answer is the other shape's distance field at the sphere's
-    centre, less the radius: one field evaluation. Written as scalar code with one inlined
-    copy of the shape kernels and one block of writes at the end, and inlined into the loop:
-    both measurably cut its cost there (``python -m benchmarks.breakdown``, the obstacle part).
+    centre, less the radius: one field evaluation. Written as scalar code with one branch per
+    side the sphere is on (a sphere–sphere pair, the commonest, with the kind a constant, so
+    that the compiler drops the other shapes' kernels), and inlined into the loop: each of
+    these measurably cut its cost there (``python -m benchmarks.breakdown``, the obstacle
+    part; a sphere–sphere pair 93 → 23 ns in the loop of ``measure_static_pairs``).
     """
-    A = (_t4(prm_a), _t3(pos_a), _t9(R_a))
-    B = (_t4(prm_b), _t3(pos_b), _t9(R_b))
+    if kind_a == SHAPE_SPHERE and kind_b == SHAPE_SPHERE:
+        return _sphere_field_pair(SHAPE_SPHERE, _t4(prm_b), _t3(pos_b), _t9(R_b), _t3(pos_a), prm_a[0], True,
+                                  pa, pb, normal)
+    if kind_a == SHAPE_SPHERE and is_analytic_pair(kind_a, kind_b):
+        return _sphere_field_pair(kind_b, _t4(prm_b), _t3(pos_b), _t9(R_b), _t3(pos_a), prm_a[0], True,
+                                  pa, pb, normal)
+    if kind_b == SHAPE_SPHERE and is_analytic_pair(kind_a, kind_b):
+        return _sphere_field_pair(kind_a, _t4(prm_a), _t3(pos_a), _t9(R_a), _t3(pos_b), prm_b[0], False,
+                                  pa, pb, normal)
     if kind_a == SHAPE_CAPSULE and kind_b == SHAPE_CAPSULE:
-        dist, n, p_a, p_b = _capsule_capsule(A[0], A[1], A[2], B[0], B[1], B[2])
-    elif is_analytic_pair(kind_a, kind_b):
-        a_sphere = kind_a == SHAPE_SPHERE
-        # the other shape's field at the sphere's centre
-        kind, field, centre, r = (kind_b, B, A[1], A[0][0]) if a_sphere else (kind_a, A, B[1], B[0][0])
-        d, c0, c1, c2, g0, g1, g2 = _field_at(kind, field[0], field[1], field[2], centre)
-        sph = (centre[0] - r * g0, centre[1] - r * g1, centre[2] - r * g2)   # nearest point on the sphere
-        if a_sphere:   # the gradient points away from the field's shape: flip it to A → B
-            n, p_a, p_b = (-g0, -g1, -g2), sph, (c0, c1, c2)
-        else:
-            n, p_a, p_b = (g0, g1, g2), (c0, c1, c2), sph
-        dist = d - r
+        dist, n, p_a, p_b = _capsule_capsule(_t4(prm_a), _t3(pos_a), _t9(R_a), _t4(prm_b), _t3(pos_b), _t9(R_b))
     else:
         dist, n, p_a, p_b = np.nan, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
     for i in range(3):

@@ -812,7 +812,7 @@ def gjk_signed_distance(kind_a, prm_a, pos_a, R_a, kind_b, prm_b, pos_b, R_b, ve
     return dcore - ra - rb, nw, pa_w, pb_w
 
 
-@hot
+@hot(inline="always")
 def compiled_pair_distance(kind_a, prm_a, pos_a, R_a, kind_b, prm_b, pos_b, R_b, verts, pa, pb, normal,
                            work, iwork):
     """The signed distance of a pair of :func:`is_compiled_pair`, as the loop measures it: the

@@ -117,43 +117,55 @@ def new_accumulators(n: int) -> np.ndarray:
     return acc
 
 
+@hot(inline="always")
+def measure_vehicle_obstacles(i, veh, obs, o0, M, verts, pos, rot, radii, t, margin, p0, ob_analytic, ob_dist,
+                              ob_normal, ob_meas, coal_ob, c0, pa, pb, nn, gjk_work, gjk_iwork):
+    """Vehicle i against obstacles o0 … o0 + M − 1, into pair rows p0 … p0 + M − 1: compiled
+    pairs (``ob_analytic`` = 1: closed form or GJK/EPA) measured, coal pairs within ``margin``
+    listed in ``coal_ob`` from row c0 on; returns how many were listed. Indices instead of
+    slices: a world of the Gymnasium step measures its rows of the shared arrays in place
+    (simulation/stepping.py). pa, pb, nn: (3,) scratch."""
+    nco = 0
+    for j in range(M):
+        p = p0 + j
+        o = o0 + j
+        if t < obs[o].appears_at:
+            ob_meas[p] = 0
+            continue
+        if ob_analytic[p] == 1:
+            d = compiled_pair_distance(veh[i].shape_kind, veh[i].shape_prm, pos[i], rot[i],
+                                       obs[o].kind, obs[o].prm, obs[o].pos, obs[o].R, verts, pa, pb, nn,
+                                       gjk_work, gjk_iwork)
+            ob_dist[p] = d
+            for c in range(3):
+                ob_normal[p, c] = nn[c]
+            ob_meas[p] = 1
+        else:
+            dx = pos[i, 0] - obs[o].pos[0]
+            dy = pos[i, 1] - obs[o].pos[1]
+            dz = pos[i, 2] - obs[o].pos[2]
+            if math.sqrt(dx * dx + dy * dy + dz * dz) - radii[i] - obs[o].bound_r < margin:
+                ob_meas[p] = 1
+                coal_ob[c0 + nco] = p
+                nco += 1
+            else:
+                ob_meas[p] = 0
+    return nco
+
+
 @hot
 def measure_static_pairs(veh, obs, n_obs, verts, pos, rot, radii, t, margin, ob_analytic, ob_dist, ob_normal,
                          ob_meas, coal_ob, scratch, gjk_work, gjk_iwork):
-    """The vehicle–obstacle part of :func:`prepare_pairs`: compiled pairs (``ob_analytic`` = 1:
-    closed form or GJK/EPA) measured, coal pairs within ``margin`` listed in ``coal_ob``;
-    returns how many were listed. ``verts``: the convex hulls' vertex table (V, 3), m;
+    """The vehicle–obstacle part of :func:`prepare_pairs`: every vehicle against the ``n_obs``
+    obstacles (pair p = i n_obs + j) by :func:`measure_vehicle_obstacles`; returns how many coal
+    pairs were listed in ``coal_ob``. ``verts``: the convex hulls' vertex table (V, 3), m;
     ``gjk_work``, ``gjk_iwork``: GJK/EPA workspaces (geometry/gjk.py, ``new_workspace``)."""
-    N = veh.shape[0]
     M = n_obs
-    pa = scratch[0]
-    pb = scratch[1]
-    nn = scratch[2]
     nco = 0
-    for i in range(N):
-        for j in range(M):
-            p = i * M + j
-            if t < obs[j].appears_at:
-                ob_meas[p] = 0
-                continue
-            if ob_analytic[p] == 1:
-                d = compiled_pair_distance(veh[i].shape_kind, veh[i].shape_prm, pos[i], rot[i],
-                                           obs[j].kind, obs[j].prm, obs[j].pos, obs[j].R, verts, pa, pb, nn,
-                                           gjk_work, gjk_iwork)
-                ob_dist[p] = d
-                for c in range(3):
-                    ob_normal[p, c] = nn[c]
-                ob_meas[p] = 1
-            else:
-                dx = pos[i, 0] - obs[j].pos[0]
-                dy = pos[i, 1] - obs[j].pos[1]
-                dz = pos[i, 2] - obs[j].pos[2]
-                if math.sqrt(dx * dx + dy * dy + dz * dz) - radii[i] - obs[j].bound_r < margin:
-                    ob_meas[p] = 1
-                    coal_ob[nco] = p
-                    nco += 1
-                else:
-                    ob_meas[p] = 0
+    for i in range(veh.shape[0]):
+        nco += measure_vehicle_obstacles(i, veh, obs, 0, M, verts, pos, rot, radii, t, margin, i * M, ob_analytic,
+                                         ob_dist, ob_normal, ob_meas, coal_ob, nco, scratch[0], scratch[1],
+                                         scratch[2], gjk_work, gjk_iwork)
     return nco
 
 

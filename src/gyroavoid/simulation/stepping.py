@@ -7,7 +7,7 @@ more than a controller period costs (~1 µs). The two ``hot`` functions here adv
 among static obstacles by one period with every buffer the caller's and no reference counting:
 
 - :func:`measure_world`: the closed-form proximity of world w's vehicle to its obstacles
-  (``measure_static_pairs``, eq. 5);
+  (``measure_vehicle_obstacles``, eq. 5, on its rows in place);
 - :func:`period_world`: what ``advance_world`` does for that vehicle in one period — the collision
   test on those measurements, the detection-range test, the controller (``vehicle_control_fleet``:
   the gyroscopic term, Algorithm 1 or 2, the mixer or the allocation) and the plant over the period
@@ -30,7 +30,7 @@ import numpy as np
 
 from .._jit import hot
 from ..dynamics.actuators import MAX_ACTUATORS
-from .kernel import WORK_SIZE, integrate_period, measure_static_pairs, vehicle_control_fleet
+from .kernel import WORK_SIZE, integrate_period, measure_vehicle_obstacles, vehicle_control_fleet
 from .latching import PHASE_FREE
 
 __all__ = ["WORK_SIZE", "measure_world", "period_world"]
@@ -49,9 +49,9 @@ def measure_world(w, Mo, veh, obs, n_obs, pos, rot, radii, margin, ob_analytic, 
     every world of a parallel loop only when all pairs are closed-form)."""
     a = w * Mo
     verts, gjk_work, gjk_iwork = geo
-    measure_static_pairs(veh[w:w + 1], obs[a:a + Mo], n_obs[w], verts, pos[w:w + 1], rot[w:w + 1], radii[w:w + 1],
-                         t, margin[w], ob_analytic[a:a + Mo], ob_dist[a:a + Mo], ob_normal[a:a + Mo],
-                         ob_meas[a:a + Mo], coal_ob[a:a + Mo], scratch[w], gjk_work, gjk_iwork)
+    sw = scratch[w]
+    measure_vehicle_obstacles(w, veh, obs, a, n_obs[w], verts, pos, rot, radii, t, margin[w], a, ob_analytic,
+                              ob_dist, ob_normal, ob_meas, coal_ob, a, sw[0], sw[1], sw[2], gjk_work, gjk_iwork)
     clear = math.inf
     for j in range(n_obs[w]):
         if ob_meas[a + j] != 0 and ob_dist[a + j] < clear:

@@ -99,7 +99,7 @@ VEHICLE_DTYPE = np.dtype([
     ("k_d", np.float64), ("k_z", np.float64), ("k_h", np.float64), ("k_flap", np.float64),
     # reference trajectory (see simulation/reference.py)
     ("ref_kind", np.int64), ("ref_prm", np.float64, 16), ("lookahead", np.float64), ("ref_guard", np.int64),
-    ("ref_n", np.int64), ("ref_t", np.float64, MAX_WAYPOINTS), ("ref_c", np.float64, (MAX_WAYPOINTS - 1, 6, 3)),
+    ("ref_n", np.int64),
     # latching (see simulation/latching.py); latch = 0: never latches
     ("latch", np.int64), ("cap_dist", np.float64), ("cap_ang", np.float64),
     ("latch_tol", np.float64), ("latch_ang", np.float64), ("app_speed", np.float64), ("cruise_speed", np.float64),
@@ -113,6 +113,10 @@ VEHICLE_DTYPE = np.dtype([
     # sensing (simulation/sensing.py): has_sensor = SENSOR_NONE (0): perfect sensing within detection_range,
     # SENSOR_MODEL (1): the sensor model ``sensor``, SENSOR_LIDAR (2): the lidar's groups (simulation/lidar.py)
     ("has_sensor", np.int64), ("sensor", np.float64, SP_SIZE), ("index", np.int64),
+    # the waypoint spline of a reference trajectory (ref_kind REF_SPLINE; simulation/reference.py): knot
+    # times and quintic coefficients, 4.9 of the record's 7.6 kB, last so that the fields every period
+    # reads sit together (a step of 16,384 Gymnasium worlds reads fewer cache lines: docs/gymnasium.md)
+    ("ref_t", np.float64, MAX_WAYPOINTS), ("ref_c", np.float64, (MAX_WAYPOINTS - 1, 6, 3)),
 ], align=True)
 
 OBSTACLE_DTYPE = np.dtype([
