@@ -69,6 +69,7 @@ def batch_reference(n: int = 1024) -> float:
     """simulate_batch's vehicle-steps/s in the same run (benchmarks/batch.py's scenes, 1 s): the
     machine's state at the time, to read the figures above against the README's speed table."""
     from gyroavoid.simulation import simulate_batch
+
     from .batch import scenes
     simulate_batch(scenes(8, 0.1))
     res = simulate_batch(scenes(n, 1.0), record=("position",))
@@ -77,7 +78,7 @@ def batch_reference(n: int = 1024) -> float:
 
 def run(sizes=(1024, 16384), models=("quadrotor", "satellite")) -> list[tuple[str, float, str, str]]:
     rows = [("reference: simulate_batch, 1,024 quadrotors x 5 obstacles (compiled loop only)", batch_reference(),
-             "veh-steps/s", "(README: 2,149,000 incl. packing)")]
+             "veh-steps/s", "(the machine's speed at the time)")]
     for model in models:
         s = single(model)
         rows.append((f"{model} single env (GyroscopicSafetyLayer, auto reset by hand)", s, "steps/s", "-"))

@@ -39,7 +39,7 @@ def run() -> list[tuple[str, float, str, str]]:
         rows.append((f"one controller call from Python, {name}, 2 obstacles (update_arrays): median", us, "us",
                      "<= 10"))
         us = _median_call_us(ctrl.update, (0.0, x, v, R, w), {"obstacles": obstacles})
-        rows.append((f"  the same through update(obstacles=[(d, n), ...]): median", us, "us", "-"))
+        rows.append(("  the same through update(obstacles=[(d, n), ...]): median", us, "us", "-"))
     with tempfile.TemporaryDirectory() as d:
         cmd = [sys.executable, "-m", "gyroavoid.cli", "run", "paper-quadrotor", "--out", os.path.join(d, "q")]
         subprocess.run(cmd, check=True, capture_output=True)        # first run: compiles or loads caches

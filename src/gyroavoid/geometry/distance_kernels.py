@@ -257,7 +257,7 @@ def pair_signed_distance(kind_a, prm_a, pos_a, R_a, kind_b, prm_b, pos_b, R_b, p
     side the sphere is on (a sphere–sphere pair, the commonest, with the kind a constant, so
     that the compiler drops the other shapes' kernels), and inlined into the loop: each of
     these measurably cut its cost there (``python -m benchmarks.breakdown``, the obstacle
-    part; a sphere–sphere pair 93 → 23 ns in the loop of ``measure_static_pairs``).
+    part; a sphere–sphere pair 93 → 23 ns in the loop of ``measure_vehicle_obstacles``).
     """
     if kind_a == SHAPE_SPHERE and kind_b == SHAPE_SPHERE:
         return _sphere_field_pair(SHAPE_SPHERE, _t4(prm_b), _t3(pos_b), _t9(R_b), _t3(pos_a), prm_a[0], True,

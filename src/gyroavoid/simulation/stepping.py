@@ -44,9 +44,10 @@ def measure_world(w, Mo, veh, obs, n_obs, pos, rot, radii, margin, ob_analytic, 
                   coal_ob, t, scratch, geo):
     """Measure world w's vehicle–obstacle pairs at time t (s) into ob_dist (m), ob_normal (unit,
     vehicle → obstacle) and ob_meas; returns the smallest signed distance, m (+inf: none).
-    scratch: (W, 3, 3) floats; geo: (verts (V, 3), GJK/EPA work, iwork) of measure_static_pairs
+    scratch: (W, 3, 3) floats; geo: (verts (V, 3), GJK/EPA work, iwork) as measure_vehicle_obstacles takes them
     (geometry/gjk.py ``new_workspace``; written only by GJK pairs, so one workspace may serve
-    every world of a parallel loop only when all pairs are closed-form)."""
+    every world of a parallel loop only when all pairs are closed-form). A coal pair would be listed in
+    coal_ob[a …] by its global pair row; the Gymnasium scenes have none (core.ScenePool.pack)."""
     a = w * Mo
     verts, gjk_work, gjk_iwork = geo
     sw = scratch[w]

@@ -115,7 +115,7 @@ VEHICLE_DTYPE = np.dtype([
     ("has_sensor", np.int64), ("sensor", np.float64, SP_SIZE), ("index", np.int64),
     # the waypoint spline of a reference trajectory (ref_kind REF_SPLINE; simulation/reference.py): knot
     # times and quintic coefficients, 4.9 of the record's 7.6 kB, last so that the fields every period
-    # reads sit together (a step of 16,384 Gymnasium worlds reads fewer cache lines: docs/gymnasium.md)
+    # reads sit together (its effect on the Gymnasium step was not measured on its own)
     ("ref_t", np.float64, MAX_WAYPOINTS), ("ref_c", np.float64, (MAX_WAYPOINTS - 1, 6, 3)),
 ], align=True)
 
