@@ -210,6 +210,7 @@ class Lidar:
     _rng: np.random.Generator = field(init=False, repr=False, compare=False)   # the noise stream (from seed)
     _dirs: np.ndarray = field(init=False, repr=False, compare=False)           # directions(), read-only
     _frame: np.ndarray = field(init=False, repr=False, compare=False)          # the pattern's frame in the body
+    _depth_cos: np.ndarray | None = field(init=False, repr=False, compare=False)   # pinhole: rays' cos to the axis
 
     def __post_init__(self):
         from .. import checks
@@ -244,25 +245,27 @@ class Lidar:
         frame = self._frame_matrix()
         object.__setattr__(self, "_frame", frame)
         object.__setattr__(self, "_dirs", self._pattern(frame))
+        # a pinhole's range is a depth: each ray's cosine to the optical axis, once per pattern
+        object.__setattr__(self, "_depth_cos", self._dirs @ frame[:, 0] if self.projection == "pinhole" else None)
 
     @property
     def resolution_rad(self) -> float:
         """The coarser of the two angular spacings, rad (a pinhole's: between its central
         pixels, where its angular spacing is largest)."""
         if self.projection == "pinhole":
-            h = math.atan(self._pitch(self.fov_h_deg, self.rays_h))
-            v = math.atan(self._pitch(self.fov_v_deg, self.rays_v))
+            th, tv = self._half_tangents()
+            h = math.atan(2.0 * th / (self.rays_h - 1) if self.rays_h > 1 else 2.0 * th)
+            v = math.atan(2.0 * tv / (self.rays_v - 1) if self.rays_v > 1 else 2.0 * tv)
             return max(h, v)
         h = math.radians(self.fov_h_deg) / (self.rays_h if self.fov_h_deg >= 360.0 else max(self.rays_h - 1, 1))
         v = math.radians(self.fov_v_deg) / max(self.rays_v - 1, 1)
         return max(h, v)
 
-    @staticmethod
-    def _pitch(fov_deg: float, n: int) -> float:
-        """Pixel pitch of a pinhole on its unit-distance image plane: n pixel centres spread
-        from −tan(fov/2) to tan(fov/2) (one pixel: its field of view)."""
-        half = math.tan(0.5 * math.radians(fov_deg))
-        return 2.0 * half / (n - 1) if n > 1 else 2.0 * half
+    def _half_tangents(self) -> tuple[float, float]:
+        """tan of half the horizontal and vertical fields of view: a pinhole's image plane at unit
+        distance spans ±tan(fov/2), its pixel centres spread evenly from edge to edge (one
+        pixel: its whole field of view, its pitch 2 tan(fov/2))."""
+        return math.tan(0.5 * math.radians(self.fov_h_deg)), math.tan(0.5 * math.radians(self.fov_v_deg))
 
     @property
     def max_ray_range(self) -> float:
@@ -270,8 +273,9 @@ class Lidar:
         rays (range / cos of their angle to the optical axis)."""
         if self.projection != "pinhole":
             return float(self.range)
-        th = math.tan(0.5 * math.radians(self.fov_h_deg)) if self.rays_h > 1 else 0.0
-        tv = math.tan(0.5 * math.radians(self.fov_v_deg)) if self.rays_v > 1 else 0.0
+        th, tv = self._half_tangents()
+        th = th if self.rays_h > 1 else 0.0
+        tv = tv if self.rays_v > 1 else 0.0
         return float(self.range) * math.sqrt(1.0 + th * th + tv * tv)
 
     def directions(self) -> np.ndarray:
@@ -291,8 +295,7 @@ class Lidar:
     def _pattern(self, frame: np.ndarray) -> np.ndarray:
         if self.projection == "pinhole":
             # pixel centres on the image plane x = 1 of the pattern frame, y to the left, z up
-            th = math.tan(0.5 * math.radians(self.fov_h_deg))
-            tv = math.tan(0.5 * math.radians(self.fov_v_deg))
+            th, tv = self._half_tangents()
             ys = np.linspace(-th, th, self.rays_h) if self.rays_h > 1 else np.zeros(1)
             zs = np.linspace(-tv, tv, self.rays_v) if self.rays_v > 1 else np.zeros(1)
             Y, Z = np.meshgrid(ys, zs, indexing="ij")
@@ -318,8 +321,7 @@ class Lidar:
         local = np.asarray(direction_body, float).reshape(-1, 3) @ self._frame   # body → pattern frame
         if self.projection == "pinhole":   # inside the frustum: in front, within both half-angles
             x = local[:, 0]
-            th = math.tan(0.5 * math.radians(self.fov_h_deg))
-            tv = math.tan(0.5 * math.radians(self.fov_v_deg))
+            th, tv = self._half_tangents()
             tol = 1e-12 * np.abs(x)
             return (x > 0.0) & (np.abs(local[:, 1]) <= th * x + tol) & (np.abs(local[:, 2]) <= tv * x + tol)
         az = np.arctan2(local[:, 1], local[:, 0])
@@ -342,10 +344,7 @@ class Lidar:
         t = ray_cast(x, body @ R.T, obs, max_range=self.max_ray_range)
         if self.noise_std > 0.0:
             t = t + (self._rng if rng is None else rng).normal(0.0, self.noise_std, t.shape)
-        if self.projection == "pinhole":   # the range is a depth: along the optical axis
-            reach = t * (body @ self._frame[:, 0])
-        else:
-            reach = t
+        reach = t if self._depth_cos is None else t * self._depth_cos   # a pinhole's range is a depth
         keep = np.isfinite(t) & (t > 0.0) & (reach < self.range)
         pts = body[keep] * t[keep, None]
         return pts if frame == "body" else pts @ R.T + x
