@@ -123,14 +123,6 @@ def _field_at(kind, prm, pos, R, p):
 
 
 @jit(inline="always")
-def _put3(out, x, y, z):
-    """Write the 3-vector (x, y, z) into ``out`` (3,)."""
-    out[0] = x
-    out[1] = y
-    out[2] = z
-
-
-@jit(inline="always")
 def _t3(a):
     return (a[0], a[1], a[2])
 
@@ -153,8 +145,8 @@ def point_signed_distance(kind, prm, pos, R, p, closest, grad):
     normal at p. Returns the signed distance, m (NaN for unsupported kinds).
     """
     d, c0, c1, c2, g0, g1, g2 = _field_at(kind, _t4(prm), _t3(pos), _t9(R), _t3(p))
-    _put3(closest, c0, c1, c2)
-    _put3(grad, g0, g1, g2)
+    closest[0], closest[1], closest[2] = c0, c1, c2
+    grad[0], grad[1], grad[2] = g0, g1, g2
     return d
 
 
@@ -234,14 +226,16 @@ def _sphere_field_pair(kind, field_prm, field_pos, field_R, centre, r, a_sphere,
     s0 = centre[0] - r * g0   # nearest point on the sphere
     s1 = centre[1] - r * g1
     s2 = centre[2] - r * g2
+    # plain element stores: a helper writing into the arrays (inline="always"), tried, made the
+    # Gymnasium prange step 1.8x slower (python -m benchmarks.gym_env; the batch step unaffected)
     if a_sphere:   # the gradient points away from the field's shape: flip it to A → B
-        _put3(normal, -g0, -g1, -g2)
-        _put3(pa, s0, s1, s2)
-        _put3(pb, c0, c1, c2)
+        normal[0], normal[1], normal[2] = -g0, -g1, -g2
+        pa[0], pa[1], pa[2] = s0, s1, s2
+        pb[0], pb[1], pb[2] = c0, c1, c2
     else:
-        _put3(normal, g0, g1, g2)
-        _put3(pa, c0, c1, c2)
-        _put3(pb, s0, s1, s2)
+        normal[0], normal[1], normal[2] = g0, g1, g2
+        pa[0], pa[1], pa[2] = c0, c1, c2
+        pb[0], pb[1], pb[2] = s0, s1, s2
     return d - r
 
 
