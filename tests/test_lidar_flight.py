@@ -138,6 +138,13 @@ position = [3.0, 0.1, 1.0]
     ('lidar = { projection = "pinhole", fov_h_deg = 90.0, fov_v_deg = 180.0 }', "vehicles[0].lidar.fov_v_deg",
      "below 180"),
     ('lidar = { projection = 3 }', "vehicles[0].lidar.projection", "string"),
+    ('lidar = { noise_model = "cubic" }', "vehicles[0].lidar.noise_model", "must be one of"),
+    ('lidar = { dropout = 1.0 }', "vehicles[0].lidar.dropout", "[0, 1)"),
+    ('lidar = { dropout = -0.1 }', "vehicles[0].lidar.dropout", "[0, 1)"),
+    ('lidar = { dropout = nan }', "vehicles[0].lidar.dropout", "finite"),
+    ('lidar = { dropout = "some" }', "vehicles[0].lidar.dropout", "number"),
+    ('lidar = { min_range = 6.0 }', "vehicles[0].lidar.min_range", "[0, 5)"),
+    ('lidar = { min_range = -0.2 }', "vehicles[0].lidar.min_range", ">= 0"),
 ])
 def test_bad_lidar_tables_are_one_line_errors_naming_the_field(tmp_path, capsys, table, field, problem):
     from gyroavoid.cli import main
@@ -283,3 +290,79 @@ def test_a_quadrotor_flies_round_the_pole_on_a_forward_depth_camera():
     assert not kept["collided"] and kept["min_clearance_m"] > m["min_clearance_m"]
     assert kept["unseen_fraction"] < 0.005
     assert kept["final_position_error_m"] < 0.06
+
+
+# --------------------------------------------------------------------------- depth noise and dropouts
+
+def _wall_at(depth):
+    from gyroavoid.geometry.shapes import Box
+    return [(Box((0.2, 40.0, 40.0)), np.array([depth + 0.1, 0.0, 0.0]), np.eye(3))]   # its face at `depth` m
+
+
+def test_quadratic_noise_grows_with_the_square_of_the_depth():
+    """noise_model = "quadratic": each ray's range error has standard deviation noise_std · z²
+    (z the true depth): normalised by it, the errors of 3,072 pixels on a wall square to the
+    normal (mean 0, deviation 1 within 5 %) at 1.5 m and at 3 m, and the raw spread grows 4x."""
+    kw = dict(projection="pinhole", rays_h=64, rays_v=48, fov_h_deg=80.0, fov_v_deg=60.0, range=4.0,
+              noise_std=0.004, noise_model="quadratic")
+
+    def errors(cam, z):   # along each ray, m
+        pts = cam.scan(np.zeros(3), np.eye(3), _wall_at(z))
+        assert len(pts) == 64 * 48
+        return np.linalg.norm(pts, axis=1) - z / cam.directions()[:, 0]   # body = pattern frame
+
+    spread = []
+    for z in (1.5, 3.0):
+        err = errors(Lidar(seed=7, **kw), z)
+        u = err / (0.004 * z * z)
+        assert abs(u.mean()) < 0.08 and abs(u.std() - 1.0) < 0.05
+        spread.append(err.std())
+    assert 3.6 < spread[1] / spread[0] < 4.4
+    # the constant model at the same noise_std: 4 mm at either depth
+    for z in (1.5, 3.0):
+        assert abs(errors(Lidar(seed=7, **{**kw, "noise_model": "constant"}), z).std() / 0.004 - 1.0) < 0.05
+
+
+def test_dropouts_remove_that_fraction_of_returns_and_nothing_else():
+    """dropout = 0.3: about 30 % of the rays return nothing (binomial, 3,072 rays: within four
+    standard deviations); the points kept are a subset of the same seed's scan without dropouts
+    (the noise is drawn first, from the same stream), so a pattern without dropouts scans as before."""
+    kw = dict(projection="pinhole", rays_h=64, rays_v=48, fov_h_deg=80.0, fov_v_deg=60.0, range=4.0,
+              noise_std=0.01, seed=3)
+    full = Lidar(**kw).scan(np.zeros(3), np.eye(3), _wall_at(2.0))
+    holed = Lidar(dropout=0.3, **kw).scan(np.zeros(3), np.eye(3), _wall_at(2.0))
+    n = 64 * 48
+    assert len(full) == n
+    assert abs(len(holed) / n - 0.7) < 4.0 * np.sqrt(0.21 / n)
+    assert {tuple(p) for p in holed} <= {tuple(p) for p in full}
+    # successive scans drop different rays
+    cam = Lidar(dropout=0.3, **kw)
+    a, b = (cam.scan(np.zeros(3), np.eye(3), _wall_at(2.0)) for _ in range(2))
+    assert {tuple(np.round(p, 3)) for p in a} != {tuple(np.round(p, 3)) for p in b}
+
+
+def test_fig4_on_a_noisy_depth_camera_with_holes():
+    """Fig. 4 on the forward depth camera of the test above with a stereo camera's errors:
+    σ = 1 cm · z² (4 cm at 2 m) and 20 % of the pixels missing at every scan. No collision and at
+    the goal (measured: 0.462 m clear, at the goal in 22.64 s against 22.99 s noise-free, 2.5 mm
+from it at the end; docs/meshes.md)."""
+    sc = load_scenario("paper-quadrotor")
+    kw = dict(projection="pinhole", rays_h=64, rays_v=48, fov_h_deg=90.0, fov_v_deg=60.0, range=3.0)
+    clean = simulate(_with_lidar(sc, Lidar(**kw))).metrics["vehicles"][0]
+    m = simulate(_with_lidar(sc, Lidar(noise_std=0.01, noise_model="quadratic", dropout=0.2, seed=5, **kw))
+                 ).metrics["vehicles"][0]
+    assert not m["collided"] and m["min_clearance_m"] > 0.25
+    assert m["time_to_goal_s"] is not None and abs(m["time_to_goal_s"] - clean["time_to_goal_s"]) < 0.5
+    assert m["final_position_error_m"] < 0.05
+
+
+def test_min_range_loses_the_returns_nearer_than_it():
+    """min_range: a depth camera's minimum depth (a pinhole's is a depth, as its range): a wall at
+    0.25 m is invisible to a camera whose minimum is 0.3 m, whole at 0.35 m; a spherical lidar's
+    minimum is along each ray, so its oblique rays still see the wall at 0.25 m."""
+    kw = dict(rays_h=16, rays_v=12, fov_h_deg=80.0, fov_v_deg=60.0, range=4.0, min_range=0.3)
+    cam = Lidar(projection="pinhole", **kw)
+    assert len(cam.scan(np.zeros(3), np.eye(3), _wall_at(0.25))) == 0
+    assert len(cam.scan(np.zeros(3), np.eye(3), _wall_at(0.35))) == 16 * 12
+    lid = Lidar(**kw).scan(np.zeros(3), np.eye(3), _wall_at(0.25))
+    assert 0 < len(lid) < 16 * 12 and np.linalg.norm(lid, axis=1).min() >= 0.3

@@ -9,6 +9,17 @@ horizontal field of view ``fov_h_deg`` (360: a full turn, no ray repeated) and a
 if its noisy range is in (0, range)). The angular resolution is fov / rays, so on a surface at
 distance r the point spacing is about r · fov / rays (rad).
 
+Noise and missing returns as real sensors have them: ``noise_model = "constant"`` (default) draws
+each ray's error with standard deviation ``noise_std``; ``"quadratic"`` with ``noise_std · z²``
+(z the true range in m, a pinhole's depth), the error of a stereo or structured-light depth camera,
+which grows with the square of the depth (``noise_std`` is then its value at 1 m). ``dropout`` is
+the probability that a ray returns nothing (independent per ray and scan, seeded): the holes a depth
+camera leaves on dark, shiny or grazed surfaces, a lidar's lost returns. The noise is drawn before
+the dropouts from the same stream, so a pattern without dropouts scans exactly as before they existed.
+``min_range`` m: returns nearer than it are lost (a depth camera's minimum depth, ~0.1–0.3 m; a
+pinhole's is a depth too). An obstacle inside it is unseen: the vehicle flies on what it
+remembers (``memory_s``) or on nothing, so keep the detection range's reaction distance above it.
+
 ``projection = "pinhole"`` makes it a depth camera instead: ``rays_h`` × ``rays_v`` pixels whose
 rays pass through the centres of an image plane's pixel grid (evenly spaced in the plane, not
 in angle; the outermost rays on the edges of the field of view, ``fov_h_deg`` and ``fov_v_deg``
@@ -32,9 +43,10 @@ import numpy as np
 from ..geometry.shapes import Box, Capsule, ConvexHull, Cylinder, Ellipsoid, Shape, Sphere
 from .sensing import MEM_D, MEM_N, MEM_VALID
 
-__all__ = ["Lidar", "LidarFeed", "ray_cast", "MAX_GROUPS", "PROJECTIONS"]
+__all__ = ["Lidar", "LidarFeed", "ray_cast", "MAX_GROUPS", "PROJECTIONS", "NOISE_MODELS"]
 
 PROJECTIONS = ("spherical", "pinhole")   # Lidar.projection: a lidar, or a depth camera
+NOISE_MODELS = ("constant", "quadratic")   # Lidar.noise_model: σ = noise_std, or noise_std · z² (z in m)
 MAX_GROUPS = 256   # the most groups a scan may keep (Lidar.groups)
 MATCH_DOT = 0.8    # two groups of consecutive scans are one obstacle when their normals' dot exceeds this (37°)
 
@@ -190,6 +202,11 @@ class Lidar:
     ``projection``: ``"spherical"`` (a lidar: rays evenly spaced in azimuth and elevation) or
     ``"pinhole"`` (a depth camera: rays through an image plane's pixel grid, ``range`` the
     largest depth along the optical axis; both fields of view below 180°).
+
+    ``noise_model``: ``"constant"`` (σ = ``noise_std`` m) or ``"quadratic"`` (σ = ``noise_std`` · z²,
+    z the true range in m, a pinhole's depth; ``noise_std`` in m at 1 m); ``dropout``: the
+    probability in [0, 1) that a ray returns nothing; ``min_range`` m: the nearest range (a
+    pinhole's depth) it reports, below ``range`` (module docstring).
     """
 
     rays_h: int = 90
@@ -207,6 +224,9 @@ class Lidar:
     groups: int = 32
     memory_s: float = 0.0
     projection: str = "spherical"
+    noise_model: str = "constant"
+    dropout: float = 0.0
+    min_range: float = 0.0
     _rng: np.random.Generator = field(init=False, repr=False, compare=False)   # the noise stream (from seed)
     _dirs: np.ndarray = field(init=False, repr=False, compare=False)           # directions(), read-only
     _frame: np.ndarray = field(init=False, repr=False, compare=False)          # the pattern's frame in the body
@@ -225,6 +245,10 @@ class Lidar:
                 raise ValueError(f"{name}: must be in ({lo:g}, {hi:g}], got {v!r}")
         checks.positive(self.range, "range")
         checks.non_negative(self.noise_std, "noise_std")
+        checks.one_of(self.noise_model, "noise_model", NOISE_MODELS)
+        checks.in_interval(checks.number(self.dropout, "dropout"), "dropout", 0.0, 1.0, closed="[)")
+        checks.in_interval(checks.non_negative(self.min_range, "min_range"), "min_range", 0.0, float(self.range),
+                           closed="[)")
         checks.positive(self.rate_hz, "rate_hz")
         checks.non_negative(self.memory_s, "memory_s")
         checks.boolean(self.smooth, "smooth")
@@ -342,10 +366,18 @@ class Lidar:
         obs = [(o.shape, o.position, o.attitude) if hasattr(o, "shape") else o for o in obstacles]
         body = self.directions()
         t = ray_cast(x, body @ R.T, obs, max_range=self.max_ray_range)
+        rng = self._rng if rng is None else rng
         if self.noise_std > 0.0:
-            t = t + (self._rng if rng is None else rng).normal(0.0, self.noise_std, t.shape)
+            if self.noise_model == "quadratic":   # σ = noise_std · z², z the true range (depth), m
+                z = t if self._depth_cos is None else t * self._depth_cos
+                sigma = self.noise_std * np.where(np.isfinite(z), z * z, 0.0)
+                t = t + sigma * rng.standard_normal(t.shape)
+            else:
+                t = t + rng.normal(0.0, self.noise_std, t.shape)
         reach = t if self._depth_cos is None else t * self._depth_cos   # a pinhole's range is a depth
-        keep = np.isfinite(t) & (t > 0.0) & (reach < self.range)
+        keep = np.isfinite(t) & (t > 0.0) & (reach < self.range) & (reach >= self.min_range)
+        if self.dropout > 0.0:   # drawn after the noise: without dropouts the stream is as it was
+            keep &= rng.random(t.shape) >= self.dropout
         pts = body[keep] * t[keep, None]
         return pts if frame == "body" else pts @ R.T + x
 

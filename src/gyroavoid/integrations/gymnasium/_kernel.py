@@ -1,7 +1,7 @@
 """The compiled step of the Gymnasium environments, for W worlds of one vehicle each.
 
-One call per environment step for all W worlds (a ``prange`` loop in the vector environment,
-the serial compilation of the same function in the single one). Per world (:func:`world_step`,
+One call per environment step for all W worlds: a ``prange`` loop, the one compilation the
+single (W = 1) and vector environments share (:data:`step`). Per world (:func:`world_step`,
 ``hot``: no allocation, no reference counting):
 
 1. the policy's velocity command becomes the vehicle's reference line
@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 
-from ..._jit import hot, jit, jit_parallel, prange
+from ..._jit import hot, jit_parallel, prange
 from ...control.gyroscopic import engagement
 from ...simulation.reference import REF_LINE
 from ...simulation.stepping import measure_world, period_world
@@ -189,5 +189,10 @@ def _step_all(mode, action, speed_limit, k, veh, obs, n_obs, pos, vel, rot, omg,
                    sense_range, w_progress, w_success, w_collision, w_bounds, obs_out, fout, outcome)
 
 
-step_serial = jit(_step_all)
-step_parallel = jit_parallel(_step_all)
+# One compilation, parallel, for W = 1 too. A serial compilation beside it (there was one, for the
+# single environments) made the parallel one's speed depend on which was compiled first: world_step
+# compiled, or loaded from numba's cache, before the parallel loop was built is called from it as
+# an external function (each call increfs and decrefs its ~50 arrays, from two threads), and the
+# vector step ran at ~0.55 M env-steps/s instead of ~1 M (docs/gymnasium.md, "Speed"). With one
+# compilation world_step is always built with the loop and inlined into it.
+step = jit_parallel(_step_all)

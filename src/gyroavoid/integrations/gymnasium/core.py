@@ -1,7 +1,7 @@
 """Task settings, the scene pool and the W packed worlds behind every environment of this package.
 
-The single environments are this machinery with W = 1 (serial compilation of the same kernel),
-the vector environments with W = ``num_envs`` (parallel compilation): one implementation.
+The single environments are this machinery with W = 1, the vector environments with
+W = ``num_envs``: one implementation and one compiled step (``_kernel.step``).
 
 Scenes come from :func:`gyroavoid.scenarios.generators.generate` (seeded). Generating one costs
 tens of milliseconds (rejection sampling with exact distances), far more than an episode step,
@@ -249,14 +249,14 @@ class Worlds:
     """W packed one-vehicle worlds, their episode bookkeeping, and the compiled step over them."""
 
     def __init__(self, task: TaskSettings, num_worlds: int, scene_pool: int | None, pool_seed: int,
-                 parallel: bool, safety: bool = False):
+                 safety: bool = False):
         checks.integer(num_worlds, "num_envs", minimum=1)
         self.task = task.validated()
         W = self.W = int(num_worlds)
         cap = int(task.scene_params.get("count", 8))
         self.Mo = Mo = max(cap, 1)
         self.pool = ScenePool(self.task, scene_pool, pool_seed, Mo)
-        self._kernel = K.step_parallel if parallel else K.step_serial
+        self._kernel = K.step
         self.safety = bool(safety)
         self.P = int(task.periods_per_step)
         U = MAX_ACTUATORS

@@ -122,7 +122,7 @@ class AvoidEnv(gymnasium.Env):
         if render_mode is not None:
             raise ValueError(f"render_mode: this environment does not render, got {render_mode!r}")
         self.task = task.with_overrides(**overrides)
-        self._worlds = Worlds(self.task, 1, scene_pool, pool_seed, parallel=False, safety=safety_layer)
+        self._worlds = Worlds(self.task, 1, scene_pool, pool_seed, safety=safety_layer)
         self.observation_space, self.action_space = _spaces(self.task)
         self._rngs: list[np.random.Generator | None] = [None]   # set by reset
 
@@ -175,7 +175,7 @@ class AvoidVectorEnv(VectorEnv):
         if render_mode is not None:
             raise ValueError(f"render_mode: this environment does not render, got {render_mode!r}")
         self.task = task.with_overrides(**overrides)
-        self._worlds = Worlds(self.task, num_envs, scene_pool, pool_seed, parallel=True, safety=safety_layer)
+        self._worlds = Worlds(self.task, num_envs, scene_pool, pool_seed, safety=safety_layer)
         self.num_envs = self._worlds.W
         self.single_observation_space, self.single_action_space = _spaces(self.task)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
