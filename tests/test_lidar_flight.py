@@ -145,6 +145,9 @@ position = [3.0, 0.1, 1.0]
     ('lidar = { dropout = "some" }', "vehicles[0].lidar.dropout", "number"),
     ('lidar = { min_range = 6.0 }', "vehicles[0].lidar.min_range", "[0, 5)"),
     ('lidar = { min_range = -0.2 }', "vehicles[0].lidar.min_range", ">= 0"),
+    ('lidar = { down_rays = -1 }', "vehicles[0].lidar.down_rays", "integer >= 0"),
+    ('lidar = { down_rays = 2.5 }', "vehicles[0].lidar.down_rays", "integer"),
+    ('lidar = { down_rays = 4, down_fov_deg = 180.0 }', "vehicles[0].lidar.down_fov_deg", "(0, 180)"),
 ])
 def test_bad_lidar_tables_are_one_line_errors_naming_the_field(tmp_path, capsys, table, field, problem):
     from gyroavoid.cli import main
@@ -366,3 +369,62 @@ def test_min_range_loses_the_returns_nearer_than_it():
     assert len(cam.scan(np.zeros(3), np.eye(3), _wall_at(0.35))) == 16 * 12
     lid = Lidar(**kw).scan(np.zeros(3), np.eye(3), _wall_at(0.25))
     assert 0 < len(lid) < 16 * 12 and np.linalg.norm(lid, axis=1).min() >= 0.3
+
+
+# --------------------------------------------------------------------------- downward sensor (blind cone)
+
+def test_the_downward_sensor_is_a_grid_about_body_minus_z_that_sees_beneath():
+    """down_rays = 3 over 90 deg: 9 more rays, the centre one straight down, the corners at 45 deg
+    per axis; a small box 0.5 m beneath the vehicle, inside the blind cone of a lidar with a
+    90-degree vertical field, is seen only with it (its top at 0.5 m)."""
+    from gyroavoid.geometry.shapes import Box
+    lid = Lidar(rays_h=90, rays_v=16, fov_v_deg=90.0, range=3.0)
+    both = Lidar(rays_h=90, rays_v=16, fov_v_deg=90.0, range=3.0, down_rays=3, down_fov_deg=90.0)
+    d = both.directions()
+    assert d.shape == (90 * 16 + 9, 3) and np.allclose(d[: 90 * 16], lid.directions())
+    down = d[90 * 16:]
+    assert np.allclose(np.linalg.norm(down, axis=1), 1.0) and np.allclose(down[4], [0.0, 0.0, -1.0])
+    assert np.allclose(np.abs(down[0, :2] / down[0, 2]), 1.0)          # a corner: tan 45 deg on both axes
+    assert both.sees(np.array([[0.0, 0.0, -1.0]])).all() and not lid.sees(np.array([[0.0, 0.0, -1.0]])).any()
+    box = [(Box((0.3, 0.3, 0.2)), np.array([0.0, 0.0, -0.6]), np.eye(3))]   # its top at z = -0.5
+    assert len(lid.scan(np.zeros(3), np.eye(3), box)) == 0
+    pts = both.scan(np.zeros(3), np.eye(3), box)
+    assert len(pts) >= 1 and np.allclose(pts[:, 2], -0.5)
+    # with a pinhole camera: the downward rays' range is along each ray, the camera's a depth
+    cam = Lidar(projection="pinhole", rays_h=8, rays_v=6, fov_h_deg=80.0, fov_v_deg=60.0, range=3.0,
+                down_rays=3, down_fov_deg=90.0)
+    pts = cam.scan(np.zeros(3), np.eye(3), box)
+    assert len(cam.directions()) == 8 * 6 + 9 and len(pts) >= 1 and np.allclose(pts[:, 2], -0.5)
+
+
+def test_a_downward_sensor_removes_the_lidar_campaigns_one_collision():
+    """The lidar-quadrotor campaign's one collision (mixed scene, seed 12: an obstacle beneath the
+    vehicle inside the blind cone of its 90-degree vertical field, measured -5.6 mm) does not
+    happen with an 8 x 8 downward sensor over 45 deg (measured 0.404 m clear, at the goal in
+    14.84 s against 14.05 s for the colliding run)."""
+    from gyroavoid.campaign.runner import run_scenario
+    from gyroavoid.campaign.spec import load_campaign
+    run = next(r for r in load_campaign("lidar-quadrotor").runs
+               if r.kind == "mixed" and r.seed == 12 and r.vehicle.get("lidar"))
+    _, sc = run_scenario(run)
+    lid = sc.vehicles[0].lidar
+    blind = simulate(_with_lidar(sc, lid)).metrics["vehicles"][0]
+    assert blind["collided"]
+    m = simulate(_with_lidar(sc, dataclasses.replace(lid, down_rays=8, down_fov_deg=45.0))).metrics["vehicles"][0]
+    assert not m["collided"] and m["min_clearance_m"] > 0.3 and m["time_to_goal_s"] is not None
+
+
+def test_the_downward_sensor_campaign_file_is_lidar_quadrotor_with_the_sensor():
+    """examples/campaigns/lidar-down-quadrotor.toml (its report is quoted in docs/meshes.md): the
+    lidar runs of the built-in lidar-quadrotor, scene for scene, with an 8 x 8 downward sensor."""
+    from pathlib import Path
+
+    from gyroavoid.campaign.spec import load_campaign
+    down = load_campaign(Path(__file__).resolve().parents[1] / "examples" / "campaigns" / "lidar-down-quadrotor.toml")
+    base = [r for r in load_campaign("lidar-quadrotor").runs if r.vehicle.get("lidar")]
+    assert len(down.runs) == len(base) == 180
+    key = lambda r: (r.kind, r.seed, json.dumps(dict(r.scene_params), sort_keys=True))   # noqa: E731
+    assert sorted(map(key, down.runs)) == sorted(map(key, base))
+    for r in down.runs:
+        assert r.vehicle["lidar"] == {**{k: v for k, v in base[0].vehicle["lidar"].items() if k != "enabled"},
+                                      "down_rays": 8, "down_fov_deg": 45.0}

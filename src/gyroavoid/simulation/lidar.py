@@ -16,6 +16,12 @@ which grows with the square of the depth (``noise_std`` is then its value at 1 m
 the probability that a ray returns nothing (independent per ray and scan, seeded): the holes a depth
 camera leaves on dark, shiny or grazed surfaces, a lidar's lost returns. The noise is drawn before
 the dropouts from the same stream, so a pattern without dropouts scans exactly as before they existed.
+``down_rays`` = n adds a downward range sensor fixed to the body: n × n rays through an even grid
+over a square field ``down_fov_deg`` wide about body −z (a multizone time-of-flight sensor, e.g.
+8 × 8 zones over 45°), their range along each ray, with the pattern's ``range``, noise, dropouts and
+``min_range``. It covers the blind cone a lidar with a limited vertical field leaves beneath the
+vehicle; its points join the scan's (and the grouping's, whose default spacing stays the main
+pattern's).
 ``min_range`` m: returns nearer than it are lost (a depth camera's minimum depth, ~0.1–0.3 m; a
 pinhole's is a depth too). An obstacle inside it is unseen: the vehicle flies on what it
 remembers (``memory_s``) or on nothing, so keep the detection range's reaction distance above it.
@@ -206,7 +212,8 @@ class Lidar:
     ``noise_model``: ``"constant"`` (σ = ``noise_std`` m) or ``"quadratic"`` (σ = ``noise_std`` · z²,
     z the true range in m, a pinhole's depth; ``noise_std`` in m at 1 m); ``dropout``: the
     probability in [0, 1) that a ray returns nothing; ``min_range`` m: the nearest range (a
-    pinhole's depth) it reports, below ``range`` (module docstring).
+    pinhole's depth) it reports, below ``range``; ``down_rays`` (0: none) × ``down_rays`` rays of
+    a downward sensor over ``down_fov_deg`` (< 180) about body −z (module docstring).
     """
 
     rays_h: int = 90
@@ -227,6 +234,8 @@ class Lidar:
     noise_model: str = "constant"
     dropout: float = 0.0
     min_range: float = 0.0
+    down_rays: int = 0
+    down_fov_deg: float = 45.0
     _rng: np.random.Generator = field(init=False, repr=False, compare=False)   # the noise stream (from seed)
     _dirs: np.ndarray = field(init=False, repr=False, compare=False)           # directions(), read-only
     _frame: np.ndarray = field(init=False, repr=False, compare=False)          # the pattern's frame in the body
@@ -262,15 +271,28 @@ class Lidar:
         for name in ("link", "softness"):
             if getattr(self, name) is not None:
                 checks.positive(getattr(self, name), name)
+        checks.integer(self.down_rays, "down_rays", minimum=0)
+        checks.in_interval(checks.positive(self.down_fov_deg, "down_fov_deg"), "down_fov_deg", 0.0, 180.0,
+                           closed="()")
         a = np.asarray(self.axis, float)
         if a.shape != (3,) or not np.all(np.isfinite(a)) or np.linalg.norm(a[:2]) < 1e-9:
             raise ValueError(f"axis: must be 3 finite numbers, not vertical, got {self.axis!r}")
         object.__setattr__(self, "_rng", np.random.default_rng(self.seed))
         frame = self._frame_matrix()
         object.__setattr__(self, "_frame", frame)
-        object.__setattr__(self, "_dirs", self._pattern(frame))
+        main = self._pattern(frame)
         # a pinhole's range is a depth: each ray's cosine to the optical axis, once per pattern
-        object.__setattr__(self, "_depth_cos", self._dirs @ frame[:, 0] if self.projection == "pinhole" else None)
+        # (the downward sensor's rays: 1, their range is along the ray)
+        cos = main @ frame[:, 0] if self.projection == "pinhole" else None
+        if self.down_rays:
+            t = math.tan(0.5 * math.radians(self.down_fov_deg))
+            down = _grid_directions(self.down_rays, self.down_rays, t, t, _DOWN_FRAME)
+            main = np.concatenate([main, down])
+            main.flags.writeable = False
+            if cos is not None:
+                cos = np.concatenate([cos, np.ones(len(down))])
+        object.__setattr__(self, "_dirs", main)
+        object.__setattr__(self, "_depth_cos", cos)
 
     @property
     def resolution_rad(self) -> float:
@@ -303,7 +325,8 @@ class Lidar:
         return float(self.range) * math.sqrt(1.0 + th * th + tv * tv)
 
     def directions(self) -> np.ndarray:
-        """Unit ray directions (rays_h rays_v, 3), body frame (a read-only array)."""
+        """Unit ray directions (rays_h rays_v + down_rays², 3), body frame (a read-only array):
+        the main pattern's, then the downward sensor's."""
         return self._dirs
 
     def _frame_matrix(self) -> np.ndarray:
@@ -318,16 +341,7 @@ class Lidar:
 
     def _pattern(self, frame: np.ndarray) -> np.ndarray:
         if self.projection == "pinhole":
-            # pixel centres on the image plane x = 1 of the pattern frame, y to the left, z up
-            th, tv = self._half_tangents()
-            ys = np.linspace(-th, th, self.rays_h) if self.rays_h > 1 else np.zeros(1)
-            zs = np.linspace(-tv, tv, self.rays_v) if self.rays_v > 1 else np.zeros(1)
-            Y, Z = np.meshgrid(ys, zs, indexing="ij")
-            local = np.stack([np.ones_like(Y), Y, Z], axis=-1).reshape(-1, 3)
-            local /= np.linalg.norm(local, axis=1)[:, None]
-            out = local @ frame.T
-            out.flags.writeable = False
-            return out
+            return _grid_directions(self.rays_h, self.rays_v, *self._half_tangents(), frame)
         fh, fv = math.radians(self.fov_h_deg), math.radians(self.fov_v_deg)
         if self.fov_h_deg >= 360.0:
             az = np.arange(self.rays_h) * (fh / self.rays_h) - math.pi
@@ -341,18 +355,21 @@ class Lidar:
         return out
 
     def sees(self, direction_body) -> np.ndarray:
-        """(K,) bool: which unit directions (K, 3), body frame, lie inside the field of view."""
-        local = np.asarray(direction_body, float).reshape(-1, 3) @ self._frame   # body → pattern frame
-        if self.projection == "pinhole":   # inside the frustum: in front, within both half-angles
-            x = local[:, 0]
-            th, tv = self._half_tangents()
-            tol = 1e-12 * np.abs(x)
-            return (x > 0.0) & (np.abs(local[:, 1]) <= th * x + tol) & (np.abs(local[:, 2]) <= tv * x + tol)
-        az = np.arctan2(local[:, 1], local[:, 0])
-        el = np.arcsin(np.clip(local[:, 2], -1.0, 1.0))
-        ok = np.abs(el) <= 0.5 * math.radians(self.fov_v_deg) + 1e-12
-        if self.fov_h_deg < 360.0:
-            ok &= np.abs(az) <= 0.5 * math.radians(self.fov_h_deg) + 1e-12
+        """(K,) bool: which unit directions (K, 3), body frame, lie inside the field of view
+        (the main pattern's, or the downward sensor's)."""
+        d = np.asarray(direction_body, float).reshape(-1, 3)
+        local = d @ self._frame   # body → pattern frame
+        if self.projection == "pinhole":
+            ok = _in_frustum(local, *self._half_tangents())
+        else:
+            az = np.arctan2(local[:, 1], local[:, 0])
+            el = np.arcsin(np.clip(local[:, 2], -1.0, 1.0))
+            ok = np.abs(el) <= 0.5 * math.radians(self.fov_v_deg) + 1e-12
+            if self.fov_h_deg < 360.0:
+                ok &= np.abs(az) <= 0.5 * math.radians(self.fov_h_deg) + 1e-12
+        if self.down_rays:
+            t = math.tan(0.5 * math.radians(self.down_fov_deg))
+            ok |= _in_frustum(d @ _DOWN_FRAME, t, t)
         return ok
 
     def scan(self, position, rotation, obstacles, frame: str = "body",
@@ -380,6 +397,32 @@ class Lidar:
             keep &= rng.random(t.shape) >= self.dropout
         pts = body[keep] * t[keep, None]
         return pts if frame == "body" else pts @ R.T + x
+
+
+#: the downward sensor's frame in the body: optical axis body −z, its image y along body y
+_DOWN_FRAME = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
+
+
+def _grid_directions(n_h: int, n_v: int, th: float, tv: float, frame: np.ndarray) -> np.ndarray:
+    """Unit rays (n_h n_v, 3), body frame, through the pixel centres of an image plane x = 1 of
+    ``frame`` (pattern → body, (3, 3)): n_h columns evenly from −th to th along its y, n_v rows
+    from −tv to tv along its z (one column or row: the centre). Read-only."""
+    ys = np.linspace(-th, th, n_h) if n_h > 1 else np.zeros(1)
+    zs = np.linspace(-tv, tv, n_v) if n_v > 1 else np.zeros(1)
+    Y, Z = np.meshgrid(ys, zs, indexing="ij")
+    local = np.stack([np.ones_like(Y), Y, Z], axis=-1).reshape(-1, 3)
+    local /= np.linalg.norm(local, axis=1)[:, None]
+    out = local @ frame.T
+    out.flags.writeable = False
+    return out
+
+
+def _in_frustum(local: np.ndarray, th: float, tv: float) -> np.ndarray:
+    """(K,) bool: directions (K, 3) in a grid's frame in front of its plane and within both
+    half-angles (tangents th, tv)."""
+    x = local[:, 0]
+    tol = 1e-12 * np.abs(x)
+    return (x > 0.0) & (np.abs(local[:, 1]) <= th * x + tol) & (np.abs(local[:, 2]) <= tv * x + tol)
 
 
 def _blend(t_rel, base_old, n_old, x_old, base_new, n_new, x_new, x, out_d, out_n, out_m, far, match_dot=MATCH_DOT):
