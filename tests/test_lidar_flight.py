@@ -428,3 +428,59 @@ def test_the_downward_sensor_campaign_file_is_lidar_quadrotor_with_the_sensor():
     for r in down.runs:
         assert r.vehicle["lidar"] == {**{k: v for k, v in base[0].vehicle["lidar"].items() if k != "enabled"},
                                       "down_rays": 8, "down_fov_deg": 45.0}
+
+
+# --------------------------------------------------------------------------- fleets with lidars
+
+FLEET_LIDAR = """
+name = "fleet-lidar"
+duration = 40.0
+dt = 0.004
+record_every = 5
+[environment]
+gravity = [0.0, 0.0, -9.81]
+[fleet]
+count = 4
+model = "quadrotor"
+name = "q"
+start = { kind = "grid", center = [0.0, 0.0, 1.5], spacing = 4.0, dims = [2, 2, 1], attitude = "identity" }
+formation = "antipodal"
+tolerance = 0.05
+LIDAR
+[[obstacles]]
+type = "sphere"
+radius = 0.5
+position = [0.0, 0.0, 1.5]
+"""
+
+
+def test_a_fleet_flies_on_its_lidars():
+    """[fleet] lidar = {...}: every vehicle of the fleet scans for itself (its own noise stream)
+    and knows the other vehicles by their positions, as a fleet does without lidars. Four
+    quadrotors swap corners diagonally through a ball at the centre: no collision, all at their
+    goals (measured 11.9-14.5 s and 0.227 m clear on the lidars; 12.7 s each and 0.364 m with
+    perfect knowledge, where the four paths stay symmetric)."""
+    from gyroavoid.scenarios import loads_scenario
+    table = 'lidar = { rays_h = 180, rays_v = 32, fov_v_deg = 90.0, range = 3.0, noise_std = 0.01, down_rays = 8 }'
+    sc = loads_scenario(FLEET_LIDAR.replace("LIDAR", table))
+    assert all(v.lidar is not None and v.lidar.down_rays == 8 for v in sc.vehicles) and len(sc.vehicles) == 4
+    res = simulate(sc)
+    f = res.metrics["fleet"]
+    assert f["collided_count"] == 0 and f["reached_count"] == 4 and f["min_clearance_m"] > 0.15
+    times = [v["time_to_goal_s"] for v in res.metrics["vehicles"]]
+    assert all("unseen_fraction" in v for v in res.metrics["vehicles"])
+    assert max(times) - min(times) > 0.1      # each vehicle's scans (and noise) are its own
+    perfect = simulate(loads_scenario(FLEET_LIDAR.replace("LIDAR", ""))).metrics
+    assert perfect["fleet"]["collided_count"] == 0 and perfect["fleet"]["reached_count"] == 4
+
+
+def test_a_fleet_takes_a_sensor_or_a_lidar_not_both(tmp_path, capsys):
+    from gyroavoid.cli import main
+    f = tmp_path / "bad.toml"
+    f.write_text(FLEET_LIDAR.replace("LIDAR", 'lidar = { range = 3.0 }\nsensor = { range = 2.0 }'))
+    assert main(["run", str(f), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "fleet.lidar" in err and "not both" in err
+    f.write_text(FLEET_LIDAR.replace("LIDAR", 'lidar = { dropout = 2.0 }'))
+    assert main(["run", str(f), "--out", str(tmp_path / "o")]) == 2
+    assert "fleet.lidar.dropout" in capsys.readouterr().err

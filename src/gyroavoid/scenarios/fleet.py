@@ -16,6 +16,8 @@
     params = { … }                     # fields of the model's parameters
     controller = { … }                 # ControllerConfig fields
     sensor = { … }                     # SensorConfig fields (optional, docs/control-bounds.md §7)
+    lidar = { … }                      # or Lidar fields: every vehicle flies on its own scans
+                                       # (docs/meshes.md; the other vehicles it knows by position)
     guarantee = { … }                  # a_max, d_safe, speed, solve_for, obstacle_radius (optional)
 
 Start distributions (``start.kind``): ``random_box`` (uniform in ``size`` around ``center``,

@@ -61,7 +61,7 @@ _GOAL_KEYS = ("position", "attitude", "tolerance")
 _OBSTACLE_KEYS = ("type", "position", "attitude", "appears_at", "name")
 _MESH_KEYS = ("file", "scale", "threshold", "max_pieces")   # type = "mesh" (docs/meshes.md)
 _FLEET_KEYS = ("count", "model", "name", "seed", "start", "formation", "assignment", "tolerance",
-               "controller", "params", "shape", "sensor", "guarantee")
+               "controller", "params", "shape", "sensor", "lidar", "guarantee")
 _GUARANTEE_KEYS = ("a_max", "d_safe", "speed", "solve_for", "obstacle_radius")
 _GUARANTEE_SOLVE_FOR = ("detection_range", "gain")
 _FLEET_START_KEYS = {"random_box": ("kind", "center", "size", "min_gap", "attitude"),
@@ -693,6 +693,11 @@ def _fleet(v: Any, obstacles, dt: float, path: str = "fleet") -> list:
     params, controller, shape, shape_tbl, sensor = _model_parts(tbl, model, path, dt)
     if shape is None:
         shape = params.default_shape()
+    lidar = None
+    if "lidar" in tbl:   # one pattern for every vehicle; its noise is one stream per vehicle (LidarFeed)
+        if sensor is not None:
+            raise ScenarioError("a vehicle has either a sensor or a lidar table, not both", _join(path, "lidar"))
+        lidar = _lidar(tbl["lidar"], path)
     tolerance = _positive(tbl["tolerance"], _join(path, "tolerance")) if "tolerance" in tbl else None
     start = _fleet_start(_require(tbl, "start", path, ", e.g. start = { kind = \"random_box\", size = [10, 10, 10] }"),
                          count, _join(path, "start"))
@@ -717,7 +722,8 @@ def _fleet(v: Any, obstacles, dt: float, path: str = "fleet") -> list:
             goal_kw = {"tolerance": tolerance} if tolerance is not None else {}
             goal = Goal(position=goals[g], attitude=goal_atts[g] if params.fully_actuated else None, **goal_kw)
             out.append(VehicleSpec(name=f"{prefix}{k:0{width}d}", params=params, goal=goal, position=starts[k],
-                                   attitude=atts[k], controller=controller, shape=shape, sensor=sensor))
+                                   attitude=atts[k], controller=controller, shape=shape, sensor=sensor,
+                                   lidar=lidar))
     return out
 
 
