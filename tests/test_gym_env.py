@@ -330,3 +330,22 @@ def test_uncompiled_env_equals_compiled(tmp_path, model):
                    env=dict(os.environ, NUMBA_DISABLE_JIT="1"), timeout=600)
     subprocess.run([sys.executable, "-c", _PLAIN, model, str(tmp_path / "jit.npy")], check=True, timeout=600)
     np.testing.assert_allclose(np.load(out), np.load(tmp_path / "jit.npy"), atol=1e-6, rtol=0)
+
+
+def test_single_env_info_is_the_vector_info_of_its_world():
+    """The single environment builds its info from scalars (envs._info_one, for speed): the same
+    keys, values and Python types as the vector infos of world 0 (envs._infos), over an episode."""
+    from gyroavoid.integrations.gymnasium.envs import _info_one, _infos
+    env = ga.GyroscopicSafetyLayer(ga.QuadrotorAvoidEnv(scene_pool=4))
+    env.reset(seed=3)
+    rng = np.random.default_rng(1)
+    for _ in range(60):
+        _, _, term, trunc, info = env.step(rng.uniform(-1, 1, 3))
+        w = env.unwrapped._worlds
+        ref = {k: v[0].item() for k, v in _infos(w).items()}
+        info = {k: v for k, v in info.items() if k != "safety_interventions"}   # the wrapper's own
+        assert info == ref and list(info) == list(ref)
+        assert {k: type(v) for k, v in info.items()} == {k: type(v) for k, v in ref.items()}
+        assert _info_one(w) == info
+        if term or trunc:
+            env.reset()

@@ -81,27 +81,43 @@ def _action(name: str, a, shape) -> np.ndarray:
     arr = np.asarray(a, dtype=np.float64)
     if arr.shape != shape:
         raise ValueError(f"{name}: must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ValueError(f"{name}: must be finite")
     return arr
 
 
+# the info fields, once for both kinds of environment: name → column of ``fout`` (floats), or
+# outcome bit; then scene_seed, safety_layer and safety_active (weight > 0), in this order
+_INFO_FLOATS = (("clearance", K.F_CLEARANCE), ("goal_distance", K.F_GOAL_DIST))
+_INFO_BITS = (("collision", K.OUT_COLLISION), ("success", K.OUT_SUCCESS), ("out_of_bounds", K.OUT_BOUNDS))
+_INFO_SAFETY = (("safety_weight", K.F_WEIGHT), ("safety_engagement", K.F_BRAKE), ("command_speed", K.F_SPEED_CMD))
+
+
 def _infos(worlds: Worlds) -> dict[str, np.ndarray]:
+    """The vector environment's infos: one array (W,) per field."""
     f = worlds.fout
     out = worlds.outcome
-    return {
-        "clearance": f[:, K.F_CLEARANCE].copy(),
-        "goal_distance": f[:, K.F_GOAL_DIST].copy(),
-        "collision": (out & K.OUT_COLLISION) != 0,
-        "success": (out & K.OUT_SUCCESS) != 0,
-        "out_of_bounds": (out & K.OUT_BOUNDS) != 0,
-        "scene_seed": worlds.scene_seed.copy(),
-        "safety_layer": np.full(worlds.W, worlds.safety),
-        "safety_active": f[:, K.F_WEIGHT] > 0.0,
-        "safety_weight": f[:, K.F_WEIGHT].copy(),
-        "safety_engagement": f[:, K.F_BRAKE].copy(),
-        "command_speed": f[:, K.F_SPEED_CMD].copy(),
-    }
+    info: dict[str, np.ndarray] = {k: f[:, c].copy() for k, c in _INFO_FLOATS}
+    info.update((k, (out & b) != 0) for k, b in _INFO_BITS)
+    info["scene_seed"] = worlds.scene_seed.copy()
+    info["safety_layer"] = np.full(worlds.W, worlds.safety)
+    info["safety_active"] = f[:, K.F_WEIGHT] > 0.0
+    info.update((k, f[:, c].copy()) for k, c in _INFO_SAFETY)
+    return info
+
+
+def _info_one(worlds: Worlds) -> dict[str, Any]:
+    """The single environment's info: :func:`_infos` of world 0 as Python scalars (built from
+    them directly: the arrays cost ~30 µs per step, the dominant share of a single step)."""
+    f = worlds.fout[0].tolist()
+    out = int(worlds.outcome[0])
+    info: dict[str, Any] = {k: f[c] for k, c in _INFO_FLOATS}
+    info.update((k, (out & b) != 0) for k, b in _INFO_BITS)
+    info["scene_seed"] = int(worlds.scene_seed[0])
+    info["safety_layer"] = bool(worlds.safety)
+    info["safety_active"] = f[K.F_WEIGHT] > 0.0
+    info.update((k, f[c]) for k, c in _INFO_SAFETY)
+    return info
 
 
 class AvoidEnv(gymnasium.Env):
@@ -135,7 +151,7 @@ class AvoidEnv(gymnasium.Env):
         self._worlds.set_safety(enabled)
 
     def _info(self) -> dict[str, Any]:
-        return {k: v[0].item() for k, v in _infos(self._worlds).items()}
+        return _info_one(self._worlds)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
