@@ -226,8 +226,6 @@ def _sphere_field_pair(kind, field_prm, field_pos, field_R, centre, r, a_sphere,
     s0 = centre[0] - r * g0   # nearest point on the sphere
     s1 = centre[1] - r * g1
     s2 = centre[2] - r * g2
-    # plain element stores: a helper writing into the arrays (inline="always"), tried, made the
-    # Gymnasium prange step 1.8x slower (python -m benchmarks.gym_env; the batch step unaffected)
     if a_sphere:   # the gradient points away from the field's shape: flip it to A → B
         normal[0], normal[1], normal[2] = -g0, -g1, -g2
         pa[0], pa[1], pa[2] = s0, s1, s2

@@ -465,7 +465,8 @@ def _guarantee(v: Any, vpath: str | None, controller, params, shape, dt: float):
 
 
 def _model_parts(tbl: Mapping, model: str, path: str, dt: float):
-    """(params, controller, shape or None, shape table or None, sensor or None) of a vehicle or fleet table.
+    """(params, controller, shape or None, shape table or None, sensor or None, lidar or None) of a
+    vehicle or fleet table (a sensor and a lidar together: an error).
 
     The ``guarantee`` table, if any, is applied to the controller here (it needs the
     scenario's controller period ``dt`` and the vehicle's shape).
@@ -491,13 +492,18 @@ def _model_parts(tbl: Mapping, model: str, path: str, dt: float):
         _check_keys(shape_tbl, ("type",) + shape_type(t).keys, sp, f" for a {t}")
         shape = _shape(shape_tbl, t, sp)
     sensor = _sensor(tbl["sensor"], path) if "sensor" in tbl else None
+    lidar = None
+    if "lidar" in tbl:
+        if sensor is not None:
+            raise ScenarioError("a vehicle has either a sensor or a lidar table, not both", _join(path, "lidar"))
+        lidar = _lidar(tbl["lidar"], path)
     if "guarantee" in tbl:
         controller = _guarantee(tbl["guarantee"], path, controller, params,
                                 shape if shape is not None else params.default_shape(), dt)
         if sensor is not None and sensor.range is not None and sensor.range < controller.detection_range:
             raise ScenarioError(f"{sensor.range!r} m is below the detection range the guarantee needs "
                                 f"({controller.detection_range:.4g} m)", _join(path, "sensor.range"))
-    return params, controller, shape, shape_tbl, sensor
+    return params, controller, shape, shape_tbl, sensor, lidar
 
 
 def _vehicle(v: Any, i: int, dt: float):
@@ -512,7 +518,7 @@ def _vehicle(v: Any, i: int, dt: float):
     model = _string(_require(tbl, "model", path, f"; one of {', '.join(sorted(MODELS))}"), mp)
     if model not in MODELS:
         raise ScenarioError(f"unknown model {model!r}; known models: {', '.join(sorted(MODELS))}", mp)
-    params, controller, shape, _, sensor = _model_parts(tbl, model, path, dt)
+    params, controller, shape, _, sensor, lidar = _model_parts(tbl, model, path, dt)
     goal = _goal(_require(tbl, "goal", path, "; every vehicle needs a goal, e.g. "
                                              "goal = { position = [0.0, 0.0, 0.0] }"), path)
     kwargs: dict[str, Any] = {}
@@ -523,13 +529,9 @@ def _vehicle(v: Any, i: int, dt: float):
         kwargs["attitude"] = _rotation(tbl["attitude"], _join(path, "attitude"))
     if "reference" in tbl:
         kwargs["reference"] = _reference(tbl["reference"], path)
-    if "lidar" in tbl:
-        if sensor is not None:
-            raise ScenarioError("a vehicle has either a sensor or a lidar table, not both", _join(path, "lidar"))
-        kwargs["lidar"] = _lidar(tbl["lidar"], path)
     with _reraise(path):
         return VehicleSpec(name=name, params=params, goal=goal, controller=controller, shape=shape, sensor=sensor,
-                           **kwargs)
+                           lidar=lidar, **kwargs)
 
 
 def _obstacle(v: Any, j: int, base_dir: Path | None = None) -> list:
@@ -690,14 +692,10 @@ def _fleet(v: Any, obstacles, dt: float, path: str = "fleet") -> list:
         raise ScenarioError(f"unknown model {model!r}; known models: {', '.join(sorted(MODELS))}", mp)
     prefix = _name(tbl["name"], _join(path, "name")) if "name" in tbl else "v"
     seed = _integer(tbl.get("seed", 0), _join(path, "seed"), minimum=0)
-    params, controller, shape, shape_tbl, sensor = _model_parts(tbl, model, path, dt)
+    # one lidar pattern for every vehicle; its noise is one stream per vehicle (LidarFeed)
+    params, controller, shape, shape_tbl, sensor, lidar = _model_parts(tbl, model, path, dt)
     if shape is None:
         shape = params.default_shape()
-    lidar = None
-    if "lidar" in tbl:   # one pattern for every vehicle; its noise is one stream per vehicle (LidarFeed)
-        if sensor is not None:
-            raise ScenarioError("a vehicle has either a sensor or a lidar table, not both", _join(path, "lidar"))
-        lidar = _lidar(tbl["lidar"], path)
     tolerance = _positive(tbl["tolerance"], _join(path, "tolerance")) if "tolerance" in tbl else None
     start = _fleet_start(_require(tbl, "start", path, ", e.g. start = { kind = \"random_box\", size = [10, 10, 10] }"),
                          count, _join(path, "start"))
