@@ -120,17 +120,17 @@ def test_exit_130_when_interrupted(tmp_path, capsys, monkeypatch):
 
 
 def test_campaign_interrupted_keeps_its_rows_and_exits_130(tmp_path, capsys, monkeypatch):
-    import gyroavoid.campaign.executors as executors
-    real = executors.execute_run
+    import gyroavoid.campaign.runner as runner
+    real = runner.execute_run
     calls = []
 
-    def interrupted_after_one(run):
+    def interrupted_after_one(run, placements=None):
         if calls:
             raise KeyboardInterrupt
         calls.append(run)
-        return real(run)
+        return real(run, placements)
 
-    monkeypatch.setattr(executors, "execute_run", interrupted_after_one)
+    monkeypatch.setattr(runner, "execute_run", interrupted_after_one)
     db = tmp_path / "c.sqlite"
     assert main(["campaign", str(write(tmp_path, CAMPAIGN, "c.toml")), "--db", str(db), "--no-progress"]) == 130
     assert "interrupted; the rows written so far are in" in capsys.readouterr().err

@@ -10,7 +10,10 @@ Executors (the database is always written by this process, the client):
   workers need the same gyroavoid installed (checked on every row: a version mismatch stops
   the campaign before its rows are written).
 
-At most a few runs per worker are in flight, so an interrupted campaign loses only those.
+Runs of one scene (a campaign's methods, a grid of controller values, on one seed: consecutive
+in ``CampaignSpec.runs``) travel together, at most ``GROUP_MAX`` of them, and the worker
+generates their scene's obstacles once (runner.execute_runs; the rows are those of one run at a
+time). At most a few groups per worker are in flight, so an interrupted campaign loses only those.
 The progress bar (tqdm, on stderr) shows done/total (including rows already present), rate
 and ETA.
 """
@@ -23,11 +26,14 @@ from collections import Counter
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 
-from .runner import STATUSES, execute_run
+from .runner import STATUSES, execute_runs, iter_runs, scene_group_key
 from .spec import CampaignSpec, RunSpec, gyroavoid_version
 from .storage import claim_run, existing_hashes, insert_row, new_owner, open_db, register_campaign, release_claims
 
-__all__ = ["CampaignSummary", "run_campaign", "iter_local", "iter_pool", "iter_dask"]
+__all__ = ["CampaignSummary", "run_campaign", "iter_local", "iter_pool", "iter_dask", "GROUP_MAX"]
+
+#: most runs sent to a worker as one task (runs of one scene, see the module docstring)
+GROUP_MAX = 12
 
 
 @dataclass
@@ -45,37 +51,52 @@ class CampaignSummary:
         return self.completed / self.wall_time_s if self.wall_time_s > 0 else float("nan")
 
 
-def iter_local(runs: list[RunSpec]) -> Iterator[dict]:
+def _groups(runs: Iterable[RunSpec]) -> Iterator[list[RunSpec]]:
+    """Consecutive runs of one scene (runner.scene_group_key), at most GROUP_MAX together."""
+    group: list[RunSpec] = []
+    key = None
     for r in runs:
-        yield execute_run(r)
+        k = scene_group_key(r)
+        if group and (k != key or len(group) >= GROUP_MAX):
+            yield group
+            group = []
+        group.append(r)
+        key = k
+    if group:
+        yield group
 
 
-def iter_pool(runs: list[RunSpec], workers: int) -> Iterator[dict]:
+def iter_local(runs: Iterable[RunSpec]) -> Iterator[dict]:
+    """Each row as soon as its run completes (runs of one scene share its placements)."""
+    return iter_runs(runs)
+
+
+def iter_pool(runs: Iterable[RunSpec], workers: int) -> Iterator[dict]:
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     ctx = multiprocessing.get_context("spawn")
     ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
     try:
-        it = iter(runs)
+        it = _groups(runs)
         pending = set()
         window = 2 * workers
-        for r in it:
-            pending.add(ex.submit(execute_run, r))
+        for g in it:
+            pending.add(ex.submit(execute_runs, g))
             if len(pending) >= window:
                 break
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for f in done:
-                yield f.result()
+                yield from f.result()
                 nxt = next(it, None)
                 if nxt is not None:
-                    pending.add(ex.submit(execute_run, nxt))
+                    pending.add(ex.submit(execute_runs, nxt))
     finally:
         ex.shutdown(wait=False, cancel_futures=True)
 
 
-def iter_dask(runs: list[RunSpec], scheduler: str) -> Iterator[dict]:
+def iter_dask(runs: Iterable[RunSpec], scheduler: str) -> Iterator[dict]:
     try:
         from distributed import Client, as_completed
     except ImportError as err:  # pragma: no cover - the campaign extra is not installed
@@ -84,16 +105,16 @@ def iter_dask(runs: list[RunSpec], scheduler: str) -> Iterator[dict]:
     try:
         nthreads = max(1, sum(client.nthreads().values()))
         window = 4 * nthreads
-        it = iter(runs)
-        futures = [client.submit(execute_run, r, pure=False) for r in _take(it, window)]
+        it = _groups(runs)
+        futures = [client.submit(execute_runs, g, pure=False) for g in _take(it, window)]
         ac = as_completed(futures)
         for fut in ac:
-            row = fut.result()
+            rows = fut.result()
             fut.release()
-            yield row
+            yield from rows
             nxt = next(it, None)
             if nxt is not None:
-                ac.add(client.submit(execute_run, nxt, pure=False))
+                ac.add(client.submit(execute_runs, nxt, pure=False))
     finally:
         client.close()
 

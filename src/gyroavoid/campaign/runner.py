@@ -20,12 +20,14 @@ import dataclasses
 import json
 import time
 import traceback
+from collections.abc import Iterable, Iterator
 
 import numpy as np
 
 from .spec import RunSpec, gyroavoid_version
 
-__all__ = ["STATUSES", "execute_run", "classify", "METRIC_COLUMNS", "run_scenario", "run_from_row"]
+__all__ = ["STATUSES", "execute_run", "execute_runs", "iter_runs", "scene_group_key", "classify", "METRIC_COLUMNS",
+           "run_scenario", "run_from_row"]
 
 STATUSES = ("success", "collision", "stuck", "timeout", "error")
 
@@ -52,13 +54,14 @@ def classify(metrics: dict, end_speed_max: float, stuck_speed: float) -> str:
     return "timeout"
 
 
-def run_scenario(run: RunSpec):
+def run_scenario(run: RunSpec, placements=None):
     """(the generated scene, the Scenario as simulated) of ``run``: what :func:`execute_run`
     simulates, so a row of the database can be simulated again exactly (``gyroavoid report
-    DB --rerun HASH``)."""
+    DB --rerun HASH``). ``placements``: a :class:`gyroavoid.scenarios.generators.Placements`
+    shared by the runs of one scene (the same scene, built faster)."""
     from ..scenarios.generators import generate
 
-    scene = generate(run.kind, run.seed, run.model, **run.generator_kwargs())
+    scene = generate(run.kind, run.seed, run.model, placements=placements, **run.generator_kwargs())
     sc = scene.scenario
     every = max(1, int(round(1.0 / (_RECORD_HZ * sc.dt))))
     return scene, dataclasses.replace(sc, record_every=every)
@@ -73,8 +76,9 @@ def run_from_row(row: dict) -> RunSpec:
                    axes=json.loads(row.get("axes") or "{}"))
 
 
-def execute_run(run: RunSpec) -> dict:
-    """Simulate ``run`` and return its database row (see storage.COLUMNS)."""
+def execute_run(run: RunSpec, placements=None) -> dict:
+    """Simulate ``run`` and return its database row (see storage.COLUMNS); ``placements`` as
+    :func:`run_scenario`'s."""
     t0 = time.perf_counter()
     row = {"hash": run.hash, "campaign": run.campaign, "version": gyroavoid_version(), "model": run.model,
            "method": run.method, "scene_kind": run.kind, "seed": run.seed,
@@ -86,7 +90,7 @@ def execute_run(run: RunSpec) -> dict:
     try:
         from ..simulation import simulate
 
-        scene, sc = run_scenario(run)
+        scene, sc = run_scenario(run, placements)
         result = simulate(sc)
         m = result.metrics["vehicles"][0]
         v0 = sc.vehicles[0]
@@ -114,6 +118,34 @@ def execute_run(run: RunSpec) -> dict:
     row.pop("traceback", None)
     row["wall_time_s"] = time.perf_counter() - t0
     return row
+
+
+def scene_group_key(run: RunSpec) -> tuple:
+    """What makes two runs fly the same generated scene up to the controller: runs with equal
+    keys (a campaign's methods, or a grid of controller values, on one seed) are executed
+    together by :func:`execute_runs`, which generates their scene's obstacles once."""
+    return (run.model, run.kind, run.seed, json.dumps(dict(run.scene_params), sort_keys=True),
+            json.dumps({k: (dict(v) if v is not None else None) for k, v in run.vehicle.items()}, sort_keys=True))
+
+
+def execute_runs(runs: list[RunSpec]) -> list[dict]:
+    """The rows of ``runs`` (:func:`iter_runs`), as one task for a worker process."""
+    return list(iter_runs(runs))
+
+
+def iter_runs(runs: Iterable[RunSpec]) -> Iterator[dict]:
+    """The row of each run as it completes, each exactly :func:`execute_run`'s (wall times
+    apart): runs of the same scene (:func:`scene_group_key`) share its obstacle placements
+    (:class:`gyroavoid.scenarios.generators.Placements`), so it is placed once."""
+    from ..scenarios.generators import Placements
+
+    placements = Placements()
+    key = None
+    for r in runs:
+        k = scene_group_key(r)
+        if k != key:   # a new scene: forget the previous one's
+            placements, key = Placements(), k
+        yield execute_run(r, placements)
 
 
 def _plain(x):

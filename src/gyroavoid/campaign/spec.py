@@ -119,7 +119,9 @@ _EXPR_SCOPE = {"scene": (), "params": ("scene",), "controller": ("scene", "param
 _EXPR_FUNCS = {"min": min, "max": max, "sqrt": math.sqrt, "abs": abs}
 
 
+@functools.cache
 def gyroavoid_version() -> str:
+    """The installed distribution's version (read once per process: every row carries it)."""
     from importlib.metadata import PackageNotFoundError, version
     try:
         return version("gyroavoid")

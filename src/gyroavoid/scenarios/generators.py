@@ -44,6 +44,7 @@ takes ``solve_for = "speed"`` (the approach speed is capped at
 """
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, fields
@@ -59,7 +60,7 @@ from ..simulation.spec import Environment, Goal, ObstacleSpec, Reference, Scenar
 from ..vehicles import MODELS, QuadrotorParams, SatelliteParams
 from ..vehicles.model import SceneScale
 
-__all__ = ["MODEL_SETTINGS", "GENERATORS", "GeneratedScene", "generate", "generator_names",
+__all__ = ["MODEL_SETTINGS", "GENERATORS", "GeneratedScene", "Placements", "generate", "generator_names",
            "sphere_field", "cylinder_forest", "boxes", "mixed", "popup", "trap", "approach", "mesh_trap",
            "obstacle_volume_fraction"]
 
@@ -158,6 +159,7 @@ class _Builder:
     """Shared corridor, vehicle and placement logic of every generator."""
 
     def __init__(self, rng, model, kind, params, controller, vehicle=None, corridor=True):
+        self.memo = _active    # remembered placements of this scene (generate's placements), or None
         if model not in MODEL_SETTINGS:
             raise ValueError(f"model: must be one of {', '.join(MODEL_SETTINGS)}, got {model!r}")
         from .loader import _lidar, _params, _sensor
@@ -315,12 +317,32 @@ class _Builder:
 
     def place(self, make: Callable[..., tuple[Shape, np.ndarray, np.ndarray]], appears_at: float = 0.0,
               name: str = "") -> bool:
+        memo = self.memo
+        key = None
+        if memo is not None:
+            # everything the draws and the decisions below depend on, besides the scene's own
+            # inputs (in its key in Placements): the generator's state, what is placed, how far the start must be
+            st = self.rng.bit_generator.state
+            key = (repr(st), len(self.obstacles), appears_at, name,
+                   self.free_margin + (self.sensing_range if self.detect_in_time else 0.0), self.free_margin,
+                   self.separation, self.max_tries, self.start.tobytes(), self.goal.tobytes())
+            hit = memo.get(key)
+            if hit is not None:
+                obstacle, after = hit
+                self.rng.bit_generator.state = after
+                if obstacle is not None:
+                    self.obstacles.append(obstacle)
+                return obstacle is not None
+        placed = None
         for _ in range(self.max_tries):
             shape, pos, R = make()
             if self.fits(shape, Pose(pos, R)):
-                self.obstacles.append(ObstacleSpec(shape, pos, R, appears_at=appears_at, name=name))
-                return True
-        return False
+                placed = ObstacleSpec(shape, pos, R, appears_at=appears_at, name=name)
+                self.obstacles.append(placed)
+                break
+        if memo is not None:
+            memo[key] = (placed, self.rng.bit_generator.state)
+        return placed is not None
 
     def build(self, seed, requested: int | None = None) -> GeneratedScene:
         self.finish_params()
@@ -335,8 +357,19 @@ class _Builder:
                       environment=ms.environment(), description=f"generated {self.kind} scene ({self.model})",
                       stop_on_collision=self.stop_on_collision)
         vol = float(np.prod(self.hi - self.lo))
-        mc = np.random.default_rng(self.rng.integers(2**63))
-        frac = obstacle_volume_fraction(self.obstacles, self.lo, self.hi, mc)
+        memo = self.memo
+        # the same obstacle objects (from remembered placements) in the same box, the same draw
+        key = ("volume", repr(self.rng.bit_generator.state), tuple(id(o) for o in self.obstacles),
+               self.lo.tobytes(), self.hi.tobytes()) if memo is not None else None
+        hit = memo.get(key) if memo is not None else None
+        if hit is not None and all(a is b for a, b in zip(hit[0], self.obstacles)):
+            frac = hit[1]
+            self.rng.bit_generator.state = hit[2]
+        else:
+            mc = np.random.default_rng(self.rng.integers(2**63))
+            frac = obstacle_volume_fraction(self.obstacles, self.lo, self.hi, mc)
+            if memo is not None:   # the obstacles kept with it: their ids stay theirs
+                memo[key] = (tuple(self.obstacles), frac, self.rng.bit_generator.state)
         params = dict(self.used)
         params["placed"] = len(self.obstacles)
         if requested is not None:
@@ -719,17 +752,58 @@ def generator_names() -> list[str]:
     return list(GENERATORS)
 
 
+# Placements remembered across calls of generate() (its ``placements`` argument): per scene,
+# identified by every input of generate() but the controller, the obstacles place() chose and
+# the generator's state after. A run of the same scene with another controller then skips the
+# rejection sampling (most of a scene's generation time) and gets the same obstacles, because
+# the controller enters the placement only through the start's clearance, which is in the key.
+_active: dict | None = None      # the memo of the scene being generated, while generate() runs
+
+
+class Placements:
+    """What :func:`generate` remembers of the scenes it built with this object, so that scenes
+    differing only in their controller (a campaign's methods on one seed) are placed once.
+
+    Every scene is still exactly what :func:`generate` gives without it
+    (tests/test_campaign_groups.py); a scene whose seed is a Generator is not remembered.
+    Keep one for a handful of scenes: it holds every obstacle it has seen.
+    """
+
+    def __init__(self) -> None:
+        self.scenes: dict[str, dict] = {}
+
+
+def _scene_key(kind, seed, model, vehicle, params) -> str | None:
+    if seed is None:
+        return None
+    try:
+        return json.dumps([kind, seed, model, vehicle, params], sort_keys=True, default=_key_default)
+    except (TypeError, ValueError):   # an input that has no exact text: not remembered
+        return None
+
+
+def _key_default(x):
+    if isinstance(x, np.ndarray):
+        return {"array": x.tolist(), "dtype": str(x.dtype)}
+    if isinstance(x, (np.floating, np.integer, np.bool_)):
+        return x.item()
+    raise TypeError(type(x).__name__)
+
+
 def generate(kind: str, seed: int | np.random.Generator, model: str = "quadrotor",
              controller: Mapping[str, Any] | None = None, *, vehicle_params: Mapping[str, Any] | None = None,
              sensor: Mapping[str, Any] | None = None, guarantee: Mapping[str, Any] | None = None,
-             lidar: Mapping[str, Any] | None = None, **params) -> GeneratedScene:
+             lidar: Mapping[str, Any] | None = None, placements: Placements | None = None,
+             **params) -> GeneratedScene:
     """Build a scene of ``kind`` (a key of :data:`GENERATORS`) for ``model``.
 
     ``seed``: an int (→ ``numpy.random.default_rng(seed)``) or a Generator; ``controller``:
     ControllerConfig field overrides over the model's defaults (e.g. ``{"type": "apf"}``);
     ``params``: generator parameters (see each generator); ``vehicle_params``, ``sensor``,
     ``guarantee``, ``lidar``: the vehicle tables of a scenario file (module docstring; None: the
-    model's defaults, perfect sensing, no guarantee, no lidar). Raises ValueError naming the parameter (or the
+    model's defaults, perfect sensing, no guarantee, no lidar); ``placements``: a
+    :class:`Placements` shared by calls for the same scene with other controllers (the scene is
+    the same with or without it, only faster to build again). Raises ValueError naming the parameter (or the
     vehicle table's field, e.g. ``params.thrust_max``) on bad input.
     """
     if kind not in GENERATORS:
@@ -740,7 +814,14 @@ def generate(kind: str, seed: int | np.random.Generator, model: str = "quadrotor
         s = checks.integer(seed, "seed", minimum=0)
         rng = np.random.default_rng(s)
     vehicle = {"params": vehicle_params, "sensor": sensor, "guarantee": guarantee, "lidar": lidar, "seed": s}
-    return GENERATORS[kind](rng, model=model, controller=controller, seed=s, vehicle=vehicle, **params)
+    global _active
+    key = _scene_key(kind, s, model, vehicle, params) if placements is not None else None
+    outer = _active
+    _active = placements.scenes.setdefault(key, {}) if placements is not None and key is not None else None
+    try:
+        return GENERATORS[kind](rng, model=model, controller=controller, seed=s, vehicle=vehicle, **params)
+    finally:
+        _active = outer
 
 
 # --------------------------------------------------------------------------- density
