@@ -65,9 +65,9 @@ _MAX_BISECT = 200
 
 
 @jit
-def _solve_spd(G, rhs, q, out):
-    """Solve G[:q, :q] y = rhs[:q] (symmetric positive definite, tiny) by Cholesky; y → out."""
-    L = np.zeros((q, q))
+def _solve_spd(G, rhs, q, L, y, out):
+    """Solve G[:q, :q] y = rhs[:q] (symmetric positive definite, tiny) by Cholesky; y → out.
+    L (≥q, ≥q) and y (≥q,): scratch."""
     for i in range(q):
         for j in range(i + 1):
             s = G[i, j]
@@ -77,7 +77,6 @@ def _solve_spd(G, rhs, q, out):
                 L[i, i] = math.sqrt(max(s, 1e-300))
             else:
                 L[i, j] = s / L[j, j]
-    y = np.empty(q)
     for i in range(q):
         s = rhs[i]
         for k in range(i):
@@ -90,27 +89,48 @@ def _solve_spd(G, rhs, q, out):
         out[i] = s / L[i, i]
 
 
+# scratch of one active-set solve in n variables with m constraints (_qp_workspace)
 @jit
-def qp_project(A, b, m, x0, max_iter):
-    """argmin ½‖x − x0‖² s.t. A[:m] x ≤ b[:m], by the Goldfarb–Idnani dual active-set method.
+def _qp_workspace(n, m):
+    """(floats (5n + 1 + 2n² + 2m,), ints (n,)): the scratch of :func:`_qp_solve`, allocated
+    once per filter call and reused by every solve of the ball's bisection."""
+    return np.zeros(5 * n + 1 + 2 * n * n + 2 * m), np.zeros(n, np.int64)
 
-    A (≥m, n), b (≥m,), x0 (n,). Returns (x (n,), multipliers λ (m,) ≥ 0, status QP_*,
-    iterations). With status QP_INFEASIBLE or QP_MAX_ITER, x is the last iterate (it
-    satisfies the active constraints, not necessarily the others).
+
+@jit
+def _qp_solve(A, b, m, x0, div, max_iter, x, lam, ws, iws):
+    """argmin ½‖x − x0/div‖² s.t. A[:m] x ≤ b[:m], by the Goldfarb–Idnani dual active-set method,
+    into x (n,) and the multipliers into lam (≥m,); ws, iws from :func:`_qp_workspace`.
+    Returns (status QP_*, iterations). ``div`` scales the target without allocating it (the
+    ball's bisection solves for x0/(1 + μ)); the target is x0[c] / div exactly as written there.
     """
     n = x0.shape[0]
-    x = x0.copy()
-    lam = np.zeros(m)
+    for c in range(n):
+        x[c] = x0[c] / div
+    for i in range(m):
+        lam[i] = 0.0
     if m == 0:
-        return x, lam, QP_OK, 0
-    act = np.zeros(n, np.int64)       # active constraint indices (linearly independent, ≤ n)
-    u = np.zeros(n + 1)               # their multipliers (+ the one being added)
+        return QP_OK, 0
+    act = iws                         # active constraint indices (linearly independent, ≤ n)
+    u = ws[0:n + 1]                   # their multipliers (+ the one being added)
+    rhs = ws[n + 1:2 * n + 1]
+    r = ws[2 * n + 1:3 * n + 1]
+    z = ws[3 * n + 1:4 * n + 1]
+    y = ws[4 * n + 1:5 * n + 1]
+    G = ws[5 * n + 1:5 * n + 1 + n * n].reshape((n, n))
+    L = ws[5 * n + 1 + n * n:5 * n + 1 + 2 * n * n].reshape((n, n))
+    anorm = ws[5 * n + 1 + 2 * n * n:5 * n + 1 + 2 * n * n + m]
+    for i in range(n):
+        act[i] = 0
+        u[i] = 0.0
+        rhs[i] = 0.0
+        r[i] = 0.0
+        z[i] = 0.0
+        for j in range(n):
+            G[i, j] = 0.0
+            L[i, j] = 0.0
+    u[n] = 0.0
     q = 0
-    G = np.zeros((n, n))
-    rhs = np.zeros(n)
-    r = np.zeros(n)
-    z = np.zeros(n)
-    anorm = np.empty(m)
     for i in range(m):
         s = 0.0
         for c in range(n):
@@ -118,7 +138,7 @@ def qp_project(A, b, m, x0, max_iter):
         anorm[i] = math.sqrt(s)
     xscale = 0.0
     for c in range(n):
-        xscale = max(xscale, abs(x0[c]))
+        xscale = max(xscale, abs(x[c]))
     it = 0
     while True:
         # Step 1: the most violated constraint (scaled by its normal's length)
@@ -140,14 +160,14 @@ def qp_project(A, b, m, x0, max_iter):
         if p < 0:
             for j in range(q):
                 lam[act[j]] = u[j]
-            return x, lam, QP_OK, it
+            return QP_OK, it
         u[q] = 0.0
         while True:      # Step 2
             it += 1
             if it > max_iter:
                 for j in range(q):
                     lam[act[j]] = u[j]
-                return x, lam, QP_MAX_ITER, it
+                return QP_MAX_ITER, it
             # (a) r = (A_act A_actᵀ)⁻¹ A_act a_p ;  z = −(a_p − A_actᵀ r) (the part ⟂ the active normals)
             if q > 0:
                 for i in range(q):
@@ -160,7 +180,7 @@ def qp_project(A, b, m, x0, max_iter):
                         for c in range(n):
                             g += A[act[i], c] * A[act[j], c]
                         G[i, j] = g
-                _solve_spd(G, rhs, q, r)
+                _solve_spd(G, rhs, q, L, y, r)
             zz = 0.0
             for c in range(n):
                 s = A[p, c]
@@ -185,7 +205,7 @@ def qp_project(A, b, m, x0, max_iter):
             if t == math.inf:   # a_p in the span of the active normals, none to drop: infeasible
                 for j in range(q):
                     lam[act[j]] = u[j]
-                return x, lam, QP_INFEASIBLE, it
+                return QP_INFEASIBLE, it
             for j in range(q):
                 u[j] -= t * r[j]
             u[q] += t
@@ -205,55 +225,90 @@ def qp_project(A, b, m, x0, max_iter):
 
 
 @jit
+def qp_project(A, b, m, x0, max_iter):
+    """argmin ½‖x − x0‖² s.t. A[:m] x ≤ b[:m], by the Goldfarb–Idnani dual active-set method.
+
+    A (≥m, n), b (≥m,), x0 (n,). Returns (x (n,), multipliers λ (m,) ≥ 0, status QP_*,
+    iterations). With status QP_INFEASIBLE or QP_MAX_ITER, x is the last iterate (it
+    satisfies the active constraints, not necessarily the others).
+    """
+    n = x0.shape[0]
+    x = np.empty(n)
+    lam = np.zeros(m)
+    ws, iws = _qp_workspace(n, m)
+    st, it = _qp_solve(A, b, m, x0, 1.0, max_iter, x, lam, ws, iws)
+    return x, lam, st, it
+
+
+@jit
+def _norm(x):
+    s = 0.0
+    for c in range(x.shape[0]):
+        s += x[c] * x[c]
+    return math.sqrt(s)
+
+
+@jit
 def qp_project_ball(A, b, m, x0, f_max, max_iter):
     """argmin ½‖x − x0‖² s.t. A[:m] x ≤ b[:m] and ‖x‖ ≤ f_max (f_max ≤ 0: no ball).
 
     Returns (x, status QP_*, μ the ball's multiplier, iterations). Infeasible when the
-    polyhedron is empty or does not meet the ball.
+    polyhedron is empty or does not meet the ball. One workspace serves every solve.
     """
-    x, lam, st, it = qp_project(A, b, m, x0, max_iter)
+    n = x0.shape[0]
+    ws, iws = _qp_workspace(n, m)
+    lam = np.zeros(max(m, 1))
+    x = np.empty(n)
+    st, it = _qp_solve(A, b, m, x0, 1.0, max_iter, x, lam, ws, iws)
     if st != QP_OK or f_max <= 0.0:
         return x, st, 0.0, it
-    nx = math.sqrt(np.sum(x * x))
+    nx = _norm(x)
     if nx <= f_max * (1.0 + 1e-12):
         return x, QP_OK, 0.0, it
     # the ball is active: μ > 0 with ‖Π_P(x0/(1+μ))‖ = f_max
-    zero = np.zeros(x0.shape[0])
-    xinf, _, st, k = qp_project(A, b, m, zero, max_iter)
+    zero = np.zeros(n)
+    xinf = np.empty(n)
+    st, k = _qp_solve(A, b, m, zero, 1.0, max_iter, xinf, lam, ws, iws)
     it += k
     if st != QP_OK:
-        return x, st, 0.0, it
-    if math.sqrt(np.sum(xinf * xinf)) > f_max * (1.0 + 1e-9):
+        return xinf, st, 0.0, it
+    if _norm(xinf) > f_max * (1.0 + 1e-9):
         return xinf, QP_INFEASIBLE, math.inf, it
     lo = 0.0
     hi = 1.0
-    xhi = x
+    xhi = x                # the iterate at hi (the unconstrained-ball solution until bracketed)
+    xm = np.empty(n)
     bracketed = False
     for _ in range(80):   # bracket: ‖x(hi)‖ ≤ f_max
-        xhi, _, st, k = qp_project(A, b, m, x0 / (1.0 + hi), max_iter)
+        xhi = xm
+        st, k = _qp_solve(A, b, m, x0, 1.0 + hi, max_iter, xhi, lam, ws, iws)
         it += k
-        if math.sqrt(np.sum(xhi * xhi)) <= f_max:
+        if _norm(xhi) <= f_max:
             bracketed = True
             break
         lo = hi
         hi *= 4.0
     if not bracketed:     # ‖Π_P(0)‖ = f_max to rounding: μ = ∞
         return xinf, QP_OK, math.inf, it
+    xbest = x              # xhi's values move here, so xm is free for the bisection
+    for c in range(n):
+        xbest[c] = xhi[c]
     for _ in range(_MAX_BISECT):
         mid = 0.5 * (lo + hi)
         if mid <= lo or mid >= hi:
             break
-        xm, _, st, k = qp_project(A, b, m, x0 / (1.0 + mid), max_iter)
+        st, k = _qp_solve(A, b, m, x0, 1.0 + mid, max_iter, xm, lam, ws, iws)
         it += k
-        nm = math.sqrt(np.sum(xm * xm))
+        nm = _norm(xm)
         if nm <= f_max:
             hi = mid
-            xhi = xm
+            for c in range(n):
+                xbest[c] = xm[c]
             if f_max - nm <= 1e-13 * f_max:
                 break
         else:
             lo = mid
-    return xhi, QP_OK, hi, it
+    return xbest, QP_OK, hi, it
 
 
 @jit
@@ -297,7 +352,7 @@ def cbf_solve(A, b, m, f_nom, f_max):
             s = -b[i]
             for c in range(3):
                 s += A[i, c] * f[c]
-            if s > -_REL_TOL * (1.0 + abs(b[i]) + math.sqrt(np.sum(f * f))):
+            if s > -_REL_TOL * (1.0 + abs(b[i]) + _norm(f)):
                 n_act += 1
         return f, False, n_act
     # best effort: softened constraints in (f, s') with s = s'/√ρ, always feasible
@@ -314,7 +369,7 @@ def cbf_solve(A, b, m, f_nom, f_max):
     y, _, _, _ = qp_project(As, b, m, y0, 20 * (m + n) + 50)
     f = y[:3].copy()
     if f_max > 0.0:
-        nf = math.sqrt(np.sum(f * f))
+        nf = _norm(f)
         if nf > f_max:
             f *= f_max / nf
     return f, True, m
