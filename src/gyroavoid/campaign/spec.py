@@ -129,6 +129,15 @@ def gyroavoid_version() -> str:
         return "unknown"
 
 
+def _gains_of(cfg) -> dict:
+    """A controller's fields as a dict, without ``gains`` while it is None (a built-in method's):
+    the digest of the defaults stayed what it was before registered methods had gains."""
+    d = dataclasses.asdict(cfg)
+    if d.get("gains") is None:
+        d.pop("gains", None)
+    return d
+
+
 @functools.cache
 def defaults_digest(model: str) -> str:
     """16 hex digits of SHA-256 over the model's default controller for every profile (the
@@ -140,19 +149,17 @@ def defaults_digest(model: str) -> str:
     cls = MODELS.get(model)
     try:
         params = cls()   # type: ignore[misc]
-        data = {prof: dataclasses.asdict(params.default_controller(prof)) for prof in PROFILES}
+        data = {prof: _gains_of(params.default_controller(prof)) for prof in PROFILES}
     except Exception:   # noqa: BLE001 - a registered model without a default parameter set
         return ""
     return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
 def method_available(method: str) -> bool:
-    """Whether the simulation kernel runs ``method`` (a ControllerConfig.type): whether the
-    packing has a controller code for it (``gyroavoid.simulation.world.CONTROLLER_CODES``).
-    Every built-in type has one ("none", "gyroscopic", "apf", "cbf"); a type added to
-    ControllerConfig without kernel code is refused here rather than failing in the packing."""
-    from ..simulation.world import CONTROLLER_CODES
-    return method in CONTROLLER_CODES
+    """Whether ``method`` is an avoidance method (a ControllerConfig.type): a built-in one or one
+    registered in this process (:mod:`gyroavoid.control.methods`)."""
+    from ..control.methods import method_names
+    return method in method_names()
 
 
 @dataclass(frozen=True)
@@ -247,7 +254,9 @@ def _jsonable(v, path):
         return v
     if isinstance(v, list):
         return [_jsonable(x, f"{path}[{i}]") for i, x in enumerate(v)]
-    raise _err(f"must be a number, string, boolean or array, got {type(v).__name__}", path)
+    if isinstance(v, dict):   # a table (a registered method's gains)
+        return {str(k): _jsonable(x, f"{path}.{k}") for k, x in v.items()}
+    raise _err(f"must be a number, string, boolean, array or table, got {type(v).__name__}", path)
 
 
 def _axis(v, path, group=None):
@@ -514,7 +523,8 @@ def _vehicle_table(tbl, group: str, model: str, path: str) -> dict[str, tuple]:
 
 def _controller_tables(ctrl, methods, path: str):
     """(common axes, per-method axes) of a ``[controller]`` table."""
-    from ..control.config import CONTROLLER_TYPES, ControllerConfig
+    from ..control.config import ControllerConfig
+    from ..control.methods import method_names
 
     if not isinstance(ctrl, dict):
         raise _err("must be a table", path)
@@ -522,7 +532,7 @@ def _controller_tables(ctrl, methods, path: str):
     common: dict[str, tuple] = {}
     per_method: dict[str, dict[str, tuple]] = {m: {} for m in methods}
     for k, v in ctrl.items():
-        if k in CONTROLLER_TYPES:
+        if k in method_names():
             if not isinstance(v, dict):
                 raise _err("must be a table of controller overrides for this method", f"{path}.{k}")
             if k not in methods:
@@ -570,7 +580,6 @@ def campaign_from_dict(data: Mapping[str, Any], source: str | None = None) -> Ca
 
 
 def _campaign(data, source):
-    from ..control.config import CONTROLLER_TYPES
     from ..scenarios.generators import GENERATORS, MODEL_SETTINGS, generate
 
     _check_keys(data, _TOP_KEYS, None)
@@ -589,12 +598,10 @@ def _campaign(data, source):
     methods = data.get("methods")
     if not isinstance(methods, list) or not methods:
         raise _err("is required: a non-empty array of method names", "methods")
+    from ..control.methods import method_names
     for i, m in enumerate(methods):
-        if m not in CONTROLLER_TYPES:
-            raise _err(f"must be one of {', '.join(CONTROLLER_TYPES)}, got {m!r}", f"methods[{i}]")
         if not method_available(m):
-            raise _err(f"{m!r} has no controller code in the simulation kernel "
-                       "(gyroavoid.simulation.world.CONTROLLER_CODES)", f"methods[{i}]")
+            raise _err(f"must be one of {', '.join(method_names())}, got {m!r}", f"methods[{i}]")
     if len(set(methods)) != len(methods):
         raise _err("has a repeated method", "methods")
     seeds = _seeds(data.get("seeds", 1))

@@ -27,15 +27,20 @@ Profiles (``profile``):
 """
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
+from typing import Any
 
 from ..checks import ValidatedOnce, boolean, in_interval, is_number, non_negative, one_of, positive, sized
+from ..errors import ScenarioError
+from . import methods
 
 __all__ = ["CONTROLLER_TYPES", "ACTIVATIONS", "DESIRED_VELOCITY_RULES", "DERIVATIVES", "PROFILES", "DEFAULT_PROFILE",
            "CRUISE_DAMPING_RATIO", "ControllerConfig"]
 
-CONTROLLER_TYPES = ("none", "gyroscopic", "apf", "cbf")
+CONTROLLER_TYPES = tuple(m.name for m in methods.BUILTIN_METHODS)   # the built-in ones; more can be registered
 ACTIVATIONS = ("on-off", "smooth")
 DESIRED_VELOCITY_RULES = ("brake", "project")
 DERIVATIVES = ("finite-difference", "exact")
@@ -55,7 +60,7 @@ _BANDS = ("distance_band", "heading_band", "follow_band", "head_on_band", "relea
 class ControllerConfig(ValidatedOnce):
     """Gains and options of the avoidance controller (Algorithms 1 and 2)."""
 
-    type: str = "gyroscopic"                  # "gyroscopic", "apf", "cbf" (baselines, docs/baselines.md) or "none"
+    type: str = "gyroscopic"                  # "gyroscopic", "apf", "cbf" (baselines), "none", or a registered one (methods.py)
     k_x: float = 1.0                          # position gain, N/m (eq. 6)
     k_v: float = 1.0                          # velocity gain, N s/m (eq. 6)
     K_R: tuple[float, float, float] = (1.0, 1.0, 1.0)      # attitude gain, N m (eq. 14)
@@ -94,6 +99,31 @@ class ControllerConfig(ValidatedOnce):
     release_margin: float = 0.1               # safe: clearance margin (and band) of the release, in detection ranges (at most)
     motor_compensation: bool = True           # multirotor: lead the rotor commands by the motor lag τ_m (kernel.py)
     chain_coupling: float = 1.0               # k_c, kg/s²: Algorithm 2's V₂ weight 1/k_c on ‖η‖², ‖ζ‖² (1: the paper)
+    # A registered method's own gains (control/methods.py): an object of its gains dataclass, built
+    # from a table (``gains = { ... }``) when one is given; None for the built-in methods
+    gains: Any = None
+
+    def __post_init__(self):
+        m = _registered(self.type)
+        if m is None or m.gains is None:
+            return
+        g = self.gains
+        if g is None or isinstance(g, Mapping):
+            names = {f.name for f in dataclasses.fields(m.gains) if f.init}
+            for k in (g or {}):
+                if k not in names:
+                    raise ScenarioError(f"unknown field of the {m.name!r} method's gains; allowed: "
+                                        f"{', '.join(sorted(names)) or 'none'}", f"controller.gains.{k}")
+            try:
+                g = m.gains(**dict(g or {}))
+            except ScenarioError:
+                raise
+            except (TypeError, ValueError) as err:   # its own check: "field: problem"
+                field, _, problem = str(err).partition(": ")
+                if problem and field in names:
+                    raise ScenarioError(problem, f"controller.gains.{field}") from None
+                raise ScenarioError(str(err), "controller.gains") from None
+            object.__setattr__(self, "gains", g)
 
     @property
     def safe(self) -> bool:
@@ -124,7 +154,16 @@ class ControllerConfig(ValidatedOnce):
     def _check(self) -> None:
         """Every field (paths ``controller.FIELD``); :meth:`validated` runs this once per object
         and raises ScenarioError (a ValueError) on the first bad field."""
-        one_of(self.type, "controller.type", CONTROLLER_TYPES)
+        one_of(self.type, "controller.type", methods.method_names())
+        m = _registered(self.type)
+        if m is None and self.gains is not None:
+            raise ScenarioError(f"only a registered method has gains; {self.type!r} takes its own fields of the "
+                                "controller table", "controller.gains")
+        if m is not None and m.gains is None and self.gains is not None:
+            raise ScenarioError(f"the {m.name!r} method has no gains", "controller.gains")
+        if m is not None and m.gains is not None and not isinstance(self.gains, m.gains):
+            raise ScenarioError(f"must be a table of the {m.name!r} method's gains, got {type(self.gains).__name__}",
+                                "controller.gains")
         one_of(self.activation, "controller.activation", ACTIVATIONS)
         one_of(self.desired_velocity, "controller.desired_velocity", DESIRED_VELOCITY_RULES)
         one_of(self.profile, "controller.profile", PROFILES)
@@ -146,3 +185,12 @@ class ControllerConfig(ValidatedOnce):
         if self.type == "cbf" and self.cbf_margin >= self.detection_range:
             raise ValueError(f"controller.cbf_margin: must be below detection_range ({self.detection_range!r} m), "
                              f"got {self.cbf_margin!r}")
+
+
+def _registered(name: Any) -> methods.AvoidanceMethod | None:
+    """The registered (not built-in) method of that name, else None."""
+    try:
+        m = methods.method(name)
+    except (KeyError, TypeError):
+        return None
+    return None if m.builtin else m

@@ -46,7 +46,7 @@ from .broadphase import candidate_pairs
 from .latching import PHASE_FREE, PHASE_LATCHED, PHASE_LATCHING, latching_target, update_phase, waiting
 from .reference import _reference_state, desired_state
 from .sensing import MEM_D, MEM_N, MEM_VALID, SENSOR_LIDAR, SENSOR_MODEL, sense_obstacles
-from .world import CTRL_APF, CTRL_CBF, CTRL_NONE, MODEL_FULLY_ACTUATED, VV_ADJACENT, VV_ANALYTIC
+from .world import CTRL_APF, CTRL_CBF, CTRL_NONE, CTRL_REGISTERED, MODEL_FULLY_ACTUATED, VV_ADJACENT, VV_ANALYTIC
 
 __all__ = ["N_ACC", "A_MIN_CLEAR", "A_FIRST_COLL", "A_PATH", "A_EFFORT", "A_ACTIVE", "A_LAST_OUT",
            "A_SAT", "A_STEPS", "A_MIN_CLEAR_T", "A_TRACK_SQ", "A_TRACK_MAX", "A_PEAK_TORQUE", "A_PEAK_DU",
@@ -54,10 +54,12 @@ __all__ = ["N_ACC", "A_MIN_CLEAR", "A_FIRST_COLL", "A_PATH", "A_EFFORT", "A_ACTI
            "A_CAPTURE_T", "A_LATCH_T",
            "A_LATCH_SPEED", "A_MAX_PAIRS", "A_WRENCH_ERR", "A_FORCE_ERR", "A_TORQUE_ERR", "A_U_MAX", "A_U_MIN",
            "A_UNSEEN", "A_RANGE_ERR", "A_NET_IMPULSE", "A_ROTOR_ENERGY", "ST_DONE", "ST_COAL", "ST_GROW", "ST_STOPPED",
+           "ST_METHOD", "CS_METHOD",
            "new_accumulators", "prepare_pairs", "vehicle_control", "vehicle_control_fleet", "integrate_period", "advance_world"]
 
 WORK_SIZE = ALLOC_WORK_SIZE + 9   # per-call scratch of the controller: allocation workspace, R_d
 CS_CBF_INFEASIBLE = 16   # controller-memory slot: 1 when the last CBF programme was infeasible
+CS_METHOD = 50           # a registered method's force (3) N world frame and weight, written by the caller (ST_METHOD)
 
 # Per-vehicle accumulators (columns of ``acc``)
 A_MIN_CLEAR = 0    # smallest true clearance so far, every measured pair (latching contact included), m
@@ -99,6 +101,7 @@ ST_DONE = 0      # the requested evaluations ran (or the run is complete)
 ST_COAL = 1      # stopped before evaluation k: the coal pairs listed in coal_ob / coal_vv need measuring
 ST_GROW = 2      # stopped before evaluation k: more vehicle–vehicle pair capacity needed (counts[3])
 ST_STOPPED = 3   # stopped at a collision (stop_on_collision)
+ST_METHOD = 4    # stopped before evaluation k, its pairs measured: a registered method's force is needed (CS_METHOD)
 
 
 def new_accumulators(n: int) -> np.ndarray:
@@ -385,7 +388,8 @@ def motor_lead(n, tau_m, dt, speed_min, speed_max, u, cst):
 def _baseline_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, count, env_kind, gravity, orbit_rate, u,
                       f_body, tau_body, work):
     """The baselines behind the same interface: the avoidance term of eq. (6)/(19) is the
-    APF repulsion (control/apf.py) or the CBF correction (control/cbf.py) instead of Γẋ.
+    APF repulsion (control/apf.py), the CBF correction (control/cbf.py) or a registered
+    method's force (control/methods.py, read from ``cst[CS_METHOD:]``) instead of Γẋ.
     Condition (12) is the gyroscopic term's: the desired state is the plain one here.
     Same arguments and results as :func:`vehicle_control_fleet` for static obstacles (the
     baselines allocate, so they are not ``hot``)."""
@@ -398,6 +402,11 @@ def _baseline_control(rec, t, dt, x, v, R, w, cst, normals, dists, visible, coun
     if rec.controller == CTRL_APF:
         band = rec.apf_band if rec.activation != ACTIVATION_ON_OFF else 0.0
         f_avoid, weight = apf_force(normals, dists, visible, count, rec.apf_gain, rec.apf_range, band)
+    elif rec.controller == CTRL_REGISTERED:   # computed by the caller from the same pairs (control/methods.py)
+        f_avoid = np.empty(3)
+        for i in range(3):
+            f_avoid[i] = cst[CS_METHOD + i]
+        weight = cst[CS_METHOD + 3]
     else:
         f_nom = np.empty(3)
         for i in range(3):
@@ -576,9 +585,10 @@ def advance_world(veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, mar
 
     Evaluation ``total_steps`` is the final one: it measures, controls and records but does
     not integrate. ``pairs_ready``: the pairs of evaluation k0 were prepared by an earlier
-    call (status ST_COAL) and their coal entries measured since. Returns (k, status): the
+    call (status ST_COAL or ST_METHOD) and their coal entries measured since, and the
+    registered methods' forces written into ``cstate[:, CS_METHOD:]``. Returns (k, status): the
     next evaluation to run and ST_DONE, or the evaluation that could not start and
-    ST_COAL / ST_GROW, or the evaluation that collided and ST_STOPPED.
+    ST_COAL / ST_METHOD / ST_GROW, or the evaluation that collided and ST_STOPPED.
 
     ``verts`` (V, 3): the convex hulls' vertex table, m (``World.verts``; the hulls' ``prm``
     hold their first row and row count). ``u_prev`` (N, MAX_ACTUATORS): the previous period's commands (bounded allocation's warm
@@ -615,8 +625,10 @@ def advance_world(veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, mar
     sc_vis = np.zeros(cap, np.bool_)
     ready = pairs_ready
     any_latch = False
+    registered = False   # a vehicle runs a registered method: the caller computes its force each period
     for i in range(N):
         any_latch = any_latch or veh[i].latch == 1
+        registered = registered or veh[i].controller == CTRL_REGISTERED
     k = k0
     while k < k0 + n_eval:
         t = k * dt
@@ -640,6 +652,8 @@ def advance_world(veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, mar
                 return k, ST_GROW
             if counts[1] + counts[2] > 0:
                 return k, ST_COAL
+            if registered:
+                return k, ST_METHOD
         ready = False
         # latching phases: all from the same state, before anyone is controlled
         for i in range(N if any_latch else 0):
@@ -778,7 +792,7 @@ def advance_world(veh, obs, n_obs, verts, pos, vel, rot, omg, cstate, radii, mar
                 u_all[i, c] = u_prev[i, c]     # warm start of the bounded allocation
             f_b = fb[i]
             t_b = tb[i]
-            if rec.controller == CTRL_APF or rec.controller == CTRL_CBF:
+            if rec.controller == CTRL_APF or rec.controller == CTRL_CBF or rec.controller == CTRL_REGISTERED:
                 wgt, V, sat, thr, e_w, e_f, e_t = _baseline_control(
                     rec, t, dt, pos[i], vel[i], rot[i], omg[i], cstate[i], sc_n, sc_d, sc_vis, cnt,
                     env_kind, gravity, orbit_rate, u_all[i], f_b, t_b, work)

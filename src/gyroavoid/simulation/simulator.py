@@ -6,7 +6,9 @@ convex hulls such as the hexagonal mirror segments, cylinders, ellipsoids …;
 docs/distances.md), so a run with the built-in shapes is a single call. coal remains the
 fallback for a pair the kernel cannot measure (a shape that is not convex): the loop then
 stops before that period, coal measures exactly those pairs (:class:`_CoalPairs`), and the
-loop resumes.
+loop resumes. A registered avoidance method (control/methods.py) is called the same way: the
+loop stops before each period once its pairs are measured, :class:`_RegisteredMethods` computes
+the method's force from them, and the loop resumes with it.
 
 Vehicles are simulated in a canonical order (sorted by name) and reported in the order
 the scenario lists them, so the listing order cannot change any number of the result.
@@ -24,12 +26,12 @@ from ..control.moving import AXIS_RELATIVE
 from ..dynamics.actuators import MAX_ACTUATORS
 from ..geometry.shapes import Shape
 from .broadphase import BROAD_GRID
-from .kernel import ST_COAL, ST_DONE, ST_GROW, ST_STOPPED, advance_world, new_accumulators
+from .kernel import CS_METHOD, ST_COAL, ST_DONE, ST_GROW, ST_METHOD, ST_STOPPED, advance_world, new_accumulators
 from .lidar import LidarFeed
 from .metrics import fleet_metrics, vehicle_metrics
 from .result import SimulationResult
 from .spec import Scenario
-from .world import World, pack_world
+from .world import CTRL_REGISTERED, World, pack_world
 
 __all__ = ["simulate"]
 
@@ -165,6 +167,47 @@ class _CoalPairs:
         self.queries += n_ob + n_vv
 
 
+class _RegisteredMethods:
+    """The registered avoidance methods' forces, between two calls of the compiled loop.
+
+    For each vehicle whose ``controller.type`` is a registered method: its static obstacles
+    the loop measured for this period within the detection range (normals (K, 3) towards them,
+    signed distances (K,) m), the method's ``force`` called on them, and its force and weight
+    written into ``cstate[i, CS_METHOD:CS_METHOD + 4]``, where the loop reads them.
+    """
+
+    def __init__(self, scenario: Scenario, world: World):
+        from ..control.methods import method
+        self.world = world
+        self.rows = [(i, method(v.controller.type), v.controller) for i, v in enumerate(scenario.vehicles)
+                     if world.veh[i]["controller"] == CTRL_REGISTERED]
+        self.calls = 0
+
+    def update(self, t: float) -> None:
+        w = self.world
+        M = w.n_obs
+        for i, m, cfg in self.rows:
+            assert m.force is not None   # a registered method has one (register_method checks)
+            sl = slice(i * M, (i + 1) * M)
+            d = w.ob_dist[sl]
+            seen = (w.ob_meas[sl] != 0) & (d < cfg.detection_range)
+            out = m.force(cfg.gains, t, w.pos[i].copy(), w.vel[i].copy(), w.rot[i].copy(),
+                          w.ob_normal[sl][seen].copy(), d[seen].copy())
+            try:
+                f, weight = out
+                f = np.asarray(f, dtype=float).reshape(3)
+                weight = float(weight)
+            except (TypeError, ValueError):
+                raise ValueError(f"controller.type {m.name!r}: force must return (f, weight), f 3 numbers, "
+                                 f"got {out!r}") from None
+            if not (np.isfinite(f).all() and 0.0 <= weight <= 1.0):
+                raise ValueError(f"controller.type {m.name!r}: force returned f = {f.tolist()}, weight = {weight!r} "
+                                 f"at t = {t:g} s (f must be finite, weight in [0, 1])")
+            w.cstate[i, CS_METHOD:CS_METHOD + 3] = f
+            w.cstate[i, CS_METHOD + 3] = weight
+            self.calls += 1
+
+
 def _canonical(scenario: Scenario) -> tuple[Scenario, np.ndarray]:
     """The scenario with its vehicles sorted by name, and the permutation (sorted → listed)."""
     names = [v.name for v in scenario.vehicles]
@@ -242,6 +285,7 @@ def simulate(scenario: Scenario, *, broad_phase: int = BROAD_GRID, moving_axis: 
             r_phase, acc, u_prev, w.sense_mem)
 
     coal_pairs = _CoalPairs(w) if w.needs_coal else None
+    registered = _RegisteredMethods(scenario, w) if (w.veh["controller"] == CTRL_REGISTERED).any() else None
     # lidar vehicles: Python scans and groups their points before every period (one period a call)
     feed = LidarFeed(scenario, w) if any(v.lidar is not None for v in scenario.vehicles) else None
     stopped = False
@@ -256,6 +300,12 @@ def simulate(scenario: Scenario, *, broad_phase: int = BROAD_GRID, moving_axis: 
         if status == ST_COAL:
             assert coal_pairs is not None   # the kernel asks for coal only when the world needs it
             coal_pairs.update()
+            if registered is not None:
+                registered.update(k * float(scenario.dt))
+            ready = True
+        elif status == ST_METHOD:
+            assert registered is not None   # the kernel asks only when a vehicle runs a registered method
+            registered.update(k * float(scenario.dt))
             ready = True
         elif status == ST_GROW:
             w.grow(int(w.counts[3]))
@@ -301,6 +351,8 @@ def simulate(scenario: Scenario, *, broad_phase: int = BROAD_GRID, moving_axis: 
     }
     if diverged is not None:
         metrics["diverged"] = diverged
+    if registered is not None:
+        metrics["registered_method_calls"] = registered.calls   # the Python calls of its force, one per period
     if N > 1 or w.latching is not None:
         metrics["fleet"] = fleet_metrics(vm, w, latching=w.latching, kernel_calls=calls)
     sel = (slice(None, n), inv)

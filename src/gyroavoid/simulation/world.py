@@ -30,6 +30,7 @@ from ..control.moving import AXIS_RELATIVE
 from ..dynamics.actuators import MAX_ACTUATORS, allocation_pseudo_inverse
 from ..dynamics.bounded_allocation import force_priority_weights
 from ..dynamics.external import ENV_GRAVITY, ENV_NONE, ENV_ORBIT
+from ..errors import ScenarioError
 from ..geometry.gjk import is_compiled_pair
 from ..geometry.shapes import SHAPE_CONVEX, Shape
 from .broadphase import BROAD_GRID
@@ -42,6 +43,7 @@ if TYPE_CHECKING:   # world packs what spec describes; spec's Reference.evaluate
 
 __all__ = [
     "MODEL_FULLY_ACTUATED", "MODEL_UNDERACTUATED", "CTRL_NONE", "CTRL_GYROSCOPIC", "CTRL_APF", "CTRL_CBF",
+    "CTRL_REGISTERED", "controller_code",
     "CONTROLLER_CODES", "VEHICLE_DTYPE", "OBSTACLE_DTYPE", "World", "pack_world", "vertex_table", "CSTATE_SIZE",
     "sensor_rows",
 ]
@@ -52,13 +54,19 @@ CTRL_NONE = 0
 CTRL_GYROSCOPIC = 1
 CTRL_APF = 2       # baseline: artificial potential field (control/apf.py)
 CTRL_CBF = 3       # baseline: control barrier function safety filter (control/cbf.py)
-CSTATE_SIZE = 50   # per-vehicle controller memory (Algorithm 2: f_d, c, u, u̇, ...; 16: CBF infeasible flag;
+CTRL_REGISTERED = 4  # a registered method (control/methods.py): its force is computed in Python each period
+CSTATE_SIZE = 54   # per-vehicle controller memory (Algorithm 2: f_d, c, u, u̇, ...; 16: CBF infeasible flag;
                    # 17: thrust clamped to the envelope; 18–21 and 48–49: boundary following, control/boundary_follow.py;
                    # 22–33 the lag compensation's previous desired rotor speeds, 34 its flag;
-                   # 35–46 the simulated motors' rotor speeds, 47 their flag (kernel.CS_*))
-#: ControllerConfig.type → the record's ``controller`` code, one per method the kernel dispatches on
+                   # 35–46 the simulated motors' rotor speeds, 47 their flag; 50–53 a registered
+                   # method's force and weight (kernel.CS_*))
+#: the built-in ControllerConfig.type → the record's ``controller`` code (every registered method: CTRL_REGISTERED)
 CONTROLLER_CODES = {"none": CTRL_NONE, "gyroscopic": CTRL_GYROSCOPIC, "apf": CTRL_APF, "cbf": CTRL_CBF}
-_CTRL_CODES = CONTROLLER_CODES
+
+
+def controller_code(kind: str) -> int:
+    """The record's ``controller`` code of ``ControllerConfig.type``."""
+    return CONTROLLER_CODES.get(kind, CTRL_REGISTERED)
 VV_ANALYTIC = 1    # vv_flag bit: the kernel measures the pair (closed form or GJK/EPA), not coal
 VV_ADJACENT = 2    # vv_flag bit: the two vehicles' slots are adjacent (they may latch together)
 
@@ -197,8 +205,12 @@ class World:
         self.coal_vv = np.zeros(cap, np.int64)
 
 
-def _pack_vehicle(rec, spec, dt: float, index: int) -> None:
+def _pack_vehicle(rec, spec, dt: float, index: int, *, registered: bool = False) -> None:
     """Fill one VEHICLE_DTYPE record from a VehicleSpec.
+
+    ``registered``: the caller computes registered methods' forces (:func:`simulate` does;
+    the batch, the embeddable controller and the Gymnasium environments do not, and refuse a
+    registered ``controller.type`` here in one line).
 
     ``dt``: the controller period (s; the sensor's update interval is a whole number of
     them); ``index``: the vehicle's index in its scenario (it seeds the sensor noise, so it
@@ -243,7 +255,10 @@ def _pack_vehicle(rec, spec, dt: float, index: int) -> None:
             rec["env_lo"], rec["env_hi"] = p.thrust_envelope(c.torque_reserve)
         except ValueError as err:
             raise ValueError(f"vehicles[{index}] ({spec.name!r}): {err}") from None
-    rec["controller"] = _CTRL_CODES[c.type]
+    rec["controller"] = controller_code(c.type)
+    if rec["controller"] == CTRL_REGISTERED and not registered:
+        raise ScenarioError(f"the registered method {c.type!r} runs in simulate() only (its force is computed in "
+                            "Python between periods); here only the built-in methods run", "controller.type")
     rec["apf_gain"], rec["apf_range"], rec["apf_band"] = c.apf_gain, c.apf_range, c.apf_band
     rec["cbf_alpha0"], rec["cbf_alpha1"] = c.cbf_alpha0, c.cbf_alpha1
     rec["cbf_margin"], rec["cbf_force_limit"] = c.cbf_margin, c.cbf_force_limit
@@ -375,6 +390,21 @@ def sensor_rows(vehicles, n_obstacles: int) -> int:
     return max([n_obstacles] + [2 * int(lid.groups) for lid in lidars])
 
 
+def _check_registered(spec, index: int, n_vehicles: int) -> None:
+    """A registered method (control/methods.py) knows the true static obstacles only: refuse a
+    sensor, a lidar or other vehicles with it, in one line naming the field."""
+    kind = spec.controller.type
+    if controller_code(kind) != CTRL_REGISTERED:
+        return
+    for field in ("sensor", "lidar"):
+        if getattr(spec, field, None) is not None:
+            raise ScenarioError(f"the registered method {kind!r} sees the true static obstacles only: no {field}",
+                                f"vehicles[{index}].{field}")
+    if n_vehicles > 1:
+        raise ScenarioError(f"the registered method {kind!r} of vehicle {spec.name!r} flies alone: it knows no "
+                            f"other vehicles ({n_vehicles} in the scenario)", "controller.type")
+
+
 def pack_world(scenario: Scenario, broad: int = BROAD_GRID, axis: int = AXIS_RELATIVE) -> World:
     """Arrays for the kernels; validates allocation matrices (rank 6).
 
@@ -386,7 +416,8 @@ def pack_world(scenario: Scenario, broad: int = BROAD_GRID, axis: int = AXIS_REL
     latching = getattr(scenario, "latching", None)
     veh = np.zeros(N, VEHICLE_DTYPE)
     for i, spec in enumerate(vs):
-        _pack_vehicle(veh[i], spec, scenario.dt, i)
+        _check_registered(spec, i, N)
+        _pack_vehicle(veh[i], spec, scenario.dt, i, registered=True)
         _pack_latching(veh[i], latching)
     M = len(scenario.obstacles)
     obs = np.zeros(max(M, 1), OBSTACLE_DTYPE)
