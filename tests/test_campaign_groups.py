@@ -119,3 +119,26 @@ def test_rows_of_a_group_are_the_rows_of_its_runs_alone():
         for k in alone:
             if k != "wall_time_s":
                 assert row[k] == alone[k], (run.kind, run.seed, run.method, k)
+
+
+def test_the_memo_of_a_scene_is_the_generating_call_s_only():
+    """generate() hands its memo to the builder through a context variable, reset when it returns
+    or raises (threads generating at once, as Dask workers do, each see their own)."""
+    shared = Placements()
+    generate("sphere-field", 1, "quadrotor", placements=shared, count=4)
+    assert generators._active.get() is None
+    with pytest.raises(ValueError, match="count"):
+        generate("sphere-field", 1, "quadrotor", placements=shared, count=-1)
+    assert generators._active.get() is None
+    import concurrent.futures as cf
+
+    def build(radius):
+        own = Placements()
+        return [_text(generate("sphere-field", 2, "quadrotor", controller=c, placements=own, count=10,
+                               radius=radius)) for c in CONTROLLERS[:3]]
+
+    with cf.ThreadPoolExecutor(4) as ex:
+        got = list(ex.map(build, [[0.2, 0.3], [0.4, 0.6]] * 4))
+    for radius, texts in zip([[0.2, 0.3], [0.4, 0.6]] * 4, got):
+        assert texts == [_text(generate("sphere-field", 2, "quadrotor", controller=c, count=10, radius=radius))
+                         for c in CONTROLLERS[:3]]

@@ -163,8 +163,17 @@ def test_registering_is_checked():
         register_method(AvoidanceMethod("apf", force=firas))
     with pytest.raises(ValueError, match="needs a force function"):
         register_method(AvoidanceMethod("nothing"))
-    with pytest.raises(ValueError, match="must be a dataclass"):
+    with pytest.raises(ValueError, match="must be a frozen dataclass"):
         register_method(AvoidanceMethod("dicty", force=firas, gains=dict))
+
+    @dataclass
+    class Loose:
+        k: float = 1.0
+
+    with pytest.raises(ValueError, match="must be a frozen dataclass"):
+        register_method(AvoidanceMethod("loose", force=firas, gains=Loose))
+    with pytest.raises(ValueError, match="'k_g' is a controller field"):
+        register_method(AvoidanceMethod("k_g", force=firas))
     unregister_method("apf")                # the built-in methods stay
     assert "apf" in method_names()
 
@@ -192,6 +201,10 @@ gains = { grid = [{ k_rep = 0.05 }, { k_rep = 0.1 }] }
     assert all(r["status"] in ("success", "stuck", "timeout", "collision") for r in rows), [r["error"] for r in rows]
     firas_rows = [r for r in rows if r["method"] == "firas"]
     assert len({r["params"] for r in firas_rows}) == 2 and len({r["hash"] for r in rows}) == 6
+    # worker processes would not know it: refused before any row is written, not 6 error rows
+    with pytest.raises(ValueError, match=r"^method 'firas' is registered in this process only"):
+        run_campaign(spec, tmp_path / "w2.sqlite", workers=2, progress=False)
+    assert not (tmp_path / "w2.sqlite").exists() or read_rows(tmp_path / "w2.sqlite") == []
 
 
 def test_docs_extending_method_example_runs_and_flies_as_this_file_s():

@@ -147,12 +147,17 @@ def run_campaign(spec: CampaignSpec, db_path: str | os.PathLike, workers: int = 
     ``spec.model`` was registered in this process (``register_model``) and the runs would go to
     other processes, which import gyroavoid afresh and do not know it.
     """
+    from ..control.methods import is_builtin
     from ..vehicles import builtin_model_names
 
     if (workers > 1 or scheduler) and spec.model not in builtin_model_names():
         raise ValueError(f"model {spec.model!r} is registered in this process only (register_model); worker "
                          "processes import gyroavoid afresh and would not know it: run it with workers = 1, or "
                          "register it where gyroavoid is imported (e.g. in a module the workers import)")
+    own = [m for m in spec.methods if not is_builtin(m)]
+    if (workers > 1 or scheduler) and own:
+        raise ValueError(f"method {own[0]!r} is registered in this process only (register_method); worker "
+                         "processes import gyroavoid afresh and would not know it: run it with workers = 1")
     t0 = time.perf_counter()
     conn = open_db(db_path)
     owner = new_owner()

@@ -271,7 +271,7 @@ def qp_project_ball(A, b, m, x0, f_max, max_iter):
     st, k = _qp_solve(A, b, m, zero, 1.0, max_iter, xinf, lam, ws, iws)
     it += k
     if st != QP_OK:
-        return xinf, st, 0.0, it
+        return x, st, 0.0, it
     if _norm(xinf) > f_max * (1.0 + 1e-9):
         return xinf, QP_INFEASIBLE, math.inf, it
     lo = 0.0

@@ -15,7 +15,7 @@ has gains, a frozen dataclass of them (its own gains only), registered once with
 
     @dataclass(frozen=True)
     class PushGains:
-        gain: float = 0.5          # N m
+        gain: float = 0.5          # N m²
         def __post_init__(self):   # raise ValueError("field: problem")
             ...
 
@@ -86,7 +86,8 @@ _REGISTRY: dict[str, AvoidanceMethod] = {m.name: m for m in BUILTIN_METHODS}
 
 def register_method(m: AvoidanceMethod) -> AvoidanceMethod:
     """Make ``m`` available as ``controller.type = m.name``; returns it. Raises ValueError for
-    a name already taken, a missing ``force`` or a ``gains`` that is not a dataclass."""
+    a name already taken (by a method or a controller field), a missing ``force`` or a ``gains``
+    that is not a frozen dataclass."""
     import dataclasses
 
     if not isinstance(m, AvoidanceMethod):
@@ -95,10 +96,15 @@ def register_method(m: AvoidanceMethod) -> AvoidanceMethod:
         raise ValueError(f"register_method: name must be a non-empty string, got {m.name!r}")
     if m.name in _REGISTRY:
         raise ValueError(f"register_method: a method named {m.name!r} exists already")
+    from .config import ControllerConfig
+    if m.name in ControllerConfig.__dataclass_fields__:
+        raise ValueError(f"register_method: {m.name!r} is a controller field; a method needs another name")
     if not callable(m.force):
         raise ValueError(f"register_method: {m.name!r} needs a force function")
-    if m.gains is not None and not (isinstance(m.gains, type) and dataclasses.is_dataclass(m.gains)):
-        raise ValueError(f"register_method: gains of {m.name!r} must be a dataclass (its own gains), got {m.gains!r}")
+    if m.gains is not None and not (isinstance(m.gains, type) and dataclasses.is_dataclass(m.gains)
+                                    and m.gains.__dataclass_params__.frozen):   # type: ignore[attr-defined]
+        raise ValueError(f"register_method: gains of {m.name!r} must be a frozen dataclass (its own gains), "
+                         f"got {m.gains!r}")
     _REGISTRY[m.name] = m
     return m
 

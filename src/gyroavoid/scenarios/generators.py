@@ -44,6 +44,7 @@ takes ``solve_for = "speed"`` (the approach speed is capped at
 """
 from __future__ import annotations
 
+import contextvars
 import json
 import math
 from collections.abc import Callable, Iterator, Mapping
@@ -159,7 +160,7 @@ class _Builder:
     """Shared corridor, vehicle and placement logic of every generator."""
 
     def __init__(self, rng, model, kind, params, controller, vehicle=None, corridor=True):
-        self.memo = _active    # remembered placements of this scene (generate's placements), or None
+        self.memo = _active.get()   # remembered placements of this scene (generate's placements), or None
         if model not in MODEL_SETTINGS:
             raise ValueError(f"model: must be one of {', '.join(MODEL_SETTINGS)}, got {model!r}")
         from .loader import _lidar, _params, _sensor
@@ -757,7 +758,9 @@ def generator_names() -> list[str]:
 # the generator's state after. A run of the same scene with another controller then skips the
 # rejection sampling (most of a scene's generation time) and gets the same obstacles, because
 # the controller enters the placement only through the start's clearance, which is in the key.
-_active: dict | None = None      # the memo of the scene being generated, while generate() runs
+# the memo of the scene being generated, while generate() runs: a context variable, so that
+# threads generating scenes at once (Dask workers run tasks in threads) each see their own
+_active: contextvars.ContextVar[dict | None] = contextvars.ContextVar("gyroavoid_placements", default=None)
 
 
 class Placements:
@@ -814,14 +817,12 @@ def generate(kind: str, seed: int | np.random.Generator, model: str = "quadrotor
         s = checks.integer(seed, "seed", minimum=0)
         rng = np.random.default_rng(s)
     vehicle = {"params": vehicle_params, "sensor": sensor, "guarantee": guarantee, "lidar": lidar, "seed": s}
-    global _active
     key = _scene_key(kind, s, model, vehicle, params) if placements is not None else None
-    outer = _active
-    _active = placements.scenes.setdefault(key, {}) if placements is not None and key is not None else None
+    token = _active.set(placements.scenes.setdefault(key, {}) if placements is not None and key is not None else None)
     try:
         return GENERATORS[kind](rng, model=model, controller=controller, seed=s, vehicle=vehicle, **params)
     finally:
-        _active = outer
+        _active.reset(token)
 
 
 # --------------------------------------------------------------------------- density

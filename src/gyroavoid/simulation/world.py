@@ -65,8 +65,14 @@ CONTROLLER_CODES = {"none": CTRL_NONE, "gyroscopic": CTRL_GYROSCOPIC, "apf": CTR
 
 
 def controller_code(kind: str) -> int:
-    """The record's ``controller`` code of ``ControllerConfig.type``."""
-    return CONTROLLER_CODES.get(kind, CTRL_REGISTERED)
+    """The record's ``controller`` code of ``ControllerConfig.type``: its own for a built-in
+    method, CTRL_REGISTERED for a registered one."""
+    from ..control.methods import is_builtin
+    if kind in CONTROLLER_CODES:
+        return CONTROLLER_CODES[kind]
+    if is_builtin(kind):   # declared in control/methods.py but given no kernel code here
+        raise ValueError(f"controller.type: the built-in method {kind!r} has no code in the simulation kernel")
+    return CTRL_REGISTERED
 VV_ANALYTIC = 1    # vv_flag bit: the kernel measures the pair (closed form or GJK/EPA), not coal
 VV_ADJACENT = 2    # vv_flag bit: the two vehicles' slots are adjacent (they may latch together)
 
