@@ -187,6 +187,9 @@ class ControllerConfig(ValidatedOnce):
                              f"got {self.cbf_margin!r}")
 
 
+methods.reserve_names(f.name for f in fields(ControllerConfig))
+
+
 def _registered(name: Any) -> methods.AvoidanceMethod | None:
     """The registered (not built-in) method of that name, else None."""
     try:

@@ -51,7 +51,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 __all__ = ["AvoidanceMethod", "BUILTIN_METHODS", "register_method", "unregister_method", "method", "method_names",
-           "is_builtin"]
+           "is_builtin", "reserve_names"]
 
 
 @dataclass(frozen=True)
@@ -82,6 +82,14 @@ BUILTIN_METHODS: tuple[AvoidanceMethod, ...] = (
 )
 
 _REGISTRY: dict[str, AvoidanceMethod] = {m.name: m for m in BUILTIN_METHODS}
+# names a method may not take: ControllerConfig's fields (control/config.py reserves them when it is
+# imported; a campaign's [controller] table would read such a method's table as the field)
+_RESERVED: set[str] = set()
+
+
+def reserve_names(names) -> None:
+    """Names that are not method names (ControllerConfig's fields)."""
+    _RESERVED.update(names)
 
 
 def register_method(m: AvoidanceMethod) -> AvoidanceMethod:
@@ -96,8 +104,7 @@ def register_method(m: AvoidanceMethod) -> AvoidanceMethod:
         raise ValueError(f"register_method: name must be a non-empty string, got {m.name!r}")
     if m.name in _REGISTRY:
         raise ValueError(f"register_method: a method named {m.name!r} exists already")
-    from .config import ControllerConfig
-    if m.name in ControllerConfig.__dataclass_fields__:
+    if m.name in _RESERVED:
         raise ValueError(f"register_method: {m.name!r} is a controller field; a method needs another name")
     if not callable(m.force):
         raise ValueError(f"register_method: {m.name!r} needs a force function")
