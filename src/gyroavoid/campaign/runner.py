@@ -85,8 +85,7 @@ def execute_run(run: RunSpec, placements=None) -> dict:
            "scene_params": json.dumps(dict(run.scene_params), sort_keys=True),
            "params": json.dumps(dict(run.controller), sort_keys=True),
            "label": run.label, "axes": json.dumps(dict(run.axes), sort_keys=True),
-           "vehicle": json.dumps({k: (dict(v) if v is not None else None) for k, v in run.vehicle.items()},
-                                 sort_keys=True)}
+           "vehicle": _vehicle_text(run)}
     try:
         from ..simulation import simulate
 
@@ -124,8 +123,12 @@ def scene_group_key(run: RunSpec) -> tuple:
     """What makes two runs fly the same generated scene up to the controller: runs with equal
     keys (a campaign's methods, or a grid of controller values, on one seed) are executed
     together by :func:`execute_runs`, which generates their scene's obstacles once."""
-    return (run.model, run.kind, run.seed, json.dumps(dict(run.scene_params), sort_keys=True),
-            json.dumps({k: (dict(v) if v is not None else None) for k, v in run.vehicle.items()}, sort_keys=True))
+    return (run.model, run.kind, run.seed, json.dumps(dict(run.scene_params), sort_keys=True), _vehicle_text(run))
+
+
+def _vehicle_text(run: RunSpec) -> str:
+    """The run's vehicle tables as JSON (its row's ``vehicle`` column)."""
+    return json.dumps({k: (dict(v) if v is not None else None) for k, v in run.vehicle.items()}, sort_keys=True)
 
 
 def execute_runs(runs: list[RunSpec]) -> list[dict]:
